@@ -1,0 +1,423 @@
+"""The `quadhil` command: build and flash the board, run the emulated closed loop, serve the
+emulated board on a pty / TCP port, tune PID gains on any target, plot and compare runs.
+
+Exit codes: 0 success, 1 the run or check failed, 2 bad usage or input, 3 the target (port,
+board, emulator) could not be reached or misbehaved."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+EXIT_FAIL, EXIT_USAGE, EXIT_TARGET = 1, 2, 3
+
+
+class CliError(Exception):
+    def __init__(self, message: str, code: int = EXIT_USAGE) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+def progress_printer(label: str):
+    """A one-line progress indicator on stderr (only when it is a terminal)."""
+    tty = sys.stderr.isatty()
+    t0 = time.monotonic()
+
+    def show(k: int, n: int) -> None:
+        if not tty:
+            return
+        pct = 100.0 * k / max(n, 1)
+        sys.stderr.write(f"\r{label}: {pct:5.1f}%  {time.monotonic() - t0:6.1f} s")
+        if k >= n:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+    return show
+
+
+def parse_assignments(items: list[str], what: str) -> dict[str, float]:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise CliError(f"{what}: expected NAME=NUMBER, got {item!r}") from None
+    return out
+
+
+def parse_vector(text: str, n: int, what: str) -> tuple[float, ...]:
+    try:
+        v = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise CliError(f"{what}: expected {n} comma-separated numbers, got {text!r}") from None
+    if len(v) != n:
+        raise CliError(f"{what}: expected {n} comma-separated numbers, got {len(v)}")
+    return v
+
+
+# --- build / flash -------------------------------------------------------------------------
+
+def cmd_build(args) -> int:
+    from .pio import run_pio
+    run_pio(["run", "-e", "megaatmega2560"])
+    return 0
+
+
+def cmd_flash(args) -> int:
+    from .pio import run_pio
+    port = Path(args.port)
+    if not port.exists():
+        raise CliError(f"no such port: {args.port} (is the board plugged in?)", EXIT_TARGET)
+    try:
+        run_pio(["run", "-e", "megaatmega2560", "-t", "upload", "--upload-port", args.port],
+                timeout=args.timeout)
+    except Exception as e:
+        raise CliError(f"flashing {args.port} failed: {e}", EXIT_TARGET) from None
+    return 0
+
+
+# --- the emulated closed loop ----------------------------------------------------------------
+
+def add_run_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--elf", help="firmware ELF (default: the PlatformIO build output)")
+    p.add_argument("--out", default="runs", help="folder for logs and plots (default: runs)")
+    p.add_argument("--name", help="run name (default: from the scenario)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--dof", help="free degrees of freedom, subset of xyzrpy "
+                                 "(default: the paper's rig for the axis)")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="plant parameter override, e.g. kx=1.5 mass=1.3 (repeatable)")
+    g = p.add_argument_group("disturbances (all seeded)")
+    g.add_argument("--wind", default="0,0,0", help="constant wind force N, N frame: fx,fy,fz")
+    g.add_argument("--gust", type=float, default=0.0, help="gust force std, N")
+    g.add_argument("--lc-noise", type=float, default=0.0, help="load-cell noise std, N / N m")
+    g.add_argument("--lc-bias", default="0,0,0,0,0,0", help="load-cell bias fx..mz")
+    g.add_argument("--latency", type=float, default=0.0, help="telemetry latency, s")
+    g.add_argument("--jitter", type=float, default=0.0, help="telemetry jitter, +- s")
+    g.add_argument("--drop", type=float, default=0.0, help="HIL frame drop probability")
+    p.add_argument("--no-plot", action="store_true", help="skip the PNG")
+
+
+def scenario_from_args(args):
+    from . import scenario as sc
+    dist = sc.Disturbances(wind=parse_vector(args.wind, 3, "--wind"), gust_std=args.gust,
+                           loadcell_noise=args.lc_noise,
+                           loadcell_bias=parse_vector(args.lc_bias, 6, "--lc-bias"),
+                           latency=args.latency, jitter=args.jitter, drop=args.drop)
+    if not 0.0 <= args.drop < 1.0:
+        raise CliError("--drop must be in [0, 1)")
+    if args.jitter < 0 or args.jitter >= 0.008 or args.latency < 0:
+        raise CliError("--latency must be >= 0 and --jitter in [0, 0.008) s")
+    kw = {"disturbances": dist, "seed": args.seed}
+    if args.dof:
+        if not set(args.dof) <= set("xyzrpy"):
+            raise CliError(f"--dof: letters from xyzrpy only, got {args.dof!r}")
+        kw["free_dof"] = args.dof
+    if getattr(args, "axis", None) == "hover":
+        s = sc.hover(args.window or 10.0, **kw)
+    else:
+        size = None
+        if args.size is not None:
+            size = math.radians(args.size) if args.axis in ("roll", "pitch", "yaw") else args.size
+        s = sc.step(args.axis, size=size, window=args.window, **kw)
+    return s.with_(name=args.name) if args.name else s
+
+
+def run_lockstep(args, scenario):
+    from .lockstep import LockstepRun
+    from .pio import firmware_elf_path
+    elf = Path(args.elf) if args.elf else firmware_elf_path()
+    out = Path(args.out)
+    log = out / f"{scenario.name}.csv"
+    run = LockstepRun(elf, scenario, log, plant_params=parse_assignments(args.param, "--param"),
+                      progress=progress_printer(scenario.name))
+    return run.run()
+
+
+def summarize(result, scenario) -> dict:
+    from . import metrics, runlog
+    summary = {"log": str(result.log), "sim_s": round(result.sim_s, 3),
+               "wall_s": round(result.wall_s, 3),
+               "realtime_factor": round(result.realtime_factor, 2),
+               "wall_share": {k: round(v / result.wall_s, 3) for k, v in result.breakdown.items()},
+               "uart0": result.emulator["uart"][0]}
+    if scenario.step_axis:
+        col, sp_col = runlog.AXIS_COLUMNS[scenario.step_axis]
+        t, y = metrics.load_trace(result.log, value_col=col)
+        _, target = metrics.load_trace(result.log, value_col=sp_col)
+        start, goal = target[0], target[-1]
+        err = y - goal
+        within = abs(err) > (metrics_tolerance(scenario.step_axis))
+        settled = t[within.nonzero()[0][-1] + 1] if within.any() and within.nonzero()[0][-1] + 1 < len(t) \
+            else (t[0] if not within.any() else None)
+        step_t = next(t0 for t0, _ in scenario.schedule if t0 > 0)
+        summary.update(axis=scenario.step_axis, target=float(goal),
+                       final_error=float(err[-1]),
+                       overshoot_pct=round(metrics.overshoot(y[t >= step_t], start, goal), 2),
+                       settling_time_s=None if settled is None else round(float(settled - step_t), 3))
+    return summary
+
+
+def metrics_tolerance(axis: str) -> float:
+    """Settling bands: the acceptance tolerances (1 deg pitch/roll, 2 deg yaw, 5 cm x/y/z)."""
+    return {"roll": math.radians(1), "pitch": math.radians(1), "yaw": math.radians(2)}.get(axis, 0.05)
+
+
+def cmd_sim(args) -> int:
+    scenario = scenario_from_args(args)
+    result = run_lockstep(args, scenario)
+    summary = summarize(result, scenario)
+    if scenario.step_axis and not args.no_plot:
+        from .plot import step_plot
+        png = step_plot(result.log, scenario.step_axis, result.log.with_suffix(".png"))
+        summary["plot"] = str(png)
+    print(json.dumps(summary, indent=2) if args.json else format_summary(summary))
+    return 0
+
+
+def format_summary(s: dict) -> str:
+    lines = [f"log:            {s['log']}"]
+    if "plot" in s:
+        lines.append(f"plot:           {s['plot']}")
+    if "axis" in s:
+        unit, k = ("deg", 180 / math.pi) if s["axis"] in ("roll", "pitch", "yaw") else ("m", 1.0)
+        lines += [f"step:           {s['axis']} to {s['target'] * k:.3f} {unit}",
+                  f"final error:    {s['final_error'] * k:+.3f} {unit}",
+                  f"overshoot:      {s['overshoot_pct']:.1f} %",
+                  "settling time:  " + ("not settled" if s["settling_time_s"] is None
+                                        else f"{s['settling_time_s']:.2f} s")]
+    share = ", ".join(f"{k} {100 * v:.0f}%" for k, v in s["wall_share"].items())
+    lines += [f"emulated:       {s['sim_s']:.2f} s in {s['wall_s']:.2f} s wall "
+              f"= {s['realtime_factor']:.1f}x real time ({share})",
+              f"uart0:          {s['uart0']['in']} B in, {s['uart0']['out']} B out, "
+              f"{s['uart0']['dropped']} dropped"]
+    return "\n".join(lines)
+
+
+# --- free-running emulated board -------------------------------------------------------------
+
+def cmd_emu(args) -> int:
+    from .emulator import Emulator
+    from .pio import firmware_elf_path, repo_root
+    from .targets import DEFAULT_EMU_EEPROM
+    if args.bind != "127.0.0.1" and not args.allow_remote:
+        raise CliError("MSP has no authentication and can arm motors: binding "
+                       f"{args.bind} needs --allow-remote")
+    elf = Path(args.elf) if args.elf else firmware_elf_path()
+    eeprom = Path(args.eeprom) if args.eeprom else repo_root() / DEFAULT_EMU_EEPROM
+    eeprom.parent.mkdir(parents=True, exist_ok=True)
+    emu = Emulator(str(elf), eeprom_path=str(eeprom))
+    try:
+        emu.serve(pty=not args.no_pty, tcp_port=args.tcp, bind=args.bind,
+                  realtime_factor=args.speed, duration=args.duration)
+    finally:
+        emu.close()
+    return 0
+
+
+# --- PID gains on any target -----------------------------------------------------------------
+
+def open_client(args):
+    from .targets import open_target
+    return open_target(args.target, timeout=args.timeout)
+
+
+def read_gains(client) -> dict[str, dict]:
+    from . import protocol
+    proto = protocol.load()
+    gains = {}
+    for i, lp in enumerate(proto.loops):
+        g = client.request("QH_GAINS", {"loop": i})
+        gains[lp["name"]] = {k: g[k] for k in ("kp", "ki", "kd", "i_limit", "out_limit")}
+    return gains
+
+
+def write_gains(client, name: str, g: dict) -> None:
+    from . import protocol
+    i = protocol.load().loop_index(name)
+    client.request("QH_SET_GAINS", {"loop": i, **g})
+    back = client.request("QH_GAINS", {"loop": i})
+    for k, v in g.items():
+        if not math.isclose(back[k], v, rel_tol=1e-6, abs_tol=1e-9):
+            raise CliError(f"the board reports {name}.{k} = {back[k]} after writing {v}",
+                           EXIT_TARGET)
+
+
+def print_gains(gains: dict) -> None:
+    print(f"{'loop':8s} {'kp':>10s} {'ki':>10s} {'kd':>10s} {'i_limit':>10s} {'out_limit':>10s}")
+    for name, g in gains.items():
+        print(f"{name:8s} " + " ".join(f"{g[k]:10.4g}" for k in
+                                       ("kp", "ki", "kd", "i_limit", "out_limit")))
+
+
+def cmd_pid(args) -> int:
+    with open_client(args) as c:
+        if args.action == "get":
+            gains = read_gains(c)
+            print(json.dumps(gains, indent=2) if args.json else "", end="")
+            if not args.json:
+                print_gains(gains)
+        elif args.action == "set":
+            from . import protocol
+            protocol.load().loop_index(args.loop)
+            changes = parse_assignments(args.values, "pid set")
+            bad = set(changes) - {"kp", "ki", "kd", "i_limit", "out_limit"}
+            if bad:
+                raise CliError(f"pid set: unknown gain(s) {', '.join(sorted(bad))}; "
+                               "use kp, ki, kd, i_limit, out_limit")
+            g = read_gains(c)[args.loop]
+            g.update(changes)
+            write_gains(c, args.loop, g)
+            print_gains({args.loop: g})
+            if args.save:
+                c.request("EEPROM_WRITE")
+                print("saved to EEPROM")
+        elif args.action == "save":
+            c.request("EEPROM_WRITE")
+            print("saved to EEPROM")
+        elif args.action == "load":
+            try:
+                gains = json.loads(Path(args.file).read_text())
+            except (OSError, json.JSONDecodeError) as e:
+                raise CliError(f"pid load: cannot read {args.file}: {e}") from None
+            for name, g in gains.items():
+                write_gains(c, name, g)
+            print_gains(read_gains(c))
+            if args.save:
+                c.request("EEPROM_WRITE")
+                print("saved to EEPROM")
+    return 0
+
+
+# --- plots and comparisons -------------------------------------------------------------------
+
+def cmd_plot(args) -> int:
+    from . import plot
+    out = Path(args.output) if args.output else Path(args.log).with_suffix(".png")
+    if args.columns:
+        plot.plot_log(args.log, args.columns.split(","), out)
+    else:
+        plot.step_plot(args.log, args.axis, out, reference=args.reference)
+    print(out)
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from . import metrics, runlog
+    ta = metrics.load_trace(args.a, value_col=args.column, axis=args.axis)
+    tb = metrics.load_trace(args.b, value_col=args.column_b or args.column, axis=args.axis)
+    target = args.target
+    if target is None:
+        try:
+            target = metrics.load_trace(args.a, value_col=runlog.AXIS_COLUMNS[args.axis][1])[1][-1]
+        except ValueError:
+            target = None
+    c = metrics.compare(ta, tb, args.axis, target=target)
+    print(json.dumps(c.to_row(), indent=2) if args.json else
+          "\n".join(f"{k:18s} {v}" for k, v in c.to_row().items()))
+    return 0
+
+
+# --- argument parsing ------------------------------------------------------------------------
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="quadhil", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    sub.add_parser("build", help="build the firmware (PlatformIO env megaatmega2560)")
+
+    f = sub.add_parser("flash", help="flash the firmware to a board")
+    f.add_argument("--port", required=True, help="serial port of the board, e.g. /dev/ttyACM0")
+    f.add_argument("--timeout", type=float, default=120.0, help="give up after this many s")
+
+    s = sub.add_parser("sim", help="emulated closed loop (lockstep): a step response by default")
+    s.add_argument("--axis", default="pitch",
+                   choices=["roll", "pitch", "yaw", "x", "y", "z", "hover"])
+    s.add_argument("--size", type=float, help="step size: deg for roll/pitch/yaw, m for x/y/z "
+                                              "(default: the paper's)")
+    s.add_argument("--window", type=float, help="s flown after the step (default: the paper's)")
+    s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    add_run_options(s)
+
+    e = sub.add_parser("emu", help="free-running emulated board on a pty and/or TCP port")
+    e.add_argument("--elf")
+    e.add_argument("--tcp", type=int, default=None, help="also serve MSP on this TCP port "
+                                                          "(0 picks a free one)")
+    e.add_argument("--bind", default="127.0.0.1", help="TCP address (default loopback only)")
+    e.add_argument("--allow-remote", action="store_true",
+                   help="allow --bind to a non-loopback address")
+    e.add_argument("--no-pty", action="store_true")
+    e.add_argument("--speed", type=float, default=1.0, help="pace at this x real time")
+    e.add_argument("--duration", type=float, help="stop after this many wall seconds")
+    e.add_argument("--eeprom", help="EEPROM file (default .quadhil/emu-eeprom.bin)")
+
+    d = sub.add_parser("pid", help="read, write and persist PID gains on a target")
+    d.add_argument("action", choices=["get", "set", "save", "load"])
+    d.add_argument("loop", nargs="?", help="set: loop name (roll, pitch, yaw, alt, pos_x, pos_y)")
+    d.add_argument("values", nargs="*", help="set: kp=.. ki=.. kd=.. i_limit=.. out_limit=..")
+    d.add_argument("--target", default="emu",
+                   help="/dev/ttyUSB0, socket://host:port, loop:// or emu (default)")
+    d.add_argument("--file", help="load: JSON file as written by `pid get --json`")
+    d.add_argument("--save", action="store_true", help="set/load: also write to EEPROM")
+    d.add_argument("--json", action="store_true")
+    d.add_argument("--timeout", type=float, default=0.5, help="reply timeout per request, s")
+
+    pl = sub.add_parser("plot", help="plot a run log")
+    pl.add_argument("log")
+    pl.add_argument("--axis", default="pitch", choices=["roll", "pitch", "yaw", "x", "y", "z"])
+    pl.add_argument("--columns", help="comma-separated columns instead of a step plot")
+    pl.add_argument("--reference", help="reference trace CSV to overlay")
+    pl.add_argument("-o", "--output")
+
+    c = sub.add_parser("compare", help="paper metrics between two traces: RMSE, R, O, f_med")
+    c.add_argument("a")
+    c.add_argument("b")
+    c.add_argument("--axis", required=True, choices=["roll", "pitch", "yaw", "x", "y", "z"])
+    c.add_argument("--column", help="value column (default: the axis's state column)")
+    c.add_argument("--column-b", help="value column in B if it differs")
+    c.add_argument("--target", type=float, help="step target for overshoot (default: A's setpoint)")
+    c.add_argument("--json", action="store_true")
+    return p
+
+
+COMMANDS = {"build": cmd_build, "flash": cmd_flash, "sim": cmd_sim, "emu": cmd_emu,
+            "pid": cmd_pid, "plot": cmd_plot, "compare": cmd_compare}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.command == "pid":
+        if args.action == "set" and not (args.loop and args.values):
+            raise SystemExit("quadhil pid set: give a loop and NAME=VALUE pairs")
+        if args.action == "load" and not args.file:
+            raise SystemExit("quadhil pid load: give --file")
+    from .msp import MspError
+    from .pio import PioError
+    try:
+        return COMMANDS[args.command](args)
+    except CliError as e:
+        print(f"quadhil: error: {e}", file=sys.stderr)
+        return e.code
+    except MspError as e:
+        print(f"quadhil: error: {e}", file=sys.stderr)
+        return EXIT_TARGET
+    except PioError as e:
+        print(f"quadhil: error: {e}", file=sys.stderr)
+        return EXIT_FAIL
+    except (ValueError, FileNotFoundError) as e:
+        print(f"quadhil: error: {e}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("quadhil: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,200 @@
+"""The emulated closed loop, in deterministic lockstep (DESIGN.md, "Lockstep").
+
+One 8 ms step: queue the HIL state frame (and any setpoint / telemetry request) on the emulated
+UART0, advance the emulator by exactly the step's cycles, read the four pulse widths from the
+timer registers, let the virtual load cell and the 6-DOF dynamics take the step. The host owns
+time: no wall clock and no threads, so equal inputs give byte-identical logs."""
+
+from __future__ import annotations
+
+import collections
+import hashlib
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import msp, protocol, runlog
+from .emulator import Emulator
+from .hil_frame import HilFrameEncoder
+from .plant import make_plant, plant_meta
+from .scenario import Scenario
+
+BOOT_S = 0.3            # firmware start-up (Arduino init, serial, config load) before arming
+ARM_TIMEOUT_S = 0.5     # emulated time allowed for the arm acknowledgement
+
+
+class RunError(RuntimeError):
+    pass
+
+
+@dataclass
+class RunResult:
+    log: Path
+    steps: int
+    sim_s: float
+    wall_s: float
+    breakdown: dict[str, float]     # wall seconds per part of the step
+    emulator: dict
+    final_state: np.ndarray
+    telemetry: dict = field(default_factory=dict)
+
+    @property
+    def realtime_factor(self) -> float:
+        return self.sim_s / self.wall_s if self.wall_s > 0 else float("inf")
+
+
+class TelemetryReader:
+    """Collects replies from the board's UART0 byte stream."""
+
+    def __init__(self) -> None:
+        self.parser = msp.FrameParser()
+        self.proto = protocol.load()
+        self.tele_id = self.proto["QH_TELEMETRY"].id
+        self.latest: dict | None = None
+        self.fresh = False
+        self.replies: collections.deque = collections.deque(maxlen=32)
+
+    def feed(self, data: bytes) -> None:
+        for direction, cmd, payload in self.parser.feed(data):
+            if direction == ">" and cmd == self.tele_id:
+                self.latest = self.proto["QH_TELEMETRY"].out.unpack(payload)
+                self.fresh = True
+            else:
+                self.replies.append((direction, cmd, payload))
+
+    def take(self) -> dict | None:
+        if not self.fresh:
+            return None
+        self.fresh = False
+        return self.latest
+
+
+def telemetry_row(t: dict | None) -> list:
+    if t is None:
+        return [None] * len(runlog.FIRMWARE_COLUMNS)
+    s = protocol.load().scale
+    return [t["flags"], t["roll_sp"] * s["angle"], t["pitch_sp"] * s["angle"],
+            t["yaw_sp"] * s["angle"], t["z_sp"] * s["pos"], t["uy"], t["up"], t["ur"], t["uz"],
+            t["cycle_us"], t["cycle_max_us"], t["hil_frames"],
+            t["rx_bad_crc"] + t["rx_bad_size"] + t["rx_bad_value"]]
+
+
+def file_sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+class LockstepRun:
+    def __init__(self, elf: str | Path, scenario: Scenario, log_path: str | Path,
+                 dt: float = 0.008, telemetry_hz: float = 25.0, plant_params: dict | None = None,
+                 eeprom_path: str | Path | None = None, progress=None) -> None:
+        self.elf = Path(elf)
+        if not self.elf.exists():
+            raise RunError(f"firmware ELF {self.elf} not found: build it with `quadhil build`")
+        self.sc = scenario
+        self.dt = dt
+        self.proto = protocol.load()
+        self.emu = Emulator(str(self.elf), eeprom_path=str(eeprom_path) if eeprom_path else None)
+        self.cycles = round(dt * self.emu.frequency)
+        self.plant = make_plant(scenario, dt, plant_params or {})
+        self.encoder = HilFrameEncoder()
+        self.tele = TelemetryReader()
+        self.tele_every = max(1, round(1.0 / (telemetry_hz * dt)))
+        self.rng = np.random.default_rng(scenario.seed)
+        self.progress = progress
+        self.log = runlog.RunLog(log_path, self._meta(plant_params or {}))
+
+    def _meta(self, plant_params: dict) -> dict:
+        from . import __version__
+        return {"kind": "lockstep", "scenario": self.sc.name, "step_axis": self.sc.step_axis,
+                "step_size": self.sc.step_size, "duration_s": self.sc.duration,
+                "schedule": [[t, vars(sp)] for t, sp in self.sc.schedule],
+                "free_dof": self.sc.free_dof, "disturbances": vars(self.sc.disturbances),
+                "seed": self.sc.seed, "dt_s": self.dt, "firmware": str(self.elf),
+                "firmware_sha256": file_sha256(self.elf), "plant": plant_meta(self.plant),
+                "quadhil_version": __version__, "numpy_version": np.__version__}
+
+    def _request(self, name: str, values: dict | None = None) -> bytes:
+        m = self.proto[name]
+        return msp.encode(m.id, m.inp.pack(values) if m.inp else b"")
+
+    def _boot_and_arm(self, state: np.ndarray) -> None:
+        """Stream the resting state while the firmware boots, then set the first setpoint and
+        arm. The plant is frozen meanwhile: the vehicle sits clamped on the stand."""
+        for _ in range(round(BOOT_S / self.dt)):
+            self.emu.step_io(self.cycles, 0, self.encoder.encode(state))
+        self.tele.feed(self.emu.uart_read(0))
+        self.tele.replies.clear()
+        sp0 = self.sc.schedule[0][1]
+        setup = self._request("QH_SETPOINT", sp0.msp()) + self._request("QH_ARM", {"arm": 1})
+        arm_id = self.proto["QH_ARM"].id
+        for i in range(round(ARM_TIMEOUT_S / self.dt)):
+            self.emu.step_io(self.cycles, 0, (setup if i == 0 else b"")
+                             + self.encoder.encode(state))
+            self.tele.feed(self.emu.uart_read(0))
+            for direction, cmd, payload in self.tele.replies:
+                if cmd == arm_id:
+                    if direction == "!" or payload != b"\x01":
+                        raise RunError("the firmware refused to arm")
+                    return
+        raise RunError(f"no arm acknowledgement from the firmware within {ARM_TIMEOUT_S} s "
+                       f"(emulated); UART0 stats: {self.emu.stats()['uart'][0]}")
+
+    def run(self) -> RunResult:
+        dist = self.sc.disturbances
+        n = round(self.sc.duration / self.dt)
+        delay = round(dist.latency / self.dt)
+        jitter_cycles = round(dist.jitter * self.emu.frequency)
+        pending = collections.deque()
+        t_emu = t_plant = 0.0
+        wall0 = time.perf_counter()
+        try:
+            state = self.plant.state_vector()
+            self._boot_and_arm(state)
+            sp_prev = None
+            for k in range(n):
+                t = k * self.dt
+                sp = self.sc.setpoint_at(t)
+                data = b""
+                if sp != sp_prev:
+                    data += self._request("QH_SETPOINT", sp.msp())
+                    sp_prev = sp
+                pending.append(state)
+                if len(pending) > delay:
+                    sent = pending.popleft()
+                    if not (dist.drop and self.rng.random() < dist.drop):
+                        data += self.encoder.encode(sent)
+                poll = k % self.tele_every == 0
+                if poll:
+                    data += self._request("QH_TELEMETRY")
+                a = time.perf_counter()
+                if jitter_cycles:
+                    j = int(self.rng.integers(0, 2 * jitter_cycles + 1))
+                    self.emu.step(j)
+                    motors = self.emu.step_io(self.cycles - j, 0, data)
+                else:
+                    motors = self.emu.step_io(self.cycles, 0, data)
+                if poll:
+                    self.tele.feed(self.emu.uart_read(0))
+                b = time.perf_counter()
+                self.plant.step(motors, self.dt)
+                state = self.plant.state_vector()
+                c = time.perf_counter()
+                t_emu += b - a
+                t_plant += c - b
+                self.log.row([t + self.dt, *state, *sp.row(), *self.plant.wrench_measured(),
+                              *motors, *telemetry_row(self.tele.take())])
+                if self.progress and k % 125 == 0:
+                    self.progress(k, n)
+        finally:
+            wall = time.perf_counter() - wall0
+            stats = self.emu.stats()
+            self.log.close(emulator=stats, wall_s=wall)
+            self.emu.close()
+        if self.progress:
+            self.progress(n, n)
+        return RunResult(self.log.path, n, n * self.dt, wall,
+                         {"emulator": t_emu, "dynamics": t_plant,
+                          "python": wall - t_emu - t_plant}, stats, state,
+                         self.tele.latest or {})

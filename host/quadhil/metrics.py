@@ -1,0 +1,281 @@
+"""Step-response metrics of the paper (section II.C): truncate each trace to its motion onset,
+window it per axis, resample to 100 Hz, then RMSE, Pearson R, percent overshoot O and median
+power frequency f_med; plus the drag-sweep table (the paper's Tables 2-5).
+
+Traces are (t, y) numpy arrays in the run log's SI units (rad, m, z down)."""
+
+from __future__ import annotations
+
+import csv
+import math
+import numbers
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.signal import periodogram
+
+from quadhil.runlog import AXIS_COLUMNS
+
+# Seconds after motion onset that capture the transient (paper: 5 s yaw and pitch, 14 s z,
+# 10 s x; roll and y follow pitch and x by symmetry).
+WINDOW_S = {"yaw": 5.0, "pitch": 5.0, "roll": 5.0, "z": 14.0, "x": 10.0, "y": 10.0}
+ANGLE_AXES = ("roll", "pitch", "yaw")
+TIME_NAMES = ("t_s", "t", "time")
+RESAMPLE_HZ = 100.0
+ONSET_FRACTION = 0.02
+
+
+def check_axis(axis: str) -> str:
+    if axis not in AXIS_COLUMNS:
+        raise ValueError(f"unknown axis {axis!r}; expected one of {', '.join(AXIS_COLUMNS)}")
+    return axis
+
+
+def load_trace(path, time_col: str | None = None, value_col: str | None = None,
+               axis: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Read one (t, y) trace from a CSV with a header row.
+
+    time_col defaults to the first column named t_s, t or time (any case). value_col defaults
+    to the axis's state column (runlog.AXIS_COLUMNS) if the file has it, else the first column
+    that is not the time column. Rows whose value cell is blank are skipped, because sparse log
+    columns (fw_*) are empty between samples; everything else must be a finite number, time must
+    strictly increase, and at least 2 rows must remain. Errors name file, line and column."""
+    path = Path(path)
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        try:
+            header = [h.strip() for h in next(reader, [])]
+            if reader.line_num == 0:
+                raise ValueError(f"{path}: line 1: empty file, expected a header row")
+            if not any(header):
+                raise ValueError(f"{path}: line 1: blank, expected a header row")
+            tcol = time_col or next((h for h in header if h.lower() in TIME_NAMES), None)
+            if tcol is None:
+                raise ValueError(f"{path}: line 1: no time column named {'/'.join(TIME_NAMES)}"
+                                 f" (columns: {', '.join(header)}); choose one with time_col")
+            ti = column_index(path, header, tcol)
+            if value_col is None and axis is not None:
+                state_col = AXIS_COLUMNS[check_axis(axis)][0]
+                value_col = state_col if state_col in header else None
+            if value_col is None:
+                others = [h for h in header if h != tcol]
+                if not others:
+                    raise ValueError(f"{path}: line 1: only the time column '{tcol}', "
+                                     "no value column")
+                value_col = others[0]
+            vi = column_index(path, header, value_col)
+            ts, ys, prev = [], [], -math.inf
+            for row in reader:
+                if not any(c.strip() for c in row):
+                    continue
+                line = reader.line_num
+                tv = parse_cell(path, line, tcol, row, ti)
+                if tv <= prev:
+                    raise ValueError(f"{path}: line {line}: column '{tcol}': time {tv:g} does "
+                                     f"not increase (previous {prev:g})")
+                prev = tv
+                if vi < len(row) and not row[vi].strip():
+                    continue
+                ts.append(tv)
+                ys.append(parse_cell(path, line, value_col, row, vi))
+        except csv.Error as e:
+            raise ValueError(f"{path}: line {reader.line_num}: {e}") from e
+    if len(ts) < 2:
+        raise ValueError(f"{path}: line {reader.line_num}: column '{value_col}': {len(ts)} rows "
+                         "with a value, need at least 2")
+    return np.array(ts), np.array(ys)
+
+
+def column_index(path: Path, header: list[str], name: str) -> int:
+    if name not in header:
+        raise ValueError(f"{path}: line 1: no column '{name}' (columns: {', '.join(header)})")
+    return header.index(name)
+
+
+def parse_cell(path: Path, line: int, name: str, row: list[str], i: int) -> float:
+    if i >= len(row):
+        raise ValueError(f"{path}: line {line}: column '{name}': missing cell "
+                         f"(row has {len(row)} cells)")
+    try:
+        v = float(row[i])
+    except ValueError:
+        v = math.nan
+    if not math.isfinite(v):
+        raise ValueError(f"{path}: line {line}: column '{name}': {row[i]!r} is not a finite "
+                         "number")
+    return v
+
+
+def motion_onset(t, y, step: float | None = None, fraction: float = ONSET_FRACTION,
+                 threshold: float | None = None) -> float:
+    """Time of the first sample that has moved more than a threshold from y[0].
+
+    The threshold is `threshold` (absolute, in y's units) if given, else fraction * |step|
+    (2 % by default). With a signed step only motion in the step's direction counts (the
+    paper: "began moving in the desired direction"); without one, step defaults to the largest
+    excursion max|y - y[0]| in either direction."""
+    y = np.asarray(y, dtype=float)
+    dev = y - y[0]
+    if step is None:
+        dev = np.abs(dev)
+        step = dev.max()
+    else:
+        dev = dev * np.sign(step)
+    thr = fraction * abs(step) if threshold is None else threshold
+    moved = dev > thr
+    if not moved.any():
+        raise ValueError(f"trace never moves more than {thr:g} from its initial value {y[0]:g}")
+    return float(np.asarray(t)[moved.argmax()])
+
+
+def window(t, y, start: float, length: float) -> tuple[np.ndarray, np.ndarray]:
+    """Samples with start <= t < start + length, time shifted so start is 0; half-open so a
+    5 s window at 100 Hz holds 500 samples and its spectrum has bins every 0.2 Hz."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    # The 1e-9 s slack drops a sample that lands on the window end despite float rounding.
+    keep = (t >= start) & (t - start < length - 1e-9)
+    return t[keep] - start, y[keep]
+
+
+def resample(t, y, hz: float = RESAMPLE_HZ) -> tuple[np.ndarray, np.ndarray]:
+    """Linear interpolation onto k / hz, k = 0, 1, ..., time measured from t[0]."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    n = int(math.floor((t[-1] - t[0]) * hz + 1e-9)) + 1
+    grid = np.arange(n) / hz
+    return grid, np.interp(t[0] + grid, t, y)
+
+
+def rmse(a, b) -> float:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"rmse needs equal shapes, got {a.shape} and {b.shape}")
+    return float(np.sqrt(np.mean((a - b) ** 2)))
+
+
+def pearson_r(a, b) -> float:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    if a.shape != b.shape:
+        raise ValueError(f"pearson_r needs equal shapes, got {a.shape} and {b.shape}")
+    da, db = a - a.mean(), b - b.mean()
+    den = math.sqrt(np.sum(da * da) * np.sum(db * db))
+    if den == 0:
+        raise ValueError("pearson_r of a constant trace is undefined")
+    return float(np.sum(da * db) / den)
+
+
+def overshoot(y, start: float, target: float) -> float:
+    """Percent overshoot: (peak beyond target in the step direction - target) / |target - start|
+    * 100, 0 if y never passes the target. y is the response after the step was commanded."""
+    step = target - start
+    if step == 0:
+        raise ValueError("overshoot needs target != start")
+    beyond = np.max((np.asarray(y, dtype=float) - target) * np.sign(step))
+    return float(max(beyond, 0.0) / abs(step) * 100.0)
+
+
+def median_power_frequency(y, hz: float) -> float:
+    """Frequency (Hz) splitting the area under the power spectrum into two equal halves.
+
+    One-sided periodogram (scipy.signal.periodogram, rectangular window) of y minus its mean;
+    the area is the cumulative sum over frequency bins (resolution hz / len(y)), and the result
+    is the first bin where it reaches half the total, so a sinusoid on a bin gives its own
+    frequency exactly."""
+    f, p = periodogram(np.asarray(y, dtype=float), fs=hz, detrend="constant")
+    area = np.cumsum(p)
+    if area[-1] == 0:
+        raise ValueError("a constant trace has no median power frequency")
+    return float(f[np.searchsorted(area, area[-1] / 2)])
+
+
+def prepare(t, y, axis: str, step: float | None = None, hz: float = RESAMPLE_HZ):
+    """The paper's preprocessing: truncate to motion onset, keep WINDOW_S[axis], resample.
+    Returns (onset time, resampled t, resampled y)."""
+    onset = motion_onset(t, y, step)
+    tw, yw = window(t, y, onset, WINDOW_S[check_axis(axis)])
+    if len(tw) < 2:
+        raise ValueError(f"fewer than 2 samples after motion onset at {onset:g} s")
+    return (onset, *resample(tw, yw, hz))
+
+
+@dataclass
+class Comparison:
+    """Trace A (e.g. simulated) against trace B (e.g. measured), in SI units (rad or m).
+    Overshoots are None when no target was given."""
+    axis: str
+    onset_a_s: float
+    onset_b_s: float
+    duration_s: float
+    rmse: float
+    r: float
+    overshoot_a_pct: float | None
+    overshoot_b_pct: float | None
+    fmed_a_hz: float
+    fmed_b_hz: float
+
+    @property
+    def unit(self) -> str:
+        return "rad" if self.axis in ANGLE_AXES else "m"
+
+    def to_row(self) -> dict:
+        return {**asdict(self), "unit": self.unit}
+
+
+def compare(trace_a, trace_b, axis: str, target: float | None = None,
+            hz: float = RESAMPLE_HZ) -> Comparison:
+    """Paper pipeline on two (t, y) traces. Each is truncated to its own motion onset (so the
+    two need no common time base), windowed to WINDOW_S[axis], resampled to hz, and cut to the
+    shorter of the two (duration_s = samples / hz). target is the commanded final value; each
+    trace's step runs from its own initial value y[0] to it."""
+    check_axis(axis)
+    prepared = []
+    for t, y in (trace_a, trace_b):
+        step = None if target is None else target - np.asarray(y)[0]
+        prepared.append(prepare(t, y, axis, step, hz))
+    (oa, _, ya), (ob, _, yb) = prepared
+    n = min(len(ya), len(yb))
+    ya, yb = ya[:n], yb[:n]
+    oa_pct = ob_pct = None
+    if target is not None:
+        oa_pct = overshoot(ya, trace_a[1][0], target)
+        ob_pct = overshoot(yb, trace_b[1][0], target)
+    return Comparison(axis=axis, onset_a_s=oa, onset_b_s=ob, duration_s=n / hz,
+                      rmse=rmse(ya, yb), r=pearson_r(ya, yb), overshoot_a_pct=oa_pct,
+                      overshoot_b_pct=ob_pct, fmed_a_hz=median_power_frequency(ya, hz),
+                      fmed_b_hz=median_power_frequency(yb, hz))
+
+
+def sweep_table(rows, markdown: bool = False, reference_label: str = "Experimental") -> str:
+    """The paper's table: one line per (trial, coefficient, Comparison) in rows, then a line for
+    the shared trace B (its O and f_med only). Angles are shown in degrees, values to 2
+    decimals. The row with the lowest RMSE is marked: " *" in text, bold in Markdown."""
+    rows = list(rows)
+    if not rows:
+        raise ValueError("sweep_table needs at least one row")
+    axes = {c.axis for _, _, c in rows}
+    if len(axes) != 1:
+        raise ValueError(f"sweep_table rows mix axes: {', '.join(sorted(axes))}")
+    scale, unit = (180.0 / math.pi, "deg") if rows[0][2].axis in ANGLE_AXES else (1.0, "m")
+    best = min(range(len(rows)), key=lambda i: rows[i][2].rmse)
+
+    def num(v, spec=".2f"):
+        return "-" if v is None else format(v, spec) if isinstance(v, numbers.Real) else str(v)
+
+    header = ["Trial", "Coefficient", f"RMSE ({unit})", "R", "O (%)", "f_med (Hz)"]
+    body = [[str(trial), num(coef, "g"), num(c.rmse * scale), num(c.r), num(c.overshoot_a_pct),
+             num(c.fmed_a_hz)] for trial, coef, c in rows]
+    ref = rows[0][2]
+    body.append([reference_label, "-", "-", "-", num(ref.overshoot_b_pct), num(ref.fmed_b_hz)])
+    if markdown:
+        body[best] = [f"**{c}**" for c in body[best]]
+        lines = [header, ["---"] * len(header)] + body
+        return "\n".join("| " + " | ".join(r) + " |" for r in lines) + "\n\nBold: lowest RMSE.\n"
+    body[best][0] += " *"
+    widths = [max(len(r[i]) for r in [header] + body) for i in range(len(header))]
+
+    def line(r):
+        # Trial names left-aligned, numbers right-aligned so the decimal points line up.
+        return "  ".join(c.ljust(w) if i == 0 else c.rjust(w)
+                         for i, (c, w) in enumerate(zip(r, widths)))
+    lines = [header, ["-" * w for w in widths]] + body
+    return "\n".join(line(r) for r in lines) + "\n* lowest RMSE\n"
