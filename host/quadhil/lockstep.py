@@ -123,14 +123,14 @@ class LockstepRun:
         """Stream the resting state while the firmware boots, then set the first setpoint and
         arm. The plant is frozen meanwhile: the vehicle sits clamped on the stand."""
         for _ in range(round(BOOT_S / self.dt)):
-            self.emu.step_io(self.cycles, 0, self.encoder.encode(state))
+            self.emu.step_with_input(self.cycles, 0, self.encoder.encode(state))
         self.tele.feed(self.emu.uart_read(0))
         self.tele.replies.clear()
         sp0 = self.sc.schedule[0][1]
         setup = self._request("QH_SETPOINT", sp0.msp()) + self._request("QH_ARM", {"arm": 1})
         arm_id = self.proto["QH_ARM"].id
         for i in range(round(ARM_TIMEOUT_S / self.dt)):
-            self.emu.step_io(self.cycles, 0, (setup if i == 0 else b"")
+            self.emu.step_with_input(self.cycles, 0, (setup if i == 0 else b"")
                              + self.encoder.encode(state))
             self.tele.feed(self.emu.uart_read(0))
             for direction, cmd, payload in self.tele.replies:
@@ -172,9 +172,9 @@ class LockstepRun:
                 if jitter_cycles:
                     j = int(self.rng.integers(0, 2 * jitter_cycles + 1))
                     self.emu.step(j)
-                    motors = self.emu.step_io(self.cycles - j, 0, data)
+                    motors = self.emu.step_with_input(self.cycles - j, 0, data)
                 else:
-                    motors = self.emu.step_io(self.cycles, 0, data)
+                    motors = self.emu.step_with_input(self.cycles, 0, data)
                 if poll:
                     self.tele.feed(self.emu.uart_read(0))
                 b = time.perf_counter()

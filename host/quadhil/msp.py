@@ -107,6 +107,10 @@ class SerialTransport:
         first = self.port.read(1)
         return first + self.port.read(self.port.in_waiting) if first else b""
 
+    def read_nowait(self) -> bytes:
+        n = self.port.in_waiting
+        return self.port.read(n) if n else b""
+
     def close(self) -> None:
         self.port.close()
 
