@@ -18,10 +18,13 @@ import numpy as np
 from . import msp, protocol, runlog
 from .emulator import Emulator
 from .hil_frame import HilFrameEncoder
+from .live_io import LiveIO
 from .plant import make_plant, plant_meta
 from .scenario import Scenario
 
 BOOT_S = 0.3            # firmware start-up (Arduino init, serial, config load) before arming
+SPOOL_S = 0.5           # after arming the vehicle stays clamped while the rotors spin up
+GAIN_KEYS = ("kp", "ki", "kd", "i_limit", "out_limit")
 ARM_TIMEOUT_S = 0.5     # emulated time allowed for the arm acknowledgement
 
 
@@ -88,7 +91,8 @@ def file_sha256(path: Path) -> str:
 class LockstepRun:
     def __init__(self, elf: str | Path, scenario: Scenario, log_path: str | Path,
                  dt: float = 0.008, telemetry_hz: float = 25.0, plant_params: dict | None = None,
-                 eeprom_path: str | Path | None = None, progress=None) -> None:
+                 eeprom_path: str | Path | None = None, gains: dict[str, dict] | None = None,
+                 progress=None, live=None, pace: float | None = None) -> None:
         self.elf = Path(elf)
         if not self.elf.exists():
             raise RunError(f"firmware ELF {self.elf} not found: build it with `quadhil build`")
@@ -103,6 +107,17 @@ class LockstepRun:
         self.tele_every = max(1, round(1.0 / (telemetry_hz * dt)))
         self.rng = np.random.default_rng(scenario.seed)
         self.progress = progress
+        self.pace = pace                # None: as fast as possible; else x real time
+        self.override = None            # a setpoint from a live viewer replaces the schedule
+        self.live_io = LiveIO(live) if live is not None else None
+        # Partial overrides complete with the protocol's defaults: QH_SET_GAINS sets all five.
+        self.gains = {}
+        for name, g in (gains or {}).items():
+            lp = self.proto.loops[self.proto.loop_index(name)]
+            unknown = set(g) - set(GAIN_KEYS)
+            if unknown:
+                raise ValueError(f"unknown gain(s) {sorted(unknown)} for loop {name}")
+            self.gains[name] = {k: float(g.get(k, lp[k])) for k in GAIN_KEYS}
         self.log = runlog.RunLog(log_path, self._meta(plant_params or {}))
 
     def _meta(self, plant_params: dict) -> dict:
@@ -113,6 +128,7 @@ class LockstepRun:
                 "free_dof": self.sc.free_dof, "disturbances": vars(self.sc.disturbances),
                 "seed": self.sc.seed, "dt_s": self.dt, "firmware": str(self.elf),
                 "firmware_sha256": file_sha256(self.elf), "plant": plant_meta(self.plant),
+                "gain_overrides": self.gains,
                 "quadhil_version": __version__, "numpy_version": np.__version__}
 
     def _request(self, name: str, values: dict | None = None) -> bytes:
@@ -127,13 +143,18 @@ class LockstepRun:
         self.tele.feed(self.emu.uart_read(0))
         self.tele.replies.clear()
         sp0 = self.sc.schedule[0][1]
-        setup = self._request("QH_SETPOINT", sp0.msp()) + self._request("QH_ARM", {"arm": 1})
+        setup = b"".join(self._request("QH_SET_GAINS", {"loop": self.proto.loop_index(n), **g})
+                         for n, g in self.gains.items())
+        setup += self._request("QH_SETPOINT", sp0.msp()) + self._request("QH_ARM", {"arm": 1})
         arm_id = self.proto["QH_ARM"].id
         for i in range(round(ARM_TIMEOUT_S / self.dt)):
             self.emu.step_with_input(self.cycles, 0, (setup if i == 0 else b"")
                              + self.encoder.encode(state))
             self.tele.feed(self.emu.uart_read(0))
             for direction, cmd, payload in self.tele.replies:
+                if direction == "!" and cmd != arm_id:
+                    raise RunError(f"the firmware refused {self.proto.by_id(cmd).name} "
+                                   "during set-up")
                 if cmd == arm_id:
                     if direction == "!" or payload != b"\x01":
                         raise RunError("the firmware refused to arm")
@@ -141,29 +162,47 @@ class LockstepRun:
         raise RunError(f"no arm acknowledgement from the firmware within {ARM_TIMEOUT_S} s "
                        f"(emulated); UART0 stats: {self.emu.stats()['uart'][0]}")
 
+    def _spool_up(self, state: np.ndarray) -> None:
+        """Armed on the stand: the rotors follow the firmware's commands while the body is held
+        at rest, then released at t = 0 (the paper's runs start when the vehicle is let go)."""
+        frame = None
+        for _ in range(round(SPOOL_S / self.dt)):
+            frame = self.encoder.encode(state)
+            self.plant.step(self.emu.step_with_input(self.cycles, 0, frame), self.dt)
+            self.plant.plant.body.reset()
+        self.tele.feed(self.emu.uart_read(0))
+
     def run(self) -> RunResult:
         dist = self.sc.disturbances
         n = round(self.sc.duration / self.dt)
         delay = round(dist.latency / self.dt)
         jitter_cycles = round(dist.jitter * self.emu.frequency)
+        motor_min = self.proto.raw["board"]["motor_min_us"]
         pending = collections.deque()
         t_emu = t_plant = 0.0
+        state = self.plant.state_vector()
         wall0 = time.perf_counter()
         try:
-            state = self.plant.state_vector()
             self._boot_and_arm(state)
+            self._spool_up(state)
+            wall0 = time.perf_counter()
             sp_prev = None
             for k in range(n):
                 t = k * self.dt
-                sp = self.sc.setpoint_at(t)
-                data = b""
+                sp = self.override or self.sc.setpoint_at(t)
+                data = self.live_io.outgoing(self, t) if self.live_io else b""
                 if sp != sp_prev:
                     data += self._request("QH_SETPOINT", sp.msp())
                     sp_prev = sp
                 pending.append(state)
-                if len(pending) > delay:
+                sent = None
+                if dist.hil_cut is not None and t >= dist.hil_cut:
+                    pending.clear()
+                elif len(pending) > delay:
                     sent = pending.popleft()
-                    if not (dist.drop and self.rng.random() < dist.drop):
+                    if dist.drop and self.rng.random() < dist.drop:
+                        sent = None
+                    else:
                         data += self.encoder.encode(sent)
                 poll = k % self.tele_every == 0
                 if poll:
@@ -175,22 +214,33 @@ class LockstepRun:
                     motors = self.emu.step_with_input(self.cycles - j, 0, data)
                 else:
                     motors = self.emu.step_with_input(self.cycles, 0, data)
-                if poll:
+                if poll or self.live_io:
                     self.tele.feed(self.emu.uart_read(0))
                 b = time.perf_counter()
-                self.plant.step(motors, self.dt)
-                state = self.plant.state_vector()
+                # Disarmed (all four at the minimum command) the vehicle rests on the stand.
+                if motors.max() > motor_min:
+                    self.plant.step(motors, self.dt)
+                    state = self.plant.state_vector()
                 c = time.perf_counter()
                 t_emu += b - a
                 t_plant += c - b
-                self.log.row([t + self.dt, *state, *sp.row(), *self.plant.wrench_measured(),
-                              *motors, *telemetry_row(self.tele.take())])
+                row = [t + self.dt, *state, *sp.row(), *self.plant.wrench_measured(), *motors,
+                       *telemetry_row(self.tele.take())]
+                self.log.row(row)
+                if self.live_io:
+                    self.live_io.incoming(self, row, sent)
+                if self.pace:
+                    ahead = (t + self.dt) / self.pace - (time.perf_counter() - wall0)
+                    if ahead > 0:
+                        time.sleep(ahead)
                 if self.progress and k % 125 == 0:
                     self.progress(k, n)
         finally:
             wall = time.perf_counter() - wall0
             stats = self.emu.stats()
             self.log.close(emulator=stats, wall_s=wall)
+            if self.live_io:
+                self.live_io.close()
             self.emu.close()
         if self.progress:
             self.progress(n, n)

@@ -55,6 +55,7 @@ class Disturbances:
     latency: float = 0.0            # s, telemetry delay (rounded to whole steps)
     jitter: float = 0.0             # s, uniform +- injection-time jitter within a step
     drop: float = 0.0               # probability that a HIL state frame is lost
+    hil_cut: float | None = None    # s after arming: the HIL stream stops for good (link loss)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,124 @@
+"""A closed loop's side of the live view: turns viewer commands into MSP requests at step
+boundaries, routes the board's replies back, records on request, publishes each step's sample.
+Used by the lockstep runner when a LiveChannel is attached; without one nothing here runs."""
+
+from __future__ import annotations
+
+import collections
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from . import msp, protocol, runlog
+from .live import Command, LiveChannel
+
+GAIN_KEYS = ("kp", "ki", "kd", "i_limit", "out_limit")
+
+
+class LiveIO:
+    def __init__(self, channel: LiveChannel) -> None:
+        self.ch = channel
+        self.proto = protocol.load()
+        self.waiting: collections.deque = collections.deque()  # (msp id, command, collector)
+        self.record: runlog.RunLog | None = None
+        self.last_frame: dict | None = None
+
+    def _req(self, name: str, values: dict | None = None) -> bytes:
+        m = self.proto[name]
+        return msp.encode(m.id, m.inp.pack(values) if m.inp else b"")
+
+    def _expect(self, name: str, cmd: Command, collector: list | None = None) -> None:
+        self.waiting.append((self.proto[name].id, cmd, collector))
+
+    def outgoing(self, run, t: float) -> bytes:
+        data = b""
+        for cmd in self.ch.drain():
+            try:
+                data += self._command(run, cmd)
+            except (ValueError, KeyError, OSError) as e:
+                self.ch.reply(cmd, False, error=str(e))
+        return data
+
+    def _command(self, run, cmd: Command) -> bytes:
+        a = cmd.args
+        if cmd.kind in ("arm", "disarm"):
+            self._expect("QH_ARM", cmd)
+            return self._req("QH_ARM", {"arm": int(cmd.kind == "arm")})
+        if cmd.kind == "setpoint":
+            base = run.override or run.sc.setpoint_at(0.0)
+            run.override = replace(base, **{k: (v if k == "mode" else float(v))
+                                            for k, v in a.items()})
+            self.ch.reply(cmd, True, setpoint=vars(run.override))
+            return b""
+        if cmd.kind == "get_gains":
+            collector: list = []
+            out = b""
+            for i in range(len(self.proto.loops)):
+                self._expect("QH_GAINS", cmd, collector)
+                out += self._req("QH_GAINS", {"loop": i})
+            return out
+        if cmd.kind == "set_gains":
+            i = self.proto.loop_index(a["loop"])
+            g = {k: float(a[k]) for k in GAIN_KEYS}
+            self._expect("QH_SET_GAINS", cmd)
+            out = self._req("QH_SET_GAINS", {"loop": i, **g})
+            if a.get("save"):
+                out += self._req("EEPROM_WRITE")
+            return out
+        if cmd.kind == "save_gains":
+            self._expect("EEPROM_WRITE", cmd)
+            return self._req("EEPROM_WRITE")
+        if cmd.kind == "record_start":
+            if self.record is not None:
+                raise ValueError(f"already recording to {self.record.path}")
+            path = Path(a.get("path") or run.log.path.with_name(
+                f"record-{time.strftime('%Y%m%d-%H%M%S')}.csv"))
+            self.record = runlog.RunLog(path, {**run.log.meta, "kind": "recording"})
+            self.ch.reply(cmd, True, path=str(path))
+            return b""
+        if cmd.kind == "record_stop":
+            if self.record is None:
+                raise ValueError("not recording")
+            path = self.record.path
+            self.record.close()
+            self.record = None
+            self.ch.reply(cmd, True, path=str(path))
+            return b""
+        raise ValueError(f"unhandled command {cmd.kind}")
+
+    def _route_replies(self, run) -> None:
+        replies = run.tele.replies
+        while replies and self.waiting:
+            direction, cmd_id, payload = replies.popleft()
+            for i, (want, cmd, collector) in enumerate(self.waiting):
+                if want == cmd_id:
+                    del self.waiting[i]
+                    break
+            else:
+                continue
+            m = self.proto.by_id(cmd_id)
+            if direction != ">":
+                self.ch.reply(cmd, False, error=f"board refused {m.name}")
+            elif collector is not None:
+                collector.append(m.out.unpack(payload))
+                if len(collector) == len(self.proto.loops):
+                    self.ch.reply(cmd, True, gains={
+                        self.proto.loops[g["loop"]]["name"]: {k: g[k] for k in GAIN_KEYS}
+                        for g in collector})
+            else:
+                self.ch.reply(cmd, True, **(m.out.unpack(payload) if m.out else {}))
+
+    def incoming(self, run, row: list, sent) -> None:
+        self._route_replies(run)
+        if self.record is not None:
+            self.record.row(row)
+        if sent is not None:
+            self.last_frame = dict(zip(run.encoder.names, run.encoder.raw(sent).tolist()))
+        self.ch.publish({"row": row, "columns": runlog.COLUMNS, "telemetry": run.tele.latest,
+                         "frame": self.last_frame, "wall": time.time()})
+
+    def close(self) -> None:
+        if self.record is not None:
+            self.record.close()
+            self.record = None
+
