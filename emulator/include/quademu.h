@@ -1,0 +1,134 @@
+/*
+ * quademu: runs the board's exact ATmega2560 firmware ELF under simavr, in lockstep with a host
+ * that owns time, or free-running at real time behind a pty and a TCP port.
+ *
+ * Plain C ABI so the Python package loads it with ctypes. All calls on one emulator must come
+ * from one thread, except qe_bridge_stop(), which may be called from any thread.
+ */
+#ifndef QUADEMU_H
+#define QUADEMU_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#define QE_UARTS 4
+#define QE_MOTORS 4
+#define QE_MSG_LEN 256
+
+typedef struct qe qe_t;
+
+/* Return value of the calls that run the firmware. */
+enum {
+	QE_OK = 0,
+	QE_FAULT = 1,		/* supervision tripped: read it with qe_get_fault() */
+	QE_STOPPED = 2,		/* bridge only: qe_bridge_stop() was called */
+	QE_ERROR = -1,		/* bad argument or system error: qe_last_error() */
+};
+
+enum qe_fault_kind {
+	QE_FAULT_NONE = 0,
+	QE_FAULT_CRASH,		/* simavr stopped the core: bad memory access, stack overflow */
+	QE_FAULT_DONE,		/* sleep with interrupts disabled: the firmware can never wake */
+	QE_FAULT_OPCODE,	/* invalid instruction executed */
+	QE_FAULT_HANG,		/* heartbeat counter stopped advancing */
+	QE_FAULT_RESET,		/* a reset, reported only when raise_on_reset is set */
+};
+
+typedef struct qe_config {
+	const char *elf_path;
+	const char *eeprom_path;	/* NULL: EEPROM is not persisted */
+	const char *motor_outputs;	/* motor 1..4 timer outputs, e.g. "3C,3A,4A,3B" */
+	const char *vcd_path;		/* NULL: no trace */
+	const char *vcd_signals;	/* comma list: motor1..4, uartN_tx, uartN_rx, P<port><bit> */
+	int gdb_port;			/* 0: no GDB server; else start halted, waiting for avr-gdb */
+	double heartbeat_ms;		/* emulated window for qh_tick_count to advance; 0 disables */
+	double boot_ms;			/* longer window for the first advance after start or reset */
+	int raise_on_reset;		/* report every reset as a QE_FAULT_RESET fault */
+	int log_level;			/* simavr messages at or below this level go to stderr */
+} qe_config_t;
+
+typedef struct qe_uart_stats {
+	uint64_t in;		/* bytes injected into the AVR */
+	uint64_t out;		/* bytes the AVR transmitted */
+	uint64_t queued;	/* bytes waiting in the host->AVR FIFO */
+	uint64_t dropped;	/* bytes simavr discarded (RX overrun): 0 unless something is wrong */
+	uint64_t xoff;		/* times simavr's RX buffer filled and paused the pump */
+} qe_uart_stats_t;
+
+typedef struct qe_stats {
+	uint64_t cycles;
+	uint64_t sleep_cycles;		/* cycles fast-forwarded while the core slept */
+	uint64_t resets;
+	double wall_s;			/* wall time spent running the core */
+	int32_t heartbeat_addr;		/* data address of qh_tick_count, -1 if the ELF lacks it */
+	uint32_t heartbeat;		/* its current value */
+	qe_uart_stats_t uart[QE_UARTS];
+} qe_stats_t;
+
+typedef struct qe_fault {
+	int kind;			/* enum qe_fault_kind */
+	uint32_t pc;			/* byte address */
+	uint64_t cycle;
+	char message[QE_MSG_LEN];
+} qe_fault_t;
+
+typedef struct qe_endpoints {
+	char pty[128];			/* slave path, empty if no pty */
+	int tcp_port;			/* bound port, 0 if no TCP server */
+} qe_endpoints_t;
+
+/* Defaults for everything but elf_path. */
+void qe_config_init(qe_config_t *cfg);
+
+/* NULL on failure, with the reason in err. */
+qe_t *qe_open(const qe_config_t *cfg, char *err, size_t errlen);
+/* Saves the EEPROM, closes the trace and the bridge, frees everything. */
+void qe_close(qe_t *e);
+const char *qe_last_error(const qe_t *e);
+
+uint64_t qe_cycle(const qe_t *e);
+uint32_t qe_frequency(const qe_t *e);
+
+/* Advance to an absolute cycle (never beyond it by more than one instruction). */
+int qe_run_to(qe_t *e, uint64_t cycle);
+int qe_step(qe_t *e, uint64_t cycles);
+/* The closed loop's whole step in one call: queue data on a UART, step, read the motors. */
+int qe_step_io(qe_t *e, uint64_t cycles, int port, const uint8_t *data, size_t len,
+		double motors_us[QE_MOTORS]);
+
+/* Host->AVR bytes are queued without limit and fed to the AVR only while it signals XON. */
+int qe_uart_write(qe_t *e, int port, const uint8_t *data, size_t len);
+/* AVR->host bytes transmitted since the last read; returns the count copied (at most cap). */
+size_t qe_uart_read(qe_t *e, int port, uint8_t *buf, size_t cap);
+
+/* Pulse widths in microseconds from the timer registers; 0 where no PWM reaches the pin. */
+void qe_motors_us(const qe_t *e, double motors_us[QE_MOTORS]);
+
+/* Time the compare-output pin edges of the motor outputs (validation of qe_motors_us). */
+int qe_edge_capture(qe_t *e, int enable);
+/* High-time widths in cycles captured since the last call, oldest first; returns the count. */
+size_t qe_edge_widths(qe_t *e, int motor, uint32_t *cycles, size_t cap);
+
+void qe_get_stats(const qe_t *e, qe_stats_t *s);
+/* The fault that ended the last run. A reset fault is cleared by reading it, the rest stay. */
+int qe_get_fault(qe_t *e, qe_fault_t *f);
+
+/* Copy of the emulated EEPROM; returns its size. */
+size_t qe_eeprom(const qe_t *e, uint8_t *buf, size_t cap);
+
+/* Free-running bridge of UART0: a pty and/or a TCP server (port 0 picks one). */
+int qe_bridge_open(qe_t *e, int pty, const char *bind_addr, int tcp_port, qe_endpoints_t *out);
+/* Run paced at realtime_factor x real time for about wall_s seconds, then return QE_OK. */
+int qe_bridge_run(qe_t *e, double realtime_factor, double wall_s);
+void qe_bridge_stop(qe_t *e);
+void qe_bridge_close(qe_t *e);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif

@@ -1,0 +1,196 @@
+/*
+ * Free-running bridge: UART0 behind a pty and a TCP server, the core paced at a multiple of real
+ * time. Everything runs in the caller's thread in slices; only qe_bridge_stop() is thread-safe.
+ */
+#define _GNU_SOURCE
+#include <arpa/inet.h>
+#include <errno.h>
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
+#include <poll.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/socket.h>
+#include <termios.h>
+#include <unistd.h>
+
+#include "qe_internal.h"
+
+#define QE_MAX_LAG_S 0.1	/* further behind than this, give up catching up: no bursts */
+#define QE_POLL_NS 1000000	/* 1 ms slices bound the added UART latency */
+#define QE_BACKLOG 4096		/* stop reading the host while this much waits for the AVR */
+
+void qe_bridge_init(qe_t *e)
+{
+	qe_bridge_t *b = &e->bridge;
+	b->pty_master = b->pty_slave = b->listen_fd = b->client_fd = -1;
+	atomic_init(&b->stop, 0);
+}
+
+static void close_fd(int *fd)
+{
+	if (*fd >= 0)
+		close(*fd);
+	*fd = -1;
+}
+
+static int open_pty(qe_t *e, char *path, size_t len)
+{
+	qe_bridge_t *b = &e->bridge;
+	b->pty_master = posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+	if (b->pty_master < 0 || grantpt(b->pty_master) || unlockpt(b->pty_master) ||
+			ptsname_r(b->pty_master, path, len)) {
+		qe_set_error(e, "cannot create a pty: %s", strerror(errno));
+		return -1;
+	}
+	/* Held open so the master never sees a hangup while no tool has the pty open. */
+	b->pty_slave = open(path, O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+	struct termios t;
+	if (b->pty_slave < 0 || tcgetattr(b->pty_slave, &t)) {
+		qe_set_error(e, "cannot open %s: %s", path, strerror(errno));
+		return -1;
+	}
+	/* Raw: a cooked pty would echo the host's bytes back into the UART and rewrite CR/LF. */
+	cfmakeraw(&t);
+	tcsetattr(b->pty_slave, TCSANOW, &t);
+	return 0;
+}
+
+static int open_tcp(qe_t *e, const char *bind_addr, int port, int *bound)
+{
+	qe_bridge_t *b = &e->bridge;
+	struct sockaddr_in a = { .sin_family = AF_INET, .sin_port = htons(port) };
+	if (inet_pton(AF_INET, bind_addr, &a.sin_addr) != 1) {
+		qe_set_error(e, "bad bind address \"%s\" (an IPv4 address like 127.0.0.1)", bind_addr);
+		return -1;
+	}
+	b->listen_fd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+	int one = 1;
+	socklen_t alen = sizeof a;
+	if (b->listen_fd < 0 ||
+			setsockopt(b->listen_fd, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one) ||
+			bind(b->listen_fd, (struct sockaddr *)&a, sizeof a) || listen(b->listen_fd, 1) ||
+			getsockname(b->listen_fd, (struct sockaddr *)&a, &alen)) {
+		qe_set_error(e, "cannot listen on %s:%d: %s", bind_addr, port, strerror(errno));
+		return -1;
+	}
+	*bound = ntohs(a.sin_port);
+	return 0;
+}
+
+int qe_bridge_open(qe_t *e, int pty, const char *bind_addr, int tcp_port, qe_endpoints_t *out)
+{
+	memset(out, 0, sizeof *out);
+	if (e->bridge.pty_master >= 0 || e->bridge.listen_fd >= 0) {
+		qe_set_error(e, "the bridge is already open");
+		return QE_ERROR;
+	}
+	if ((pty && open_pty(e, out->pty, sizeof out->pty)) ||
+			(tcp_port >= 0 && open_tcp(e, bind_addr ? bind_addr : "127.0.0.1", tcp_port,
+					&out->tcp_port))) {
+		qe_bridge_close(e);
+		memset(out, 0, sizeof *out);
+		return QE_ERROR;
+	}
+	e->bridge.base_cycle = e->avr->cycle;
+	e->bridge.base_wall = qe_wall_now();
+	atomic_store(&e->bridge.stop, 0);
+	return QE_OK;
+}
+
+void qe_bridge_close(qe_t *e)
+{
+	qe_bridge_t *b = &e->bridge;
+	close_fd(&b->client_fd);
+	close_fd(&b->listen_fd);
+	close_fd(&b->pty_slave);
+	close_fd(&b->pty_master);
+}
+
+void qe_bridge_stop(qe_t *e)
+{
+	atomic_store(&e->bridge.stop, 1);
+}
+
+/* AVR transmissions go to both the pty and the TCP client; nobody listening loses them, as a
+ * real UART with nothing attached would. */
+static void forward_tx(qe_t *e)
+{
+	qe_bridge_t *b = &e->bridge;
+	uint8_t buf[4096];
+	size_t n;
+	while ((n = qe_uart_read(e, 0, buf, sizeof buf))) {
+		if (b->pty_master >= 0 && write(b->pty_master, buf, n) < 0 && errno == EAGAIN) {
+			/* the pty is full because no tool reads it: drop the stale bytes */
+			tcflush(b->pty_slave, TCIFLUSH);
+			(void)!write(b->pty_master, buf, n);
+		}
+		if (b->client_fd >= 0 && send(b->client_fd, buf, n, MSG_NOSIGNAL) < 0 &&
+				errno != EAGAIN)
+			close_fd(&b->client_fd);
+	}
+}
+
+static void read_host(qe_t *e, int *fd, int closing)
+{
+	uint8_t buf[1024];
+	ssize_t n = read(*fd, buf, sizeof buf);
+	if (n > 0)
+		qe_uart_write(e, 0, buf, n);
+	else if (closing && (n == 0 || (errno != EAGAIN && errno != EINTR)))
+		close_fd(fd);
+}
+
+static void serve_fds(qe_t *e, double wait_s)
+{
+	qe_bridge_t *b = &e->bridge;
+	/* host bytes are read only while the AVR keeps up: the kernel then holds back the writer */
+	short in = e->uart[0].rx.len < QE_BACKLOG ? POLLIN : 0;
+	struct pollfd p[3] = {
+		{ .fd = b->pty_master, .events = in },
+		{ .fd = b->listen_fd, .events = POLLIN },
+		{ .fd = b->client_fd, .events = in },
+	};
+	long ns = wait_s * 1e9;
+	struct timespec ts = { 0, ns < QE_POLL_NS ? (ns > 0 ? ns : 0) : QE_POLL_NS };
+	if (ppoll(p, 3, &ts, NULL) <= 0)
+		return;
+	if (p[0].revents & POLLIN)
+		read_host(e, &b->pty_master, 0);
+	if (p[1].revents & POLLIN) {
+		int c = accept4(b->listen_fd, NULL, NULL, SOCK_NONBLOCK | SOCK_CLOEXEC);
+		if (c >= 0) {
+			int one = 1;
+			setsockopt(c, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
+			close_fd(&b->client_fd);	/* the newest client wins: reconnects just work */
+			b->client_fd = c;
+		}
+	}
+	if (p[2].revents & (POLLIN | POLLHUP | POLLERR))
+		read_host(e, &b->client_fd, 1);
+}
+
+int qe_bridge_run(qe_t *e, double realtime_factor, double wall_s)
+{
+	qe_bridge_t *b = &e->bridge;
+	double cps = e->avr->frequency * realtime_factor;
+	double end = qe_wall_now() + wall_s;
+	for (;;) {
+		if (atomic_load(&b->stop))
+			return QE_STOPPED;
+		double now = qe_wall_now();
+		uint64_t target = b->base_cycle + (uint64_t)((now - b->base_wall) * cps);
+		if (target > e->avr->cycle + QE_MAX_LAG_S * cps) {
+			b->base_cycle = target = e->avr->cycle;
+			b->base_wall = now;
+		}
+		int rc = qe_run_to(e, target);
+		forward_tx(e);
+		if (rc)
+			return rc;
+		if (now >= end)
+			return QE_OK;
+		serve_fds(e, end - now);
+	}
+}

@@ -1,0 +1,147 @@
+/* State shared by the emulator's source files; each file owns one concern. */
+#ifndef QE_INTERNAL_H
+#define QE_INTERNAL_H
+
+#include <stdatomic.h>
+
+#include <sim_avr.h>
+#include <sim_elf.h>
+#include <sim_vcd_file.h>
+
+#include "quademu.h"
+
+#define QE_EDGE_RING 256
+#define QE_RESET_HOOKS 8
+
+/* Bits of qe.event, set from simavr callbacks and handled by the run loop between instructions. */
+enum {
+	QE_EV_RESET = 1 << 0,
+	QE_EV_OPCODE = 1 << 1,
+	QE_EV_HANG = 1 << 2,
+};
+
+typedef void (*qe_reset_hook_t)(qe_t *e, void *param);
+
+typedef struct qe_bytes {		/* a growable ring of bytes */
+	uint8_t *buf;
+	size_t head, len, cap;
+} qe_bytes_t;
+
+typedef struct qe_uart {
+	avr_irq_t *irq;			/* UART_IRQ_COUNT IRQs of this port */
+	int xon;
+	qe_bytes_t rx;			/* host->AVR ring queue */
+	qe_bytes_t tx;			/* AVR->host bytes not read yet */
+	qe_uart_stats_t st;
+} qe_uart_t;
+
+typedef struct qe_motor {
+	avr_t *avr;
+	uint16_t tccra, tccrb, icr, ocr, ddr;	/* data addresses */
+	uint8_t com_shift, ddr_bit;
+	avr_irq_t *pin;				/* TIMER_IRQ_OUT_COMP + channel */
+	int level;
+	uint64_t rise;
+	uint32_t ring[QE_EDGE_RING];
+	size_t count;				/* widths in ring, up to QE_EDGE_RING */
+	size_t next;
+} qe_motor_t;
+
+typedef struct qe_bridge {
+	int pty_master, pty_slave;		/* the slave is held open so the master never hangs up */
+	int listen_fd, client_fd;
+	uint64_t base_cycle;
+	double base_wall;
+	atomic_int stop;
+} qe_bridge_t;
+
+struct qe {
+	avr_t *avr;
+	elf_firmware_t fw;
+	char err[QE_MSG_LEN];
+	uint64_t target;		/* latest run_to target: the grid qe_step advances on */
+	int raise_on_reset, log_level;
+
+	unsigned event;
+	void (*core_reset)(avr_t *avr);
+	struct { qe_reset_hook_t fn; void *param; } reset_hooks[QE_RESET_HOOKS];
+	int n_reset_hooks;
+
+	qe_fault_t fault;
+	char last_error[QE_MSG_LEN];	/* latest simavr error message, explains a crash */
+	uint32_t last_error_pc;
+
+	/* heartbeat */
+	int32_t hb_addr;
+	uint32_t hb_last;
+	uint64_t hb_changed;		/* cycle the counter was last seen to change */
+	int hb_started;			/* it changed since the last start or reset */
+	uint64_t hb_window, hb_boot, hb_period;
+
+	uint64_t resets, sleep_cycles;
+	double wall_s;
+
+	qe_uart_t uart[QE_UARTS];
+	qe_motor_t motor[QE_MOTORS];
+	int edge_capture;
+
+	char *eeprom_path;
+	uint8_t *eeprom_saved;		/* contents last written to the file */
+	size_t eeprom_size;
+	int eeprom_dirty;
+
+	avr_vcd_t *vcd;
+	qe_bridge_t bridge;
+};
+
+static inline qe_t *qe_of(avr_t *avr) { return avr ? avr->custom.data : NULL; }
+
+/* Multi-byte AVR values are little-endian in data space. */
+static inline uint16_t qe_read_u16(const avr_t *avr, uint16_t addr)
+{
+	return avr->data[addr] | avr->data[addr + 1] << 8;
+}
+
+static inline uint32_t qe_read_u32(const avr_t *avr, uint16_t addr)
+{
+	return qe_read_u16(avr, addr) | (uint32_t)qe_read_u16(avr, addr + 2) << 16;
+}
+
+void qe_set_error(qe_t *e, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* Parts that must restore state after a reset (simavr cancels all cycle timers) register here. */
+void qe_on_reset(qe_t *e, qe_reset_hook_t fn, void *param);
+void qe_run_reset_hooks(qe_t *e);
+double qe_wall_now(void);
+
+/* elf.c */
+int qe_elf_check(const char *path, int32_t *hb_addr, char *err, size_t errlen);
+
+/* supervise.c */
+void qe_logger_install(void);
+void qe_supervise_init(qe_t *e, const qe_config_t *cfg);
+/* Handle what the run loop flagged; returns nonzero when a fault ends the run. */
+int qe_supervise(qe_t *e, int state);
+void qe_fault_set(qe_t *e, int kind, uint32_t pc, const char *fmt, ...)
+	__attribute__((format(printf, 4, 5)));
+
+/* uart.c */
+int qe_uart_init(qe_t *e);
+void qe_uart_free(qe_t *e);
+
+/* motors.c */
+int qe_motors_init(qe_t *e, const char *outputs);
+
+/* eeprom.c */
+int qe_eeprom_init(qe_t *e, const char *path);
+int qe_eeprom_sync(qe_t *e);
+void qe_eeprom_free(qe_t *e);
+
+/* debug.c */
+int qe_vcd_init(qe_t *e, const char *path, const char *signals);
+void qe_vcd_close(qe_t *e);
+int qe_gdb_init(qe_t *e, int port);
+
+/* bridge.c */
+void qe_bridge_init(qe_t *e);
+
+#endif

@@ -1,0 +1,367 @@
+"""The board's exact firmware ELF under simavr: deterministic lockstep for the closed loop, or
+free-running at real time behind a pty and a TCP port for ordinary serial tools.
+
+Wraps libquademu (emulator/, C on libsimavr) with ctypes. Lockstep: the host owns time; every call
+advances the emulated ATmega2560 to an exact cycle, so the same inputs give the same bytes and
+motor pulses on every run.
+"""
+
+from __future__ import annotations
+
+import ctypes as C
+import os
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+F_CPU = 16_000_000
+UARTS = 4
+MOTORS = 4
+_EDGE_RING = 256
+_MSG = 256
+
+_OK, _FAULT, _STOPPED, _ERROR = 0, 1, 2, -1
+FAULT_KINDS = {1: "crash", 2: "done", 3: "invalid_opcode", 4: "hang", 5: "reset"}
+
+
+class EmulatorError(Exception):
+    """The emulator cannot do what was asked: bad firmware file, bad argument, system error."""
+
+
+class FirmwareCrash(EmulatorError):
+    """Supervision tripped: the firmware crashed, stopped, hung, executed an invalid opcode or
+    (with raise_on_reset) reset. `kind` is one of FAULT_KINDS' values; `pc` is a byte address."""
+
+    def __init__(self, kind: str, pc: int, cycle: int, detail: str):
+        self.kind, self.pc, self.cycle, self.detail = kind, pc, cycle, detail
+        super().__init__(f"firmware {kind} at PC 0x{pc:05x}, cycle {cycle} "
+                         f"({cycle / F_CPU * 1e3:.3f} ms): {detail}")
+
+
+class _Config(C.Structure):
+    _fields_ = [("elf_path", C.c_char_p), ("eeprom_path", C.c_char_p),
+                ("motor_outputs", C.c_char_p), ("vcd_path", C.c_char_p),
+                ("vcd_signals", C.c_char_p), ("gdb_port", C.c_int),
+                ("heartbeat_ms", C.c_double), ("boot_ms", C.c_double),
+                ("raise_on_reset", C.c_int), ("log_level", C.c_int)]
+
+
+class _UartStats(C.Structure):
+    _fields_ = [(n, C.c_uint64) for n in ("in_", "out", "queued", "dropped", "xoff")]
+
+
+class _Stats(C.Structure):
+    _fields_ = [("cycles", C.c_uint64), ("sleep_cycles", C.c_uint64), ("resets", C.c_uint64),
+                ("wall_s", C.c_double), ("heartbeat_addr", C.c_int32),
+                ("heartbeat", C.c_uint32), ("uart", _UartStats * UARTS)]
+
+
+class _Fault(C.Structure):
+    _fields_ = [("kind", C.c_int), ("pc", C.c_uint32), ("cycle", C.c_uint64),
+                ("message", C.c_char * _MSG)]
+
+
+class _Endpoints(C.Structure):
+    _fields_ = [("pty", C.c_char * 128), ("tcp_port", C.c_int)]
+
+
+_lib_cache = None
+
+
+def library_path() -> Path:
+    """libquademu.so: $QUADHIL_EMULATOR_LIB, else the copy installed beside this module."""
+    env = os.environ.get("QUADHIL_EMULATOR_LIB")
+    return Path(env) if env else Path(__file__).with_name("libquademu.so")
+
+
+def _lib() -> C.CDLL:
+    global _lib_cache
+    if _lib_cache is None:
+        path = library_path()
+        if not path.exists():
+            raise EmulatorError(
+                f"{path} is missing: build it with cmake -S . -B build/dev && cmake --build "
+                f"build/dev && cmake --install build/dev --prefix host")
+        lib = C.CDLL(str(path))
+        h, u64, i, sz, p, d = C.c_void_p, C.c_uint64, C.c_int, C.c_size_t, C.c_void_p, C.c_double
+        for name, res, args in [
+            ("qe_config_init", None, [C.POINTER(_Config)]),
+            ("qe_open", h, [C.POINTER(_Config), C.c_char_p, sz]),
+            ("qe_close", None, [h]),
+            ("qe_last_error", C.c_char_p, [h]),
+            ("qe_cycle", u64, [h]),
+            ("qe_frequency", C.c_uint32, [h]),
+            ("qe_run_to", i, [h, u64]),
+            ("qe_step", i, [h, u64]),
+            ("qe_step_io", i, [h, u64, i, C.c_char_p, sz, p]),
+            ("qe_uart_write", i, [h, i, C.c_char_p, sz]),
+            ("qe_uart_read", sz, [h, i, p, sz]),
+            ("qe_motors_us", None, [h, p]),
+            ("qe_edge_capture", i, [h, i]),
+            ("qe_edge_widths", sz, [h, i, p, sz]),
+            ("qe_get_stats", None, [h, C.POINTER(_Stats)]),
+            ("qe_get_fault", i, [h, C.POINTER(_Fault)]),
+            ("qe_eeprom", sz, [h, p, sz]),
+            ("qe_bridge_open", i, [h, i, C.c_char_p, i, C.POINTER(_Endpoints)]),
+            ("qe_bridge_run", i, [h, d, d]),
+            ("qe_bridge_stop", None, [h]),
+            ("qe_bridge_close", None, [h]),
+        ]:
+            fn = getattr(lib, name)
+            fn.restype, fn.argtypes = res, args
+        _lib_cache = lib
+    return _lib_cache
+
+
+def default_motor_outputs() -> list[str]:
+    from quadhil import protocol
+    return list(protocol.load().raw["board"]["motor_outputs"])
+
+
+class Emulator:
+    """One emulated board. Lockstep calls (run_to, step, step_with_input) advance it to exact
+    cycles; serve() runs it free at real time with UART0 on a pty and/or TCP.
+
+    eeprom_path: file the 4 KB EEPROM is loaded from (if it exists) and saved to.
+    motor_outputs: timer outputs of motors 1..4, default protocol.toml's board.motor_outputs.
+    vcd_path / vcd_signals: trace of motor1-4, uart0-3_tx/_rx or port pins like "PE3".
+    gdb_port: start halted with simavr's GDB server there (it binds all interfaces).
+    heartbeat_ms: qh_tick_count must advance within this emulated window (0: off); the first
+    advance after start or a reset may take boot_ms.
+    """
+
+    def __init__(self, elf_path: str | os.PathLike, eeprom_path: str | os.PathLike | None = None,
+                 motor_outputs: Sequence[str] | None = None, vcd_path: str | os.PathLike | None = None,
+                 vcd_signals: Sequence[str] | None = None, gdb_port: int | None = None, *,
+                 heartbeat_ms: float = 50.0, boot_ms: float = 1000.0,
+                 raise_on_reset: bool = False, log_level: int = 2):
+        lib = _lib()
+        self._lib = lib
+        self._h = None
+        outputs = list(motor_outputs) if motor_outputs is not None else default_motor_outputs()
+        if len(outputs) != MOTORS:
+            raise EmulatorError(f"motor_outputs needs {MOTORS} entries, got {outputs!r}")
+        cfg = _Config()
+        lib.qe_config_init(C.byref(cfg))
+        cfg.elf_path = os.fsencode(elf_path)
+        cfg.eeprom_path = os.fsencode(eeprom_path) if eeprom_path is not None else None
+        cfg.motor_outputs = ",".join(outputs).encode()
+        cfg.vcd_path = os.fsencode(vcd_path) if vcd_path is not None else None
+        cfg.vcd_signals = ",".join(vcd_signals).encode() if vcd_signals else None
+        cfg.gdb_port = gdb_port or 0
+        cfg.heartbeat_ms, cfg.boot_ms = heartbeat_ms, boot_ms
+        cfg.raise_on_reset, cfg.log_level = int(raise_on_reset), log_level
+        err = C.create_string_buffer(_MSG)
+        self._h = lib.qe_open(C.byref(cfg), err, _MSG)
+        if not self._h:
+            raise EmulatorError(err.value.decode(errors="replace"))
+        self.elf_path = Path(elf_path)
+        self.frequency = lib.qe_frequency(self._h)
+        self._mot = np.zeros(MOTORS)
+        self._mot_p = self._mot.ctypes.data
+        self._rx = C.create_string_buffer(1 << 16)
+        self._edges = np.zeros(_EDGE_RING, dtype=np.uint32)
+        self._stop = threading.Event()
+        # bound once: the closed loop calls step_with_input thousands of times per second
+        self._step_io = lib.qe_step_io
+
+    # -- lifetime --------------------------------------------------------------------------
+    def close(self) -> None:
+        """Save the EEPROM, finish the VCD, free the core. Idempotent."""
+        if self._h:
+            self._lib.qe_close(self._h)
+            self._h = None
+
+    def __enter__(self) -> "Emulator":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self):
+        self.close()
+
+    def _handle(self):
+        if not self._h:
+            raise EmulatorError("the emulator is closed")
+        return self._h
+
+    def _check(self, rc: int) -> None:
+        if rc == _OK:
+            return
+        if rc == _FAULT:
+            f = _Fault()
+            self._lib.qe_get_fault(self._h, C.byref(f))
+            raise FirmwareCrash(FAULT_KINDS.get(f.kind, str(f.kind)), f.pc, f.cycle,
+                                f.message.decode(errors="replace"))
+        raise EmulatorError(self._lib.qe_last_error(self._h).decode(errors="replace"))
+
+    # -- lockstep --------------------------------------------------------------------------
+    @property
+    def cycle(self) -> int:
+        return self._lib.qe_cycle(self._handle())
+
+    @property
+    def time_s(self) -> float:
+        return self.cycle / self.frequency
+
+    def run_to(self, cycle: int) -> None:
+        """Advance to an absolute cycle (at most one instruction past it)."""
+        self._check(self._lib.qe_run_to(self._handle(), cycle))
+
+    def step(self, cycles: int) -> None:
+        """Advance by cycles from the previous target, so steps never accumulate drift."""
+        self._check(self._lib.qe_step(self._handle(), cycles))
+
+    def step_with_input(self, cycles: int, port: int = 0, data: bytes = b"") -> np.ndarray:
+        """The closed loop's step in one C call: queue data on a UART, step, return motors_us()."""
+        rc = self._step_io(self._h or self._handle(), cycles, port, data, len(data), self._mot_p)
+        if rc:
+            self._check(rc)
+        return self._mot.copy()
+
+    def uart_write(self, port: int, data: bytes) -> None:
+        """Queue host->AVR bytes; they enter the AVR as fast as its UART takes them, none lost."""
+        self._check(self._lib.qe_uart_write(self._handle(), port, bytes(data), len(data)))
+
+    def uart_read(self, port: int) -> bytes:
+        """AVR->host bytes transmitted since the last read."""
+        if not 0 <= port < UARTS:
+            raise EmulatorError(f"no UART{port} (the atmega2560 has UART0-3)")
+        h, out = self._handle(), []
+        while n := self._lib.qe_uart_read(h, port, self._rx, len(self._rx)):
+            out.append(self._rx.raw[:n])
+        return b"".join(out)
+
+    def motors_us(self) -> np.ndarray:
+        """ESC pulse widths of motors 1..4 in microseconds, from the timer registers."""
+        self._lib.qe_motors_us(self._handle(), self._mot_p)
+        return self._mot.copy()
+
+    def enable_edge_capture(self, enable: bool = True) -> None:
+        """Time the motor pins' compare-output edges (validates motors_us())."""
+        self._lib.qe_edge_capture(self._handle(), int(enable))
+
+    def edge_pulses_us(self) -> list[np.ndarray]:
+        """Per motor, the pulse widths (us) seen on the pin since the last call (<= 256 each)."""
+        h, p, us = self._handle(), self._edges.ctypes.data, self.frequency / 1e6
+        return [self._edges[:self._lib.qe_edge_widths(h, m, p, _EDGE_RING)] / us
+                for m in range(MOTORS)]
+
+    def eeprom(self) -> bytes:
+        buf = C.create_string_buffer(8192)
+        n = self._lib.qe_eeprom(self._handle(), buf, len(buf))
+        return buf.raw[:n]
+
+    @property
+    def resets(self) -> int:
+        return self.stats()["resets"]
+
+    def stats(self) -> dict:
+        s = _Stats()
+        self._lib.qe_get_stats(self._handle(), C.byref(s))
+        emulated = s.cycles / self.frequency
+        return {
+            "cycles": s.cycles,
+            "emulated_s": emulated,
+            "sleep_cycles": s.sleep_cycles,
+            "sleep_fraction": s.sleep_cycles / s.cycles if s.cycles else 0.0,
+            "resets": s.resets,
+            "wall_s": s.wall_s,
+            "realtime_factor": emulated / s.wall_s if s.wall_s else 0.0,
+            "heartbeat": s.heartbeat if s.heartbeat_addr >= 0 else None,
+            "uart": [{"in": u.in_, "out": u.out, "queued": u.queued, "dropped": u.dropped,
+                      "xoff": u.xoff} for u in s.uart],
+        }
+
+    # -- free-running ----------------------------------------------------------------------
+    def serve(self, pty: bool = True, tcp_port: int | None = None, bind: str = "127.0.0.1",
+              realtime_factor: float = 1.0, duration: float | None = None,
+              on_ready: Callable[[dict], None] | None = None,
+              pty_link: str | os.PathLike | None = None) -> dict:
+        """Run paced at realtime_factor x real time with UART0 on a pty and/or a TCP server
+        (tcp_port 0 picks a free port) until stop(), duration wall seconds, or an exception
+        (KeyboardInterrupt included). on_ready(endpoints) runs once both are open; endpoints is
+        {"pty": path or None, "pty_link": path or None, "tcp": (host, port) or None}. pty_link
+        makes a symlink to the pty for the duration. Returns the endpoints."""
+        h = self._handle()
+        ep = _Endpoints()
+        self._check(self._lib.qe_bridge_open(h, int(pty), bind.encode(),
+                                             -1 if tcp_port is None else tcp_port, C.byref(ep)))
+        info = {"pty": ep.pty.decode() or None, "pty_link": None,
+                "tcp": (bind, ep.tcp_port) if tcp_port is not None else None}
+        try:
+            if pty_link is not None and info["pty"]:
+                link = Path(pty_link)
+                if link.is_symlink():
+                    link.unlink()
+                link.symlink_to(info["pty"])
+                info["pty_link"] = str(link)
+            if on_ready:
+                on_ready(info)
+            end = None if duration is None else time.monotonic() + duration
+            while not self._stop.is_set():
+                left = 0.05 if end is None else min(0.05, end - time.monotonic())
+                if left <= 0:
+                    break
+                rc = self._lib.qe_bridge_run(h, realtime_factor, left)
+                if rc == _STOPPED:
+                    break
+                self._check(rc)
+        finally:
+            self._stop.clear()
+            self._lib.qe_bridge_close(h)
+            if info["pty_link"]:
+                Path(info["pty_link"]).unlink(missing_ok=True)
+        return info
+
+    def stop(self) -> None:
+        """End serve() from another thread or a signal handler."""
+        self._stop.set()
+        if self._h:
+            self._lib.qe_bridge_stop(self._h)
+
+
+def endpoint_lines(info: dict) -> list[str]:
+    """The lines `quadhil emu` prints: "pty: /dev/pts/N", "tcp: 127.0.0.1:PORT"."""
+    lines = []
+    if info.get("pty"):
+        lines.append(f"pty: {info['pty']}")
+    if info.get("pty_link"):
+        lines.append(f"pty link: {info['pty_link']}")
+    if info.get("tcp"):
+        lines.append(f"tcp: {info['tcp'][0]}:{info['tcp'][1]}")
+    return lines
+
+
+def serve_cli(elf_path: str | os.PathLike, *, pty: bool = True, tcp_port: int | None = None,
+              bind: str = "127.0.0.1", realtime_factor: float = 1.0,
+              duration: float | None = None, pty_link: str | os.PathLike | None = None,
+              out=None, **emulator_kwargs) -> int:
+    """Free-run the firmware for a command line: print the endpoints, serve until Ctrl-C,
+    SIGTERM or duration, clean up. Returns the exit status (1 when the firmware faults)."""
+    out = out or sys.stdout
+    with Emulator(elf_path, **emulator_kwargs) as emu:
+        def ready(info):
+            for line in endpoint_lines(info):
+                print(line, file=out, flush=True)
+
+        main = threading.current_thread() is threading.main_thread()
+        old = signal.signal(signal.SIGTERM, lambda *_: emu.stop()) if main else None
+        try:
+            emu.serve(pty=pty, tcp_port=tcp_port, bind=bind, realtime_factor=realtime_factor,
+                      duration=duration, on_ready=ready, pty_link=pty_link)
+        except KeyboardInterrupt:
+            pass
+        except FirmwareCrash as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 1
+        finally:
+            if main:
+                signal.signal(signal.SIGTERM, old)
+    return 0
