@@ -202,22 +202,85 @@ def format_summary(s: dict) -> str:
 
 # --- free-running emulated board -------------------------------------------------------------
 
+def parse_hostport(text: str, what: str) -> tuple[str, int]:
+    host, sep, port = text.rpartition(":")
+    if not sep or not port.isdigit():
+        raise CliError(f"{what}: expected HOST:PORT, got {text!r}")
+    return host or "127.0.0.1", int(port)
+
+
 def cmd_emu(args) -> int:
-    from .emulator import Emulator
+    from .emulator import serve_cli
     from .pio import firmware_elf_path, repo_root
     from .targets import DEFAULT_EMU_EEPROM
-    if args.bind != "127.0.0.1" and not args.allow_remote:
-        raise CliError("MSP has no authentication and can arm motors: binding "
-                       f"{args.bind} needs --allow-remote")
+    if args.bind not in ("127.0.0.1", "localhost") and not args.allow_remote:
+        raise CliError("MSP has no authentication and can arm motors and change gains: "
+                       f"binding {args.bind} needs --allow-remote")
     elf = Path(args.elf) if args.elf else firmware_elf_path()
+    if not elf.exists():
+        raise CliError(f"firmware ELF {elf} not found: run `quadhil build`", EXIT_FAIL)
     eeprom = Path(args.eeprom) if args.eeprom else repo_root() / DEFAULT_EMU_EEPROM
     eeprom.parent.mkdir(parents=True, exist_ok=True)
-    emu = Emulator(str(elf), eeprom_path=str(eeprom))
+    rig = None
+    kw = {}
+    if args.loadcell_udp:
+        from .loadcell import ClampedRigStream
+        rig = ClampedRigStream(parse_hostport(args.loadcell_udp, "--loadcell-udp"))
+        kw = {"on_slice": rig.on_slice, "slice_s": 0.002}
+        print(f"load cell: udp://{rig.address[0]}:{rig.address[1]}", flush=True)
     try:
-        emu.serve(pty=not args.no_pty, tcp_port=args.tcp, bind=args.bind,
-                  realtime_factor=args.speed, duration=args.duration)
+        return serve_cli(elf, pty=not args.no_pty, tcp_port=args.tcp, bind=args.bind,
+                         realtime_factor=args.speed, duration=args.duration,
+                         pty_link=args.pty_link, eeprom_path=str(eeprom), **kw)
     finally:
-        emu.close()
+        if rig:
+            rig.close()
+
+
+# --- real-time HIL with a board and a load cell -----------------------------------------
+
+def open_loadcell(spec: str, calibration: str | None):
+    """udp://HOST:PORT or a serial URL: lines of six values; replay:FILE; nidaq:CHANNELS."""
+    from . import loadcell
+    import numpy as np
+    cal = None
+    if calibration:
+        try:
+            cal = np.loadtxt(calibration, delimiter=",")
+        except (OSError, ValueError) as e:
+            raise CliError(f"--calibration {calibration}: {e}") from None
+    units = "volts" if cal is not None else "wrench"
+    if spec.startswith("replay:"):
+        return loadcell.ReplaySource(spec[len("replay:"):], units=units, calibration=cal)
+    if spec.startswith("nidaq:"):
+        if cal is None:
+            raise CliError("nidaq: load cells need --calibration (6x6 volts -> wrench CSV)")
+        return loadcell.NidaqSource(cal, channels=spec[len("nidaq:"):])
+    try:
+        return loadcell.LineStreamSource(spec, units=units, calibration=cal)
+    except (OSError, ValueError) as e:
+        raise CliError(f"--loadcell {spec}: {e}", EXIT_TARGET) from None
+
+
+def cmd_hil(args) -> int:
+    from .realtime import HilError, RealtimeRun
+    from .targets import open_target
+    scenario = scenario_from_args(args)
+    source = open_loadcell(args.loadcell, args.calibration)
+    try:
+        with open_target(args.port, timeout=0.5) as client:
+            run = RealtimeRun(client, source, scenario, Path(args.out) / f"hil-{scenario.name}.csv",
+                              tare_max_std=args.tare_max_std,
+                              progress=progress_printer(scenario.name))
+            result = run.run()
+    except (HilError, TimeoutError) as e:
+        raise CliError(str(e), EXIT_FAIL) from None
+    finally:
+        source.close()
+    print(f"log:      {result.log}\n"
+          f"steps:    {result.steps} at 125 Hz, {result.overruns} overruns\n"
+          f"jitter:   mean {result.jitter_us['mean']:.0f} us, p99 {result.jitter_us['p99']:.0f} us, "
+          f"max {result.jitter_us['max']:.0f} us")
     return 0
 
 
@@ -357,6 +420,28 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--speed", type=float, default=1.0, help="pace at this x real time")
     e.add_argument("--duration", type=float, help="stop after this many wall seconds")
     e.add_argument("--eeprom", help="EEPROM file (default .quadhil/emu-eeprom.bin)")
+    e.add_argument("--pty-link", help="also make this symlink to the pty")
+    e.add_argument("--loadcell-udp", metavar="HOST:PORT",
+                   help="stream the clamped rig's load-cell wrench there (for `quadhil hil`)")
+
+    h = sub.add_parser("hil", help="real-time HIL: a board (or `quadhil emu`) + a load cell")
+    h.add_argument("--port", required=True, help="the board: /dev/ttyUSB0, socket://host:port")
+    h.add_argument("--loadcell", required=True,
+                   help="udp://HOST:PORT or a serial URL (lines of 6 values), replay:FILE.csv, "
+                        "or nidaq:Dev1/ai0:5")
+    h.add_argument("--calibration", help="6x6 CSV matrix volts -> wrench (raw-volt sources)")
+    h.add_argument("--tare-max-std", type=float, default=0.2,
+                   help="refuse to arm if the tare's std exceeds this (N, N m)")
+    h.add_argument("--axis", default="hover",
+                   choices=["roll", "pitch", "yaw", "x", "y", "z", "hover"])
+    h.add_argument("--size", type=float)
+    h.add_argument("--window", type=float)
+    h.add_argument("--out", default="runs")
+    h.add_argument("--name")
+    h.add_argument("--dof", help="free degrees of freedom of the simulated rig (xyzrpy)")
+    # Disturbances are the emulated plant's; the real rig brings its own.
+    h.set_defaults(seed=0, wind="0,0,0", gust=0.0, lc_noise=0.0, lc_bias="0,0,0,0,0,0",
+                   latency=0.0, jitter=0.0, drop=0.0)
 
     d = sub.add_parser("pid", help="read, write and persist PID gains on a target")
     d.add_argument("action", choices=["get", "set", "save", "load"])
@@ -387,7 +472,7 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-COMMANDS = {"build": cmd_build, "flash": cmd_flash, "sim": cmd_sim, "emu": cmd_emu,
+COMMANDS = {"build": cmd_build, "flash": cmd_flash, "sim": cmd_sim, "emu": cmd_emu, "hil": cmd_hil,
             "pid": cmd_pid, "plot": cmd_plot, "compare": cmd_compare}
 
 

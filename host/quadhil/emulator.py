@@ -283,12 +283,16 @@ class Emulator:
     def serve(self, pty: bool = True, tcp_port: int | None = None, bind: str = "127.0.0.1",
               realtime_factor: float = 1.0, duration: float | None = None,
               on_ready: Callable[[dict], None] | None = None,
-              pty_link: str | os.PathLike | None = None) -> dict:
+              pty_link: str | os.PathLike | None = None,
+              on_slice: Callable[["Emulator"], None] | None = None,
+              slice_s: float = 0.05) -> dict:
         """Run paced at realtime_factor x real time with UART0 on a pty and/or a TCP server
         (tcp_port 0 picks a free port) until stop(), duration wall seconds, or an exception
         (KeyboardInterrupt included). on_ready(endpoints) runs once both are open; endpoints is
         {"pty": path or None, "pty_link": path or None, "tcp": (host, port) or None}. pty_link
-        makes a symlink to the pty for the duration. Returns the endpoints."""
+        makes a symlink to the pty for the duration. on_slice(self) runs between slices of
+        slice_s wall seconds (e.g. a virtual load cell reading the motors). Returns the
+        endpoints."""
         h = self._handle()
         ep = _Endpoints()
         self._check(self._lib.qe_bridge_open(h, int(pty), bind.encode(),
@@ -306,13 +310,15 @@ class Emulator:
                 on_ready(info)
             end = None if duration is None else time.monotonic() + duration
             while not self._stop.is_set():
-                left = 0.05 if end is None else min(0.05, end - time.monotonic())
+                left = slice_s if end is None else min(slice_s, end - time.monotonic())
                 if left <= 0:
                     break
                 rc = self._lib.qe_bridge_run(h, realtime_factor, left)
                 if rc == _STOPPED:
                     break
                 self._check(rc)
+                if on_slice:
+                    on_slice(self)
         finally:
             self._stop.clear()
             self._lib.qe_bridge_close(h)
@@ -342,7 +348,8 @@ def endpoint_lines(info: dict) -> list[str]:
 def serve_cli(elf_path: str | os.PathLike, *, pty: bool = True, tcp_port: int | None = None,
               bind: str = "127.0.0.1", realtime_factor: float = 1.0,
               duration: float | None = None, pty_link: str | os.PathLike | None = None,
-              out=None, **emulator_kwargs) -> int:
+              out=None, on_slice: Callable[["Emulator"], None] | None = None,
+              slice_s: float = 0.05, **emulator_kwargs) -> int:
     """Free-run the firmware for a command line: print the endpoints, serve until Ctrl-C,
     SIGTERM or duration, clean up. Returns the exit status (1 when the firmware faults)."""
     out = out or sys.stdout
@@ -355,7 +362,8 @@ def serve_cli(elf_path: str | os.PathLike, *, pty: bool = True, tcp_port: int | 
         old = signal.signal(signal.SIGTERM, lambda *_: emu.stop()) if main else None
         try:
             emu.serve(pty=pty, tcp_port=tcp_port, bind=bind, realtime_factor=realtime_factor,
-                      duration=duration, on_ready=ready, pty_link=pty_link)
+                      duration=duration, on_ready=ready, pty_link=pty_link,
+                      on_slice=on_slice, slice_s=slice_s)
         except KeyboardInterrupt:
             pass
         except FirmwareCrash as e:

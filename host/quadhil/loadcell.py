@@ -41,6 +41,7 @@ __all__ = [
     "LineStreamSource",
     "ReplaySource",
     "VirtualLoadCell",
+    "ClampedRigStream",
 ]
 
 _POLL_S = 0.001  # wait between polls [s]
@@ -344,3 +345,32 @@ class VirtualLoadCell:
 
     def close(self) -> None:
         pass
+
+
+class ClampedRigStream:
+    """The test stand for a free-running emulated board: the plant's rotors driven by the
+    emulator's motor outputs, the vehicle clamped (every DOF locked), its load-cell wrench sent
+    as lines of six values over UDP, like a DAQ streaming a real cell. on_slice() is called
+    between the emulator's real-time slices."""
+
+    def __init__(self, address: tuple[str, int], params=None):
+        from . import _dynamics
+
+        self.plant = _dynamics.Plant(params or _dynamics.PlantParams())
+        self.plant.body.free_dof = [False] * 6
+        self.address = address
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._t = None
+        self.sent = 0
+
+    def on_slice(self, emu) -> None:
+        t = emu.time_s
+        if self._t is not None and t > self._t:
+            self.plant.step(emu.motors_us(), t - self._t)
+            w = self.plant.wrench_measured
+            self._sock.sendto((",".join(f"{v:.6g}" for v in w) + "\n").encode(), self.address)
+            self.sent += 1
+        self._t = t
+
+    def close(self) -> None:
+        self._sock.close()

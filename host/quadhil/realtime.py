@@ -15,7 +15,7 @@ import numpy as np
 
 from . import _dynamics, loadcell, msp, protocol, runlog
 from .hil_frame import HilFrameEncoder
-from .lockstep import TelemetryReader, telemetry_row
+from .lockstep import SPOOL_S, TelemetryReader, telemetry_row
 from .plant import DOF_LETTERS
 from .scenario import Scenario
 
@@ -100,6 +100,9 @@ class RealtimeRun:
             self.c.t.write(self.encoder.encode(state))
             if self.c.request("QH_ARM", {"arm": 1})["armed"] != 1:
                 raise HilError("the board refused to arm")
+            for _ in range(round(SPOOL_S / self.period)):     # rotors spin up, body held
+                self.c.t.write(self.encoder.encode(state))
+                time.sleep(self.period)
             sp_prev = None
             t0 = time.perf_counter()
             for k in range(n):

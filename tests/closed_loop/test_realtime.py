@@ -1,0 +1,50 @@
+"""The real-time HIL path end to end without hardware: `quadhil emu` free-running at real time
+on a pty, streaming its clamped rig's load-cell wrench over UDP, and `quadhil hil` closing the
+loop at 125 Hz against it."""
+
+import csv
+import socket
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+
+def free_udp_port():
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def test_realtime_hil_hover_against_free_running_emulator(elf, tmp_path):
+    link = tmp_path / "board"
+    udp = free_udp_port()
+    emu = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "emu", "--elf", str(elf),
+                            "--pty-link", str(link), "--loadcell-udp", f"127.0.0.1:{udp}",
+                            "--eeprom", str(tmp_path / "ee.bin"), "--duration", "30"],
+                           stdout=subprocess.PIPE, text=True)
+    try:
+        for _ in range(50):
+            if link.exists():
+                break
+            time.sleep(0.1)
+        assert link.exists(), "emulator did not publish its pty"
+        r = subprocess.run([sys.executable, "-m", "quadhil.cli", "hil", "--port", str(link),
+                            "--loadcell", f"udp://127.0.0.1:{udp}", "--window", "3",
+                            "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0, r.stderr
+        assert "overruns" in r.stdout
+    finally:
+        emu.terminate()
+        emu.wait(timeout=10)
+    rows = list(csv.DictReader(open(tmp_path / "hil-hover.csv")))
+    assert len(rows) == 375
+    z = np.array([float(row["z_m"]) for row in rows])
+    fz = np.array([float(row["fz_N"]) for row in rows])
+    # The loop really closed: the measured thrust carries the weight and altitude holds.
+    assert abs(np.median(fz) + 1.2 * 9.80665) < 0.5
+    assert np.max(np.abs(z)) < 0.10
+    assert any(row["fw_hil_frames"] for row in rows), "no firmware telemetry came back"
