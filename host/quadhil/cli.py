@@ -288,7 +288,8 @@ def cmd_hil(args) -> int:
 
 def open_client(args):
     from .targets import open_target
-    return open_target(args.target, timeout=args.timeout)
+    return open_target(args.target, timeout=args.timeout,
+                       eeprom=Path(args.eeprom) if args.eeprom else None)
 
 
 def read_gains(client) -> dict[str, dict]:
@@ -453,6 +454,7 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--save", action="store_true", help="set/load: also write to EEPROM")
     d.add_argument("--json", action="store_true")
     d.add_argument("--timeout", type=float, default=0.5, help="reply timeout per request, s")
+    d.add_argument("--eeprom", help="emu target: EEPROM file (default .quadhil/emu-eeprom.bin)")
 
     pl = sub.add_parser("plot", help="plot a run log")
     pl.add_argument("log")
@@ -483,6 +485,7 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit("quadhil pid set: give a loop and NAME=VALUE pairs")
         if args.action == "load" and not args.file:
             raise SystemExit("quadhil pid load: give --file")
+    from .lockstep import RunError
     from .msp import MspError
     from .pio import PioError
     try:
@@ -494,6 +497,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"quadhil: error: {e}", file=sys.stderr)
         return EXIT_TARGET
     except PioError as e:
+        print(f"quadhil: error: {e}", file=sys.stderr)
+        return EXIT_FAIL
+    except RunError as e:
         print(f"quadhil: error: {e}", file=sys.stderr)
         return EXIT_FAIL
     except (ValueError, FileNotFoundError) as e:

@@ -1,0 +1,65 @@
+"""The quadhil command line: the emulated run, gains on the emulator target, errors and exit
+codes."""
+
+import json
+
+import pytest
+
+from quadhil.cli import main
+from quadhil.pio import firmware_elf_path
+
+
+def test_sim_writes_log_sidecar_plot_and_metrics(tmp_path, capsys):
+    code = main(["sim", "--axis", "pitch", "--window", "1.5", "--out", str(tmp_path), "--json"])
+    assert code == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["axis"] == "pitch" and s["uart0"]["dropped"] == 0
+    for suffix in (".csv", ".json", ".png"):
+        assert (tmp_path / f"step-pitch{suffix}").stat().st_size > 1000
+    meta = json.loads((tmp_path / "step-pitch.json").read_text())
+    assert meta["firmware_sha256"] and meta["rows"] == 312 and meta["seed"] == 0
+
+
+def test_pid_set_save_survives_a_new_emulator(tmp_path, capsys):
+    ee = str(tmp_path / "ee.bin")
+    assert main(["pid", "set", "yaw", "kp=123.5", "ki=7", "--save", "--eeprom", ee]) == 0
+    capsys.readouterr()
+    assert main(["pid", "get", "--json", "--eeprom", ee]) == 0
+    gains = json.loads(capsys.readouterr().out)
+    assert gains["yaw"]["kp"] == pytest.approx(123.5) and gains["yaw"]["ki"] == pytest.approx(7)
+    assert main(["pid", "get", "--json", "--eeprom", str(tmp_path / "fresh.bin")]) == 0
+    assert json.loads(capsys.readouterr().out)["yaw"]["kp"] != pytest.approx(123.5)
+
+
+def test_pid_set_unsaved_is_lost_with_the_board(tmp_path, capsys):
+    ee = str(tmp_path / "ee.bin")
+    assert main(["pid", "set", "roll", "kd=3", "--eeprom", ee]) == 0
+    capsys.readouterr()
+    assert main(["pid", "get", "--json", "--eeprom", ee]) == 0
+    assert json.loads(capsys.readouterr().out)["roll"]["kd"] != pytest.approx(3)
+
+
+def test_board_rejects_invalid_gain(tmp_path, capsys):
+    code = main(["pid", "set", "roll", "kp=-5", "--eeprom", str(tmp_path / "e.bin")])
+    assert code == 3
+    assert "refused QH_SET_GAINS" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["pid", "set", "roll", "kq=1"], "unknown gain"),
+    (["pid", "set", "wing", "kp=1"], "unknown loop"),
+    (["sim", "--param", "kx"], "NAME=NUMBER"),
+    (["sim", "--param", "kw=1", "--window", "0.1"], "unknown plant parameter"),
+    (["sim", "--wind", "1,2"], "3 comma-separated"),
+    (["sim", "--drop", "1.5"], "--drop"),
+    (["sim", "--elf", "/nonexistent.elf"], "not found"),
+    (["emu", "--bind", "0.0.0.0"], "--allow-remote"),
+])
+def test_bad_input_is_named(argv, needle, tmp_path, capsys):
+    code = main(argv + (["--out", str(tmp_path)] if argv[0] == "sim" else []))
+    assert code != 0
+    assert needle in capsys.readouterr().err
+
+
+def test_firmware_is_built():
+    assert firmware_elf_path().exists()
