@@ -13,6 +13,8 @@ import sys
 import time
 from pathlib import Path
 
+from . import cli_experiments
+
 EXIT_FAIL, EXIT_USAGE, EXIT_TARGET = 1, 2, 3
 
 
@@ -173,9 +175,17 @@ def cmd_sim(args) -> int:
     scenario = scenario_from_args(args)
     result = run_lockstep(args, scenario)
     summary = summarize(result, scenario)
+    reference = getattr(args, "reference", None)
+    if reference and scenario.step_axis:
+        from . import metrics
+        ref = metrics.load_trace(reference, axis=scenario.step_axis)
+        run = metrics.load_trace(result.log, axis=scenario.step_axis)
+        summary["vs_reference"] = metrics.compare(run, ref, scenario.step_axis,
+                                                  target=summary["target"]).to_row()
     if scenario.step_axis and not args.no_plot:
         from .plot import step_plot
-        png = step_plot(result.log, scenario.step_axis, result.log.with_suffix(".png"))
+        png = step_plot(result.log, scenario.step_axis, result.log.with_suffix(".png"),
+                        reference=reference)
         summary["plot"] = str(png)
     print(json.dumps(summary, indent=2) if args.json else format_summary(summary))
     return 0
@@ -192,6 +202,8 @@ def format_summary(s: dict) -> str:
                   f"overshoot:      {s['overshoot_pct']:.1f} %",
                   "settling time:  " + ("not settled" if s["settling_time_s"] is None
                                         else f"{s['settling_time_s']:.2f} s")]
+    if "vs_reference" in s:
+        lines += [f"vs reference:   {k} = {v}" for k, v in s["vs_reference"].items()]
     share = ", ".join(f"{k} {100 * v:.0f}%" for k, v in s["wall_share"].items())
     lines += [f"emulated:       {s['sim_s']:.2f} s in {s['wall_s']:.2f} s wall "
               f"= {s['realtime_factor']:.1f}x real time ({share})",
@@ -410,6 +422,16 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
     add_run_options(s)
 
+    st = sub.add_parser("step", help="the paper's step response on one axis (yaw 30 deg, "
+                                     "pitch 15 deg, z 1.25 m, x 0.75 m), plotted against a "
+                                     "reference trace if given")
+    st.add_argument("axis", choices=["roll", "pitch", "yaw", "x", "y", "z"])
+    st.add_argument("--size", type=float, help="deg for roll/pitch/yaw, m for x/y/z")
+    st.add_argument("--window", type=float, help="s after the step (paper: 5, 5, 14, 10)")
+    st.add_argument("--reference", help="measured/reference trace CSV: overlaid and compared")
+    st.add_argument("--json", action="store_true")
+    add_run_options(st)
+
     e = sub.add_parser("emu", help="free-running emulated board on a pty and/or TCP port")
     e.add_argument("--elf")
     e.add_argument("--tcp", type=int, default=None, help="also serve MSP on this TCP port "
@@ -471,11 +493,13 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--column-b", help="value column in B if it differs")
     c.add_argument("--target", type=float, help="step target for overshoot (default: A's setpoint)")
     c.add_argument("--json", action="store_true")
+    cli_experiments.register(sub)
     return p
 
 
-COMMANDS = {"build": cmd_build, "flash": cmd_flash, "sim": cmd_sim, "emu": cmd_emu, "hil": cmd_hil,
-            "pid": cmd_pid, "plot": cmd_plot, "compare": cmd_compare}
+COMMANDS: dict = {"build": cmd_build, "flash": cmd_flash, "sim": cmd_sim, "step": cmd_sim, "emu": cmd_emu, "hil": cmd_hil,
+            "pid": cmd_pid, "plot": cmd_plot, "compare": cmd_compare,
+            **cli_experiments.COMMANDS}
 
 
 def main(argv: list[str] | None = None) -> int:

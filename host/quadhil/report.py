@@ -1,0 +1,438 @@
+"""Reports of a set of runs: Markdown (plots as PNG files next to it) or one self-contained HTML
+file (plots embedded). Inputs are run folders or run logs:
+
+- a sweep folder (sweep.json, written by `quadhil sweep`): the paper-style table and the overlay;
+- a tuning folder (tune.json, written by `quadhil tune`): start and tuned gains, costs, plots;
+- any other folder: the run logs (*.csv) in it, plus sweep and tuning folders one level down;
+- a run log CSV: its step metrics, the parameters from its JSON sidecar, its step plot.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .experiments import ANGLE_AXES, ExperimentError, fmt_value, step_cost
+from .runlog import AXIS_COLUMNS
+
+# Settling bands (the acceptance tolerances of `quadhil sim`).
+SETTLE_TOL = {"roll": math.radians(1), "pitch": math.radians(1), "yaw": math.radians(2)}
+SETTLE_TOL_M = 0.05
+
+
+# --- a tiny document model, rendered to Markdown or HTML ----------------------------------------
+
+@dataclass
+class Doc:
+    title: str
+    blocks: list = field(default_factory=list)
+
+    def h(self, level: int, text: str) -> None:
+        self.blocks.append(("h", level, text))
+
+    def p(self, text: str) -> None:
+        self.blocks.append(("p", text))
+
+    def table(self, header: list[str], rows: list[list[str]], bold: set[int] = frozenset(),
+              note: str | None = None) -> None:
+        self.blocks.append(("table", header, rows, set(bold), note))
+
+    def img(self, path: Path, caption: str) -> None:
+        self.blocks.append(("img", Path(path), caption))
+
+    def items(self, items: list[str]) -> None:
+        self.blocks.append(("list", items))
+
+    def markdown(self, out_dir: Path) -> str:
+        lines = [f"# {self.title}", ""]
+        for b in self.blocks:
+            kind = b[0]
+            if kind == "h":
+                lines += [f"{'#' * (b[1] + 1)} {b[2]}", ""]
+            elif kind == "p":
+                lines += [b[1], ""]
+            elif kind == "table":
+                _, header, rows, bold, note = b
+
+                def cells(r, strong):
+                    r = [c.replace("|", "\\|") for c in r]
+                    return "| " + " | ".join(f"**{c}**" if strong and c else c for c in r) + " |"
+                lines.append(cells(header, False))
+                lines.append("| " + " | ".join("---" for _ in header) + " |")
+                lines += [cells(r, i in bold) for i, r in enumerate(rows)]
+                lines.append("")
+                if note:
+                    lines += [note, ""]
+            elif kind == "img":
+                rel = b[1].relative_to(out_dir) if b[1].is_relative_to(out_dir) else b[1]
+                lines += [f"![{b[2]}]({rel.as_posix()})", ""]
+            elif kind == "list":
+                lines += [f"- {x}" for x in b[1]] + [""]
+        return "\n".join(lines).rstrip() + "\n"
+
+    def html(self) -> str:
+        e = html.escape
+        out = ["<!DOCTYPE html>", "<html><head><meta charset=\"utf-8\">",
+               f"<title>{e(self.title)}</title>",
+               "<style>body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em}"
+               "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;"
+               "padding:.25em .6em;text-align:right}td:first-child,th:first-child{text-align:left}"
+               "tr.best{font-weight:bold;background:#eef6ee}img{max-width:100%}"
+               "figcaption{color:#555;font-size:.9em}</style></head><body>",
+               f"<h1>{e(self.title)}</h1>"]
+        for b in self.blocks:
+            kind = b[0]
+            if kind == "h":
+                out.append(f"<h{b[1] + 1}>{e(b[2])}</h{b[1] + 1}>")
+            elif kind == "p":
+                out.append(f"<p>{e(b[1])}</p>")
+            elif kind == "table":
+                _, header, rows, bold, note = b
+                out.append("<table><thead><tr>" + "".join(f"<th>{e(c)}</th>" for c in header)
+                           + "</tr></thead><tbody>")
+                for i, r in enumerate(rows):
+                    cls = ' class="best"' if i in bold else ""
+                    out.append(f"<tr{cls}>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>")
+                out.append("</tbody></table>")
+                if note:
+                    out.append(f"<p>{e(note)}</p>")
+            elif kind == "img":
+                data = base64.b64encode(b[1].read_bytes()).decode("ascii")
+                out.append(f"<figure><img alt=\"{e(b[2])}\" src=\"data:image/png;base64,{data}\">"
+                           f"<figcaption>{e(b[2])}</figcaption></figure>")
+            elif kind == "list":
+                out.append("<ul>" + "".join(f"<li>{e(x)}</li>" for x in b[1]) + "</ul>")
+        out.append("</body></html>")
+        return "\n".join(out) + "\n"
+
+
+# --- inputs ------------------------------------------------------------------------------------
+
+def _read_json(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise ExperimentError(f"report: cannot read {path}: {e}") from None
+
+
+def sidecar(csv_path: Path) -> dict:
+    p = Path(csv_path).with_suffix(".json")
+    return _read_json(p) if p.exists() else {}
+
+
+def collect(inputs) -> list[tuple[str, Path]]:
+    """[(kind, path)], kind "sweep" / "tune" (a folder) or "run" (a CSV), in input order, each
+    once."""
+    found: list[tuple[str, Path]] = []
+    seen: set[Path] = set()
+
+    def add(kind, p):
+        key = p.resolve()
+        if key not in seen:
+            seen.add(key)
+            found.append((kind, p))
+
+    def folder(d: Path, top: bool) -> bool:
+        if (d / "sweep.json").exists():
+            add("sweep", d)
+            return True
+        if (d / "tune.json").exists():
+            add("tune", d)
+            return True
+        if not top:
+            return False
+        any_found = False
+        for csv_path in sorted(d.glob("*.csv")):
+            if csv_path.with_suffix(".json").exists():
+                add("run", csv_path)
+                any_found = True
+        for sub in sorted(p for p in d.iterdir() if p.is_dir()):
+            any_found |= folder(sub, False)
+        return any_found
+
+    for raw in inputs:
+        p = Path(raw)
+        if not p.exists():
+            raise ExperimentError(f"report: {p}: no such file or directory")
+        if p.is_dir():
+            if not folder(p, True):
+                raise ExperimentError(f"report: {p}: no run logs (*.csv with a .json sidecar), "
+                                      "sweep.json or tune.json in it")
+        elif p.suffix.lower() == ".csv":
+            add("run", p)
+        else:
+            raise ExperimentError(f"report: {p}: expected a run folder or a run log .csv")
+    return found
+
+
+# --- sections ------------------------------------------------------------------------------------
+
+class _Assets:
+    def __init__(self, folder: Path) -> None:
+        self.folder = folder
+        self.n = 0
+
+    def path(self, name: str) -> Path:
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.n += 1
+        safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in name)
+        return self.folder / f"{self.n:02d}-{safe}"
+
+    def copy(self, src: Path, name: str) -> Path:
+        dst = self.path(name)
+        shutil.copyfile(src, dst)
+        return dst
+
+
+def num(v, spec=".2f") -> str:
+    if v is None or v == "":
+        return "-"
+    try:
+        return format(float(v), spec)
+    except (TypeError, ValueError):
+        return str(v)
+
+
+def sweep_section(doc: Doc, d: Path, assets: _Assets) -> None:
+    m = _read_json(d / "sweep.json")
+    axis = m["axis"]
+    scale, unit = (180.0 / math.pi, "deg") if axis in ANGLE_AXES else (1.0, "m")
+    doc.h(1, f"{axis} step: {m['parameter']} sweep ({d})")
+    doc.p(m.get("reference_note", ""))
+    rows, bold = [], set()
+    ok = [r for r in m["rows"] if r.get("comparison")]
+    best = min(ok, key=lambda r: r["comparison"]["rmse"]) if ok else None
+    for r in m["rows"]:
+        c = r.get("comparison")
+        if c is None:
+            rows.append([r["trial"], fmt_value(r["value"]), "failed", "-", "-", "-"])
+            continue
+        if r is best:
+            bold.add(len(rows))
+        rows.append([r["trial"], fmt_value(r["value"]), num(c["rmse"] * scale), num(c["r"]),
+                     num(c["overshoot_a_pct"]), num(c["fmed_a_hz"])])
+    if ok:
+        c = ok[0]["comparison"]
+        rows.append([m["reference_label"], "-", "-", "-", num(c["overshoot_b_pct"]),
+                     num(c["fmed_b_hz"])])
+    doc.table(["Trial", "Coefficient", f"RMSE ({unit})", "R", "O (%)", "f_med (Hz)"], rows,
+              bold, "Bold: lowest RMSE." if best else None)
+    if m.get("plot") and (d / m["plot"]).exists():
+        doc.img(assets.copy(d / m["plot"], f"sweep-{m['parameter']}.png"),
+                f"{axis} step responses over the {m['parameter']} sweep")
+    params = [["parameter", m["parameter"]], ["values", ", ".join(map(fmt_value, m["values"]))],
+              ["step", _step_text(axis, m.get("step_size"))],
+              ["flown", f"{num(m.get('duration_s'), 'g')} s (incl. 1 s lead)"],
+              ["seed", str(m.get("seed"))],
+              ["fixed parameters", ", ".join(f"{k}={fmt_value(v)}"
+                                             for k, v in m.get("fixed_params", {}).items())
+               or "none"],
+              ["executor", str(m.get("executor", "-"))],
+              ["wall time", f"{num(m.get('wall_s'), '.1f')} s"]]
+    first = next((d / r["log"] for r in m["rows"] if (d / r["log"]).exists()), None)
+    if first:
+        params += _firmware_rows(sidecar(first))
+    doc.table(["setting", "value"], params)
+    if m.get("failures"):
+        doc.p("Failures:")
+        doc.items(m["failures"])
+
+
+def tune_section(doc: Doc, d: Path, assets: _Assets) -> None:
+    m = _read_json(d / "tune.json")
+    doc.h(1, f"{m['loop']} gains tuned on the {m['axis']} step ({d})")
+    doc.p(f"{m['method']} with objective {m['objective']} (+ overshoot penalty), "
+          f"{m['evaluations']} of {m['budget']} closed-loop runs, seed {m['seed']}, "
+          f"{num(m['wall_s'], '.1f')} s on {m.get('executor', '-')}. Cost "
+          f"{num(m['start_cost'], '.4f')} -> {num(m['best_cost'], '.4f')}.")
+    keys = ("kp", "ki", "kd", "i_limit", "out_limit")
+    rows = [[k, num(m["start"][k], ".5g"), num(m["best"][k], ".5g"),
+             (f"{num(m['bounds'][k][0], '.4g')} .. {num(m['bounds'][k][1], '.4g')}"
+              if k in m["bounds"] else "fixed")] for k in keys]
+    doc.table(["gain", "start", "tuned", "bounds"], rows)
+    hist = m.get("history", [])
+    if hist:
+        by_cost = {h["eval"]: h for h in hist}
+        b = min(hist, key=lambda h: (h["cost"], h["eval"]))
+        s = by_cost.get(1, hist[0])
+        doc.table(["run", "cost", "ITAE", "RMSE", "O (%)"],
+                  [["start", num(s["cost"], ".4f"), num(s.get("itae"), ".4f"),
+                    num(s.get("rmse"), ".4f"), num(s.get("overshoot_pct"))],
+                   [f"tuned (eval {b['eval']})", num(b["cost"], ".4f"), num(b.get("itae"), ".4f"),
+                    num(b.get("rmse"), ".4f"), num(b.get("overshoot_pct"))]], {1})
+        doc.img(_cost_plot(hist, assets.path(f"tune-{m['loop']}-cost.png")),
+                "cost per closed-loop run (dots) and best so far (line)")
+    if (d / "tune.png").exists():
+        doc.img(assets.copy(d / "tune.png", f"tune-{m['loop']}.png"),
+                f"{m['axis']} step with the start and the tuned gains")
+
+
+def _cost_plot(hist, out: Path) -> Path:
+    from .plot import new_axes, save
+    fig, ax = new_axes("cost", "tuning progress")
+    ax.set_xlabel("closed-loop run")
+    ev = [h["eval"] for h in hist]
+    cost = [h["cost"] for h in hist]
+    best, so_far = [], math.inf
+    for c in cost:
+        so_far = min(so_far, c)
+        best.append(so_far)
+    ax.plot(ev, cost, "o", alpha=0.5, label="run")
+    ax.plot(ev, best, "-", label="best so far")
+    if max(cost) > 20 * min(cost) > 0:
+        ax.set_yscale("log")
+    ax.legend()
+    return save(fig, out)
+
+
+def _step_text(axis: str, size) -> str:
+    if size is None:
+        return axis
+    if axis in ANGLE_AXES:
+        return f"{axis} {math.degrees(float(size)):.4g} deg"
+    return f"{axis} {float(size):.4g} m"
+
+
+def _firmware_rows(meta: dict) -> list[list[str]]:
+    rows = []
+    if meta.get("firmware_sha256"):
+        rows.append(["firmware", f"{Path(str(meta.get('firmware', ''))).name} "
+                                 f"(sha256 {meta['firmware_sha256'][:12]})"])
+    if meta.get("quadhil_version"):
+        rows.append(["quadhil", str(meta["quadhil_version"])])
+    return rows
+
+
+def run_metrics(log: Path, axis: str) -> dict:
+    """Overshoot, settling time, final error and the normalized costs of one step run."""
+    from .experiments import axis_trace, setpoint_trace
+    import numpy as np
+    t, y = axis_trace(log, axis)
+    _, sp = setpoint_trace(log, axis)
+    goal = sp[-1]
+    moved = np.nonzero(sp != sp[0])[0]
+    t_step = t[moved[0]] if len(moved) else t[0]
+    tol = SETTLE_TOL.get(axis, SETTLE_TOL_M)
+    out = np.nonzero(np.abs(y - goal) > tol)[0]
+    settled = None
+    if not len(out):
+        settled = 0.0
+    elif out[-1] + 1 < len(t):
+        settled = float(t[out[-1] + 1] - t_step)
+    cost = step_cost(log, axis) if len(moved) else {}
+    k = 180 / math.pi if axis in ANGLE_AXES else 1.0
+    return {"overshoot_pct": cost.get("overshoot_pct"), "settling_s": settled,
+            "final_error": float(y[-1] - goal) * k, "itae": cost.get("itae"),
+            "rmse": cost.get("rmse")}
+
+
+def runs_section(doc: Doc, logs: list[Path], assets: _Assets) -> None:
+    doc.h(1, "Runs")
+    by_axis: dict[str, list[Path]] = {}
+    rows = []
+    for log in logs:
+        meta = sidecar(log)
+        axis = meta.get("step_axis")
+        name = meta.get("name") or log.stem
+        params = ", ".join(f"{k}={fmt_value(v)}" for k, v in
+                           (meta.get("plant_overrides") or {}).items()) or "defaults"
+        gains = ", ".join(f"{loop}: " + " ".join(f"{k}={v:.4g}" for k, v in g.items())
+                          for loop, g in (meta.get("gain_overrides") or {}).items()) or "defaults"
+        row = [name, _step_text(axis, meta.get("step_size")) if axis else meta.get(
+            "scenario", "-"), params, gains, str(meta.get("seed", "-"))]
+        if axis in AXIS_COLUMNS:
+            try:
+                mt = run_metrics(log, axis)
+                unit = "deg" if axis in ANGLE_AXES else "m"
+                row += [num(mt["overshoot_pct"]),
+                        "not settled" if mt["settling_s"] is None else num(mt["settling_s"]),
+                        f"{mt['final_error']:+.3f} {unit}", num(mt["itae"], ".4f")]
+                by_axis.setdefault(axis, []).append(log)
+            except ValueError as e:
+                row += [f"error: {e}", "-", "-", "-"]
+        else:
+            row += ["-", "-", "-", "-"]
+        rows.append(row)
+    doc.table(["run", "step", "plant overrides", "gain overrides", "seed", "O (%)",
+               "settling (s)", "final error", "ITAE"], rows)
+    from .plot import overlay_plot, step_plot
+    for axis, group in by_axis.items():
+        try:
+            if len(group) == 1:
+                png = step_plot(group[0], axis, assets.path(f"{group[0].stem}.png"))
+                doc.img(png, f"{axis} step: {sidecar(group[0]).get('name') or group[0].stem}")
+            else:
+                labels = [(sidecar(g).get("name") or g.stem, g) for g in group]
+                png = overlay_plot(labels, axis, assets.path(f"runs-{axis}.png"),
+                                   title=f"{axis} steps")
+                doc.img(png, f"{axis} steps: {', '.join(n for n, _ in labels)}")
+        except ValueError as e:
+            doc.p(f"{axis} plot: {e}")
+    details = []
+    for log in logs:
+        meta = sidecar(log)
+        if not meta:
+            continue
+        plant = meta.get("plant") or {}
+        bits = [f"{meta.get('name') or log.stem}: {log}"]
+        if plant:
+            def vec(key):
+                return "/".join(num(v, "g") for v in plant.get(key, []))
+            bits.append(f"mass {num(plant.get('mass_kg'), 'g')} kg, inertia "
+                        f"{vec('inertia_kgm2')} kg m^2, drag {vec('drag_force_Nspm')} N s/m, "
+                        f"{vec('drag_moment_Nmsprad')} N m s/rad")
+        dist = {k: v for k, v in (meta.get("disturbances") or {}).items()
+                if k != "gust_tau" and v is not None and v not in (0, 0.0)
+                and not (isinstance(v, list) and not any(v))}
+        if dist:
+            bits.append("disturbances " + ", ".join(f"{k}={v}" for k, v in dist.items()))
+        if meta.get("free_dof"):
+            bits.append(f"free DOF {meta['free_dof']}")
+        bits += [f"{k} {v}" for k, v in _firmware_rows(meta)]
+        if meta.get("wall_s") is not None and meta.get("duration_s"):
+            bits.append(f"{num(meta['duration_s'], 'g')} s flown in {num(meta['wall_s'], '.2f')}"
+                        " s wall")
+        if meta.get("error"):
+            bits.append(f"error: {meta['error']}")
+        details.append("; ".join(bits))
+    if details:
+        doc.p("Run parameters (from the JSON sidecars):")
+        doc.items(details)
+
+
+def build_report(inputs, out, html_out: bool | None = None, title: str | None = None) -> Path:
+    """Write the report for `inputs` to `out` (.md, or .html with html_out / an .html name).
+    Markdown puts its PNGs in `<out stem>_files/`; HTML embeds them."""
+    out = Path(out)
+    if html_out is None:
+        html_out = out.suffix.lower() in (".html", ".htm")
+    items = collect(inputs)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    assets_dir = out.parent / f"{out.stem}_files"
+    if assets_dir.exists():
+        shutil.rmtree(assets_dir)
+    assets = _Assets(assets_dir)
+    doc = Doc(title or "quadhil report")
+    doc.p("Inputs: " + ", ".join(str(p) for p in inputs) + ". Metrics as in the paper (section "
+          "II.C): traces truncated at motion onset, windowed per axis, resampled to 100 Hz; "
+          "RMSE and Pearson R against the reference trace, overshoot O, median power "
+          "frequency f_med.")
+    runs = [p for k, p in items if k == "run"]
+    for kind, p in items:
+        if kind == "sweep":
+            sweep_section(doc, p, assets)
+        elif kind == "tune":
+            tune_section(doc, p, assets)
+    if runs:
+        runs_section(doc, runs, assets)
+    if html_out:
+        out.write_text(doc.html())
+        shutil.rmtree(assets_dir, ignore_errors=True)
+    else:
+        out.write_text(doc.markdown(out.parent))
+    return out
