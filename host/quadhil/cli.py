@@ -497,9 +497,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
-COMMANDS: dict = {"build": cmd_build, "flash": cmd_flash, "sim": cmd_sim, "step": cmd_sim, "emu": cmd_emu, "hil": cmd_hil,
-            "pid": cmd_pid, "plot": cmd_plot, "compare": cmd_compare,
-            **cli_experiments.COMMANDS}
+COMMANDS = {"build": cmd_build, "flash": cmd_flash, "sim": cmd_sim, "step": cmd_sim, "emu": cmd_emu, "hil": cmd_hil,
+            "pid": cmd_pid, "plot": cmd_plot, "compare": cmd_compare}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -513,7 +512,7 @@ def main(argv: list[str] | None = None) -> int:
     from .msp import MspError
     from .pio import PioError
     try:
-        return COMMANDS[args.command](args)
+        return {**COMMANDS, **cli_experiments.COMMANDS}[args.command](args)
     except CliError as e:
         print(f"quadhil: error: {e}", file=sys.stderr)
         return e.code
