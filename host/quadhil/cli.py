@@ -14,14 +14,7 @@ import time
 from pathlib import Path
 
 from . import cli_experiments
-
-EXIT_FAIL, EXIT_USAGE, EXIT_TARGET = 1, 2, 3
-
-
-class CliError(Exception):
-    def __init__(self, message: str, code: int = EXIT_USAGE) -> None:
-        super().__init__(message)
-        self.code = code
+from .errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError, parse_assignments
 
 
 def progress_printer(label: str):
@@ -38,19 +31,6 @@ def progress_printer(label: str):
             sys.stderr.write("\n")
         sys.stderr.flush()
     return show
-
-
-def parse_assignments(items: list[str], what: str) -> dict[str, float]:
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        try:
-            if not sep:
-                raise ValueError
-            out[key.strip()] = float(value)
-        except ValueError:
-            raise CliError(f"{what}: expected NAME=NUMBER, got {item!r}") from None
-    return out
 
 
 def parse_vector(text: str, n: int, what: str) -> tuple[float, ...]:
@@ -511,26 +491,19 @@ def main(argv: list[str] | None = None) -> int:
     from .lockstep import RunError
     from .msp import MspError
     from .pio import PioError
+    codes = ((CliError, None), (MspError, EXIT_TARGET), (PioError, EXIT_FAIL),
+             (RunError, EXIT_FAIL), ((ValueError, FileNotFoundError), EXIT_USAGE))
     try:
         return {**COMMANDS, **cli_experiments.COMMANDS}[args.command](args)
-    except CliError as e:
-        print(f"quadhil: error: {e}", file=sys.stderr)
-        return e.code
-    except MspError as e:
-        print(f"quadhil: error: {e}", file=sys.stderr)
-        return EXIT_TARGET
-    except PioError as e:
-        print(f"quadhil: error: {e}", file=sys.stderr)
-        return EXIT_FAIL
-    except RunError as e:
-        print(f"quadhil: error: {e}", file=sys.stderr)
-        return EXIT_FAIL
-    except (ValueError, FileNotFoundError) as e:
-        print(f"quadhil: error: {e}", file=sys.stderr)
-        return EXIT_USAGE
     except KeyboardInterrupt:
         print("quadhil: interrupted", file=sys.stderr)
         return 130
+    except Exception as e:
+        for kind, code in codes:
+            if isinstance(e, kind):
+                print(f"quadhil: error: {e}", file=sys.stderr)
+                return e.code if code is None else code
+        raise
 
 
 if __name__ == "__main__":

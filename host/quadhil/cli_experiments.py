@@ -9,22 +9,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import sys
 from pathlib import Path
 
-# cli.py may import this module at its top: take its names when they are used, not now.
-from . import cli as _cli
-
-EXIT_FAIL, EXIT_USAGE, EXIT_TARGET = 1, 2, 3        # cli.py's exit codes
-
-
-def CliError(message: str, code: int = EXIT_USAGE) -> Exception:  # noqa: N802
-    """A quadhil.cli.CliError (what cli.main reports with its exit code)."""
-    return _cli.CliError(message, code)
-
-
-def parse_assignments(items, what):
-    return _cli.parse_assignments(items, what)
+from .errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError, parse_assignments
 
 AXES = ["roll", "pitch", "yaw", "x", "y", "z"]
 # Tests point this at a model of the loop; None flies the firmware ELF under the emulator.
@@ -395,30 +382,3 @@ def cmd_report(args) -> int:
 
 
 COMMANDS = {"sweep": cmd_sweep, "tune": cmd_tune, "report": cmd_report}
-
-
-def main(argv: list[str] | None = None) -> int:
-    """These three commands on their own, with quadhil's error handling and exit codes."""
-    from .msp import MspError
-    p = argparse.ArgumentParser(prog="quadhil", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    register(p.add_subparsers(dest="command", required=True))
-    args = p.parse_args(argv)
-    try:
-        return COMMANDS[args.command](args)
-    except _cli.CliError as e:
-        print(f"quadhil: error: {e}", file=sys.stderr)
-        return e.code
-    except MspError as e:
-        print(f"quadhil: error: {e}", file=sys.stderr)
-        return EXIT_TARGET
-    except (ValueError, FileNotFoundError) as e:
-        print(f"quadhil: error: {e}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("quadhil: interrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -7,6 +7,7 @@ import pytest
 
 import fakeloop
 from quadhil import cli_experiments as ce
+from quadhil.cli import main as cli_main
 
 
 def test_register_adds_the_subcommands():
@@ -40,7 +41,7 @@ def test_plugs_into_quadhil_cli():
 ])
 def test_help_texts(cmd, words, capsys):
     with pytest.raises(SystemExit) as e:
-        ce.main([cmd, "--help"])
+        cli_main([cmd, "--help"])
     assert e.value.code == 0
     out = capsys.readouterr().out
     for w in words:
@@ -50,7 +51,7 @@ def test_help_texts(cmd, words, capsys):
 def test_cli_sweep_prints_and_saves(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(ce, "RUNNER", fakeloop.fake_runner)
     out_dir = tmp_path / "sw"
-    assert ce.main(["sweep", "kx=0.65,1.25,2", "--window", "2", "--out", str(out_dir),
+    assert cli_main(["sweep", "kx=0.65,1.25,2", "--window", "2", "--out", str(out_dir),
                     "-j", "1", "-q"]) == 0
     out = capsys.readouterr().out
     assert "No --reference given" in out and "default kx = 1.25" in out
@@ -72,20 +73,20 @@ def test_cli_sweep_prints_and_saves(tmp_path, monkeypatch, capsys):
 ])
 def test_cli_sweep_errors(argv, match, code, capsys, monkeypatch, tmp_path):
     monkeypatch.setattr(ce, "RUNNER", fakeloop.fake_runner)
-    assert ce.main(["sweep", *argv, "--out", str(tmp_path / "o")]) == code
+    assert cli_main(["sweep", *argv, "--out", str(tmp_path / "o")]) == code
     assert match in capsys.readouterr().err
 
 
 def test_cli_jobs_must_be_positive(capsys):
     with pytest.raises(SystemExit) as e:
-        ce.main(["sweep", "kx=1,2", "--jobs", "0"])
+        cli_main(["sweep", "kx=1,2", "--jobs", "0"])
     assert e.value.code == 2
     assert "argument --jobs/-j: must be >= 1, got 0" in capsys.readouterr().err
 
 
 def test_cli_sweep_failed_run_exit_code(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(ce, "RUNNER", fakeloop.broken_runner)
-    assert ce.main(["sweep", "kx=1,5", "--window", "1", "--out", str(tmp_path), "-j", "1",
+    assert cli_main(["sweep", "kx=1,5", "--window", "1", "--out", str(tmp_path), "-j", "1",
                     "-q"]) == 1
     assert "FAILED kx=5: RuntimeError: the firmware refused to arm" in capsys.readouterr().out
 
@@ -97,7 +98,7 @@ def test_cli_unreachable_dask_is_a_target_error(capsys, monkeypatch, tmp_path):
     orig = ex.DaskExecutor.__init__
     monkeypatch.setattr(ex.DaskExecutor, "__init__",
                         lambda self, address, timeout=10.0: orig(self, address, timeout=1.0))
-    assert ce.main(["sweep", "kx=1,2", "--dask", "tcp://127.0.0.1:9", "--out",
+    assert cli_main(["sweep", "kx=1,2", "--dask", "tcp://127.0.0.1:9", "--out",
                     str(tmp_path)]) == 3
     assert "cannot connect to the Dask scheduler at tcp://127.0.0.1:9" in \
         capsys.readouterr().err

@@ -8,6 +8,7 @@ import pytest
 import fakeboard
 import fakeloop
 from quadhil import cli_experiments as ce
+from quadhil.cli import main as cli_main
 from quadhil import experiments as ex
 
 DETUNED = {"kp": 190 / 3, "kd": 9 * 3}
@@ -84,7 +85,7 @@ def test_cli_tune_writes_verifies_and_saves(tmp_path, board, monkeypatch, capsys
     monkeypatch.setattr(ce, "RUNNER", fakeloop.fake_runner)
     # The board holds detuned pitch gains: they are the start.
     board.gains["pitch"].update(DETUNED)
-    rc = ce.main(["tune", "--axis", "pitch", "--target", board.url, "--budget", "12",
+    rc = cli_main(["tune", "--axis", "pitch", "--target", board.url, "--budget", "12",
                   "--window", "2", "--jobs", "1", "--out", str(tmp_path / "tune"), "--save",
                   "--quiet"])
     out = capsys.readouterr().out
@@ -106,7 +107,7 @@ def test_cli_tune_writes_verifies_and_saves(tmp_path, board, monkeypatch, capsys
 
 def test_cli_tune_no_write_leaves_the_target_alone(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(ce, "RUNNER", fakeloop.fake_runner)
-    rc = ce.main(["tune", "--axis", "pitch", "--no-write", "--budget", "4", "--window", "1",
+    rc = cli_main(["tune", "--axis", "pitch", "--no-write", "--budget", "4", "--window", "1",
                   "-j", "1", "--out", str(tmp_path / "t"), "--quiet", "--json"])
     assert rc == 0
     res = json.loads(capsys.readouterr().out)
@@ -125,7 +126,7 @@ def test_cli_tune_no_write_leaves_the_target_alone(tmp_path, monkeypatch, capsys
 ])
 def test_cli_tune_errors(argv, match, code, capsys, monkeypatch):
     monkeypatch.setattr(ce, "RUNNER", fakeloop.fake_runner)
-    assert ce.main(["tune", "--axis", "pitch", *argv]) == code
+    assert cli_main(["tune", "--axis", "pitch", *argv]) == code
     assert match in capsys.readouterr().err
 
 
@@ -133,7 +134,7 @@ def test_firmware_tune_on_emu_persists(tmp_path, firmware, capsys):
     """The real loop: a detuned pitch loop tuned on the emulator, written to the emulated
     board, saved to its EEPROM file and read back by a new emulator session."""
     eeprom = tmp_path / "emu-eeprom.bin"
-    rc = ce.main(["tune", "--axis", "pitch", "--start", "kp=80,kd=20", "--budget", "8",
+    rc = cli_main(["tune", "--axis", "pitch", "--start", "kp=80,kd=20", "--budget", "8",
                   "--window", "1.5", "--out", str(tmp_path / "t"), "--save", "--quiet",
                   "--eeprom", str(eeprom), "--elf", firmware])
     out = capsys.readouterr().out

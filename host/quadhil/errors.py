@@ -1,0 +1,25 @@
+"""The CLI's error type and exit codes, shared by every command module."""
+
+EXIT_FAIL, EXIT_USAGE, EXIT_TARGET = 1, 2, 3
+
+
+class CliError(Exception):
+    """A user-facing failure: the message names what was wrong; code is the exit status."""
+
+    def __init__(self, message: str, code: int = EXIT_USAGE) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+def parse_assignments(items: list[str], what: str) -> dict[str, float]:
+    """NAME=NUMBER items -> dict, naming the bad item."""
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            out[key.strip()] = float(value)
+        except ValueError:
+            raise CliError(f"{what}: expected NAME=NUMBER, got {item!r}") from None
+    return out
