@@ -488,11 +488,12 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit("quadhil pid set: give a loop and NAME=VALUE pairs")
         if args.action == "load" and not args.file:
             raise SystemExit("quadhil pid load: give --file")
+    from .hil_frame import StateOutOfRange
     from .lockstep import RunError
     from .msp import MspError
     from .pio import PioError
     codes = ((CliError, None), (MspError, EXIT_TARGET), (PioError, EXIT_FAIL),
-             (RunError, EXIT_FAIL), ((ValueError, FileNotFoundError), EXIT_USAGE))
+             (RunError, EXIT_FAIL), (StateOutOfRange, EXIT_FAIL), ((ValueError, FileNotFoundError), EXIT_USAGE))
     try:
         return {**COMMANDS, **cli_experiments.COMMANDS}[args.command](args)
     except KeyboardInterrupt:

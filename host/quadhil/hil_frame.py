@@ -33,7 +33,8 @@ class HilFrameEncoder:
 
     def raw(self, state: np.ndarray) -> np.ndarray:
         raw = np.rint(state[self.wire_index] * self.inv_lsb)
-        bad = np.flatnonzero((raw > 32767) | (raw < -32768) | ~np.isfinite(raw))
+        # The firmware rejects INT16_MIN (so every value can be negated): +-32767 is the range.
+        bad = np.flatnonzero((np.abs(raw) > 32767) | ~np.isfinite(raw))
         if bad.size:
             i = bad[0]
             raise StateOutOfRange(f"state {self.names[i]} = {state[self.wire_index[i]]:.4g} is "

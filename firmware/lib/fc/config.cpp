@@ -1,0 +1,79 @@
+#include "config.h"
+
+#include <string.h>
+
+namespace fc {
+namespace {
+
+// Limits that keep every pulse inside the ESC's range and the 400 Hz period (2500 us).
+constexpr uint16_t kPulseFloorUs = 800, kPulseCeilUs = 2200;
+// The link must be allowed to miss a couple of 8 ms frames; a 10 s failsafe is no failsafe.
+constexpr uint16_t kFailsafeMinMs = 20, kFailsafeMaxMs = 10000;
+// Loop outputs must fit the int16 paths: moments and collective trim in us, tilts in rad.
+constexpr float kMaxOutUs = 1000.0f, kMaxTiltRad = 1.5f;
+// Far beyond any sane loop, and keeps every folded gain a 16-bit mantissa (pid.h).
+constexpr float kMaxGain = 3000.0f;
+
+uint8_t checksum(const uint8_t* p, uint16_t n) {
+  uint8_t sum = 0x55;
+  while (n--) sum = static_cast<uint8_t>(sum + *p++);
+  return sum;
+}
+
+bool in_range(float v, float hi) { return v >= 0.0f && v <= hi; }  // false for NaN
+
+}  // namespace
+
+const proto::LoopDefaults& loop_defaults(uint8_t loop) { return proto::kLoopDefaults[loop]; }
+
+void config_defaults(Config& c) {
+  c.sys.failsafe_ms = proto::kFailsafeMs;
+  c.sys.source = static_cast<uint8_t>(proto::Source::hil);
+  c.sys.telemetry_uart = proto::kTelemetryUart;
+  c.sys.motor_min_us = proto::kMotorMinUs;
+  c.sys.motor_idle_us = proto::kMotorIdleUs;
+  c.sys.motor_max_us = proto::kMotorMaxUs;
+  c.sys.hover_us = proto::kHoverUs;
+  for (uint8_t i = 0; i < proto::kLoopCount; ++i) {
+    const proto::LoopDefaults& d = proto::kLoopDefaults[i];
+    c.gains[i] = Gains{d.kp, d.ki, d.kd, d.i_limit, d.out_limit};
+  }
+}
+
+bool sys_valid(const proto::QhConfigOut& s) {
+  return s.failsafe_ms >= kFailsafeMinMs && s.failsafe_ms <= kFailsafeMaxMs &&
+         s.source <= static_cast<uint8_t>(proto::Source::onboard) && s.telemetry_uart <= 3 &&
+         s.motor_min_us >= kPulseFloorUs && s.motor_min_us <= s.motor_idle_us &&
+         s.motor_idle_us <= s.hover_us && s.hover_us <= s.motor_max_us &&
+         s.motor_idle_us < s.motor_max_us && s.motor_max_us <= kPulseCeilUs;
+}
+
+bool gains_valid(uint8_t loop, const Gains& g) {
+  if (loop >= proto::kLoopCount) return false;
+  const float out_max = loop >= proto::kLoopPosX ? kMaxTiltRad : kMaxOutUs;
+  return in_range(g.kp, kMaxGain) && in_range(g.ki, kMaxGain) && in_range(g.kd, kMaxGain) &&
+         in_range(g.i_limit, out_max) && in_range(g.out_limit, out_max);
+}
+
+void config_serialize(const Config& c, uint8_t* image) {
+  image[0] = kConfigVersion;
+  memcpy(image + 1, &c, sizeof c);
+  image[kConfigImageSize - 1] = checksum(image, kConfigImageSize - 1);
+}
+
+proto::ConfigStatus config_deserialize(const uint8_t* image, Config& c) {
+  config_defaults(c);
+  if (image[0] != kConfigVersion) return proto::ConfigStatus::defaults_old_layout;
+  if (checksum(image, kConfigImageSize - 1) != image[kConfigImageSize - 1]) {
+    return proto::ConfigStatus::defaults_bad_checksum;
+  }
+  Config loaded;
+  memcpy(&loaded, image + 1, sizeof loaded);
+  bool ok = sys_valid(loaded.sys);
+  for (uint8_t i = 0; i < proto::kLoopCount; ++i) ok = ok && gains_valid(i, loaded.gains[i]);
+  if (!ok) return proto::ConfigStatus::defaults_bad_checksum;  // a consistent but corrupt image
+  c = loaded;
+  return proto::ConfigStatus::loaded;
+}
+
+}  // namespace fc

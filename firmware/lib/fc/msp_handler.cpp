@@ -1,0 +1,255 @@
+#include "msp_handler.h"
+
+#include <string.h>
+
+#include "fastmath.h"
+
+namespace fc {
+namespace {
+
+using namespace proto;
+
+constexpr uint8_t kMultiWiiVersion = 240;  // MultiWii 2.4
+constexpr uint8_t kMultitypeQuadP = 2;
+constexpr uint16_t kSensorAcc = 1;         // STATUS sensors bits: ACC 1, BARO 2, MAG 4
+constexpr uint16_t kRcIgnoreUs = 900;      // SET_RAW_RC values at or below: channel not overridden
+constexpr uint32_t kRcLapseMs = 125;       // the override ends this long after its last frame
+constexpr uint16_t kRcIdle[8] = {1500, 1500, 1500, 1000, 1000, 1000, 1000, 1000};
+constexpr float kRadToDeg = 180.0f / kPi;
+
+template <class T>
+T decode(const uint8_t* p) {
+  T v;
+  memcpy(&v, p, sizeof v);
+  return v;
+}
+
+template <class T>
+uint8_t reply(uint8_t* out, uint8_t cmd, const T& payload) {
+  return msp_encode(out, '>', cmd, &payload, sizeof payload);
+}
+
+uint8_t ack(uint8_t* out, uint8_t cmd) { return msp_encode(out, '>', cmd, nullptr, 0); }
+uint8_t refuse(uint8_t* out, uint8_t cmd) { return msp_encode(out, '!', cmd, nullptr, 0); }
+
+uint8_t to_u8(float v) { return v >= 254.5f ? 255 : static_cast<uint8_t>(v + 0.5f); }
+
+// The request payload size of every id this firmware knows (reads carry none); -1: unknown.
+int8_t request_size(uint8_t cmd) {
+  switch (cmd) {
+    case kMspSetRawRc: return sizeof(SetRawRcIn);
+    case kMspSetPid: return sizeof(SetPidIn);
+    case kMspQhHilState: return sizeof(QhHilStateIn);
+    case kMspQhSetpoint: return sizeof(QhSetpointIn);
+    case kMspQhArm: return sizeof(QhArmIn);
+    case kMspQhGains: return sizeof(QhGainsIn);
+    case kMspQhSetGains: return sizeof(QhSetGainsIn);
+    case kMspQhSetConfig: return sizeof(QhSetConfigIn);
+    case kMspIdent: case kMspStatus: case kMspRawImu: case kMspMotor: case kMspRc:
+    case kMspAttitude: case kMspAltitude: case kMspAnalog: case kMspPid: case kMspBox:
+    case kMspBoxnames: case kMspPidnames: case kMspEepromWrite: case kMspDebug:
+    case kMspQhTelemetry: case kMspQhConfig: case kMspQhBoardInfo:
+      return 0;
+    default:
+      return -1;
+  }
+}
+
+// A loop's gains as MultiWii's three PID bytes (gain = byte * msp_scale).
+void pid_bytes(const Gains& g, const LoopDefaults& d, uint8_t* b) {
+  b[0] = to_u8(g.kp / d.msp_scale[0]);
+  b[1] = to_u8(g.ki / d.msp_scale[1]);
+  b[2] = to_u8(g.kd / d.msp_scale[2]);
+}
+
+}  // namespace
+
+uint8_t MspHandler::dispatch(const MspParser& port, MspParser::Result r, uint32_t now_ms,
+                             uint8_t* out) {
+  switch (r) {
+    case MspParser::kFrame: return handle(port.cmd(), port.payload(), port.size(), now_ms, out);
+    case MspParser::kBadCrc: ++fc_.counters.rx_bad_crc; break;
+    case MspParser::kOversize: ++fc_.counters.rx_bad_size; break;
+    case MspParser::kNone: break;
+  }
+  return 0;
+}
+
+bool MspHandler::rc_live(uint32_t now_ms) const {
+  return rc_seen_ && now_ms - rc_ms_ <= kRcLapseMs;
+}
+
+uint8_t MspHandler::bad_value(uint8_t cmd, uint8_t* out) {
+  ++fc_.counters.rx_bad_value;
+  return refuse(out, cmd);
+}
+
+uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, uint32_t now_ms,
+                           uint8_t* out) {
+  const int8_t want = request_size(cmd);
+  if (want < 0) return refuse(out, cmd);
+  const bool silent = cmd == kMspQhHilState || cmd == kMspSetRawRc;  // never answered
+  if (size != want) {
+    ++fc_.counters.rx_bad_size;
+    return silent ? 0 : refuse(out, cmd);
+  }
+  const Config& cfg = fc_.config();
+  const State& s = fc_.state();
+  switch (cmd) {
+    case kMspQhHilState:
+      fc_.hil_state(decode<QhHilStateIn>(payload), now_ms);
+      return 0;
+    case kMspSetRawRc: {
+      const SetRawRcIn in = decode<SetRawRcIn>(payload);
+      if (!rc_live(now_ms)) memcpy(rc_, kRcIdle, sizeof rc_);
+      for (uint8_t i = 0; i < 8; ++i) {
+        if (in.channel[i] > kRcIgnoreUs) rc_[i] = in.channel[i];
+      }
+      rc_ms_ = now_ms;
+      rc_seen_ = true;
+      return 0;
+    }
+    case kMspIdent: {
+      const IdentOut r = {kMultiWiiVersion, kMultitypeQuadP, 0, 0};
+      return reply(out, cmd, r);
+    }
+    case kMspStatus: {
+      // Box bits in BOXNAMES order (ARM, HIL), the same as the first two telemetry flags.
+      static_assert(static_cast<uint8_t>(Flags::armed) == 0 &&
+                        static_cast<uint8_t>(Flags::hil_active) == 1, "BOXNAMES order");
+      const uint8_t f = fc_.flags(now_ms);
+      const uint32_t boxes = f & (1u << static_cast<uint8_t>(Flags::armed) |
+                                  1u << static_cast<uint8_t>(Flags::hil_active));
+      const StatusOut r = {fc_.counters.cycle_us, board_.i2c_errors(),
+                           static_cast<uint16_t>(fc_.imu_present() ? kSensorAcc : 0), boxes, 0};
+      return reply(out, cmd, r);
+    }
+    case kMspRawImu: {
+      RawImuOut r;
+      board_.raw_imu(r);
+      return reply(out, cmd, r);
+    }
+    case kMspMotor: {
+      MotorOut r = {};
+      for (uint8_t i = 0; i < 4; ++i) r.motor[i] = fc_.motors().us[i];
+      return reply(out, cmd, r);
+    }
+    case kMspRc: {
+      RcOut r;
+      memcpy(r.channel, rc_live(now_ms) ? rc_ : kRcIdle, sizeof r.channel);
+      return reply(out, cmd, r);
+    }
+    case kMspAttitude: {
+      const float deg = kLsbAngle * kRadToDeg;
+      const AttitudeOut r = {round16(s.roll * deg * 10.0f), round16(s.pitch * deg * 10.0f),
+                             round16(s.yaw * deg)};
+      return reply(out, cmd, r);
+    }
+    case kMspAltitude: {  // altitude = -z
+      const AltitudeOut r = {round16(-s.z * kLsbPos * 100.0f), round16(-s.vz * kLsbVel * 100.0f)};
+      return reply(out, cmd, r);
+    }
+    case kMspAnalog: {
+      const AnalogOut r = {};  // no battery or current sensing on this board
+      return reply(out, cmd, r);
+    }
+    case kMspPid: {
+      PidOut r = {};
+      // pos_x and pos_y share slot 4: going backwards lets the lower-numbered loop show.
+      for (uint8_t i = kLoopCount; i-- > 0;) {
+        pid_bytes(cfg.gains[i], loop_defaults(i), &r.pid[3 * loop_defaults(i).msp_slot]);
+      }
+      return reply(out, cmd, r);
+    }
+    case kMspSetPid: {
+      // A loop whose bytes are unchanged keeps its full-precision gains (set by QH_SET_GAINS):
+      // MultiWiiConf writes all ten slots whenever it writes one.
+      for (uint8_t i = 0; i < kLoopCount; ++i) {
+        const LoopDefaults& d = loop_defaults(i);
+        const uint8_t* b = payload + 3 * d.msp_slot;
+        uint8_t current[3];
+        pid_bytes(cfg.gains[i], d, current);
+        if (memcmp(current, b, 3) == 0) continue;
+        Gains g = cfg.gains[i];
+        g.kp = b[0] * d.msp_scale[0];
+        g.ki = b[1] * d.msp_scale[1];
+        g.kd = b[2] * d.msp_scale[2];
+        fc_.set_gains(i, g);  // u8 x msp_scale stays within gains_valid()
+      }
+      return ack(out, cmd);
+    }
+    case kMspBox: {
+      const BoxOut r = {};  // no AUX-switch activation: ARM and HIL follow QH_ARM and the link
+      return reply(out, cmd, r);
+    }
+    case kMspBoxnames:
+      return msp_encode(out, '>', cmd, kBoxnamesText, sizeof kBoxnamesText - 1);
+    case kMspPidnames:
+      return msp_encode(out, '>', cmd, kPidnamesText, sizeof kPidnamesText - 1);
+    case kMspEepromWrite:
+      if (fc_.armed()) return refuse(out, cmd);  // EEPROM writes stall the loop for milliseconds
+      board_.save_config(cfg);
+      return ack(out, cmd);
+    case kMspDebug: {
+      const uint32_t age = fc_.hil_age_ms(now_ms);
+      const DebugOut r = {{static_cast<int16_t>(age > INT16_MAX ? INT16_MAX : age),
+                           static_cast<int16_t>(fc_.counters.cycle_us),
+                           static_cast<int16_t>(fc_.counters.cycle_max_us),
+                           static_cast<int16_t>(fc_.counters.tx_dropped)}};
+      return reply(out, cmd, r);
+    }
+    case kMspQhSetpoint:
+      return fc_.set_setpoint(decode<QhSetpointIn>(payload)) ? ack(out, cmd) : bad_value(cmd, out);
+    case kMspQhArm: {
+      const QhArmIn in = decode<QhArmIn>(payload);
+      if (in.arm > 1) return bad_value(cmd, out);
+      if (in.arm == 0) {
+        fc_.disarm();
+      } else if (!fc_.arm(now_ms)) {
+        return refuse(out, cmd);  // no fresh state
+      }
+      const QhArmOut r = {static_cast<uint8_t>(fc_.armed())};
+      return reply(out, cmd, r);
+    }
+    case kMspQhGains: {
+      const uint8_t loop = decode<QhGainsIn>(payload).loop;
+      if (loop >= kLoopCount) return bad_value(cmd, out);
+      const Gains& g = cfg.gains[loop];
+      const QhGainsOut r = {loop, g.kp, g.ki, g.kd, g.i_limit, g.out_limit};
+      return reply(out, cmd, r);
+    }
+    case kMspQhSetGains: {
+      const QhSetGainsIn in = decode<QhSetGainsIn>(payload);
+      const Gains g = {in.kp, in.ki, in.kd, in.i_limit, in.out_limit};
+      return fc_.set_gains(in.loop, g) ? ack(out, cmd) : bad_value(cmd, out);
+    }
+    case kMspQhTelemetry: {
+      const AttitudeTarget& t = fc_.controller().target();
+      const Control& u = fc_.control();
+      const Motors& m = fc_.motors();
+      const Counters& c = fc_.counters;
+      const QhTelemetryOut r = {fc_.flags(now_ms), cfg.sys.source, t.roll, t.pitch, t.yaw, t.z,
+                                u.uy, u.up, u.ur, u.uz, {m.us[0], m.us[1], m.us[2], m.us[3]},
+                                s.roll, s.pitch, s.yaw, s.z, c.cycle_us, c.cycle_max_us,
+                                c.hil_frames, c.rx_bad_crc, c.rx_bad_size, c.rx_bad_value,
+                                c.failsafe_count, c.last_seq};
+      return reply(out, cmd, r);
+    }
+    case kMspQhConfig:
+      return reply(out, cmd, cfg.sys);
+    case kMspQhSetConfig: {
+      static_assert(sizeof(QhSetConfigIn) == sizeof(QhConfigOut),
+                    "QH_CONFIG mirrors QH_SET_CONFIG");
+      if (fc_.armed()) return refuse(out, cmd);
+      return fc_.set_sys(decode<QhConfigOut>(payload)) ? ack(out, cmd) : bad_value(cmd, out);
+    }
+    case kMspQhBoardInfo: {
+      const QhBoardInfoOut r = {board_.reset_cause(), static_cast<uint8_t>(fc_.config_status()),
+                                kConfigVersion, board_.stack_free(), kTickHz};
+      return reply(out, cmd, r);
+    }
+  }
+  return refuse(out, cmd);
+}
+
+}  // namespace fc

@@ -1,0 +1,50 @@
+// MSP request dispatch: every complete request becomes at most one reply frame. Pure and
+// host-testable; what only the hardware knows comes through the abstract Board.
+#pragma once
+#include <stdint.h>
+
+#include "config.h"
+#include "msp_encoder.h"
+#include "msp_parser.h"
+#include "protocol_gen.h"
+#include "stabilizer.h"
+
+namespace fc {
+
+class Board {
+ public:
+  virtual void raw_imu(proto::RawImuOut& out) = 0;  // MultiWii scaling, zeros without an IMU
+  virtual uint16_t i2c_errors() = 0;
+  virtual uint16_t stack_free() = 0;                // bytes the stack has never reached
+  virtual uint8_t reset_cause() = 0;                // MCUSR at boot
+  virtual void save_config(const Config& c) = 0;    // EEPROM_WRITE
+
+ protected:
+  ~Board() = default;
+};
+
+class MspHandler {
+ public:
+  MspHandler(Stabilizer& fc, Board& board) : fc_(fc), board_(board) {}
+
+  // Passes one received byte through a port's parser and handles a request it completes.
+  // Returns the length of the reply written to out (kMspFrameMax bytes), 0 for none.
+  uint8_t feed(MspParser& port, uint8_t byte, uint32_t now_ms, uint8_t* out) {
+    return dispatch(port, port.feed(byte), now_ms, out);
+  }
+  // The same for a parser result the caller got itself: counts a failure, handles a frame.
+  uint8_t dispatch(const MspParser& port, MspParser::Result r, uint32_t now_ms, uint8_t* out);
+  uint8_t handle(uint8_t cmd, const uint8_t* payload, uint8_t size, uint32_t now_ms, uint8_t* out);
+
+ private:
+  bool rc_live(uint32_t now_ms) const;
+  uint8_t bad_value(uint8_t cmd, uint8_t* out);
+
+  Stabilizer& fc_;
+  Board& board_;
+  uint16_t rc_[8] = {};
+  uint32_t rc_ms_ = 0;
+  bool rc_seen_ = false;
+};
+
+}  // namespace fc

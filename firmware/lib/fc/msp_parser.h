@@ -1,0 +1,31 @@
+// Byte-at-a-time MSP v1 request parser (`$M<` size cmd payload crc). It never blocks and never
+// writes past its 64-byte buffer: a size above proto::kMspPayloadMax is dropped at once, as
+// MultiWii does, and every failure returns to hunting for '$', so a valid frame after garbage
+// is still found. feed() reports each failure so the caller can count it.
+#pragma once
+#include <stdint.h>
+
+#include "protocol_gen.h"
+
+namespace fc {
+
+class MspParser {
+ public:
+  enum Result : uint8_t { kNone, kFrame, kBadCrc, kOversize };
+
+  Result feed(uint8_t b);
+  void reset() { state_ = kIdle; }
+
+  // The last complete frame; valid until the next feed().
+  uint8_t cmd() const { return cmd_; }
+  uint8_t size() const { return size_; }
+  const uint8_t* payload() const { return buf_; }
+
+ private:
+  enum State : uint8_t { kIdle, kM, kDir, kSize, kCmd, kPayload, kCrc };
+  State state_ = kIdle;
+  uint8_t size_ = 0, cmd_ = 0, n_ = 0, crc_ = 0;
+  uint8_t buf_[proto::kMspPayloadMax];
+};
+
+}  // namespace fc

@@ -1,0 +1,73 @@
+#include "pid.h"
+
+#include "fastmath.h"
+
+namespace fc {
+namespace {
+
+constexpr uint8_t kMaxShift = 30;
+constexpr float kMaxMantissa = 32767.0f;
+constexpr float kMaxInteg = 1073741824.0f;  // 2^30: integrator + one step stays inside int32
+
+// v / 2^s rounded to nearest. avr-gcc turns a variable 32-bit shift into a bit loop, so whole
+// bytes go first.
+int32_t shift_round(int32_t v, uint8_t s) {
+  if (s == 0) return v;
+  --s;
+  if (s & 16) v >>= 16;
+  if (s & 8) v >>= 8;
+  for (s &= 7; s; --s) v >>= 1;
+  return (v + 1) >> 1;
+}
+
+// The largest shift <= limit at which g * 2^shift still fits the mantissa.
+uint8_t fit_shift(float g, uint8_t limit) {
+  uint8_t s = 0;
+  float scaled = g;
+  while (s < limit && scaled * 2.0f <= kMaxMantissa) {
+    scaled *= 2.0f;
+    ++s;
+  }
+  return s;
+}
+
+float pow2(uint8_t s) {
+  float v = 1.0f;
+  while (s--) v *= 2.0f;
+  return v;
+}
+
+int32_t clamp32(int32_t v, int32_t limit) { return v > limit ? limit : (v < -limit ? -limit : v); }
+
+}  // namespace
+
+void Pid::configure(const Gains& g, float dt, float err_lsb, float rate_lsb, float out_lsb) {
+  const float kp = g.kp * err_lsb / out_lsb, kd = g.kd * rate_lsb / out_lsb;
+  const float kidt = g.ki * dt * err_lsb / out_lsb, i_limit = g.i_limit / out_lsb;
+  const uint8_t kp_shift = fit_shift(kp, kMaxShift), kd_shift = fit_shift(kd, kMaxShift);
+  kp_ = Term{static_cast<int16_t>(kp * pow2(kp_shift) + 0.5f), kp_shift};
+  kd_ = Term{static_cast<int16_t>(kd * pow2(kd_shift) + 0.5f), kd_shift};
+  // The integrator's resolution is bounded by the mantissa and by i_limit fitting 2^30 units.
+  const float old = integrator();
+  uint8_t ki_shift = fit_shift(kidt, kMaxShift);
+  while (ki_shift > 0 && i_limit * pow2(ki_shift) > kMaxInteg) --ki_shift;
+  const float unit = pow2(ki_shift);
+  ki_ = Term{static_cast<int16_t>(kidt * unit + 0.5f), ki_shift};
+  i_limit_ = static_cast<int32_t>(i_limit * unit);
+  integ_ = clamp32(static_cast<int32_t>(old * unit), i_limit_);  // retuning keeps the integrator
+  const float out_limit = g.out_limit / out_lsb + 0.5f;
+  out_limit_ = out_limit < INT16_MAX ? static_cast<int16_t>(out_limit) : INT16_MAX;
+}
+
+int16_t Pid::update(int32_t error, int16_t rate) {
+  const int16_t e = sat16(error);
+  integ_ = clamp32(integ_ + static_cast<int32_t>(ki_.mantissa) * e, i_limit_);
+  const int32_t out = shift_round(static_cast<int32_t>(kp_.mantissa) * e, kp_.shift) +
+                      shift_round(integ_, ki_.shift) -
+                      shift_round(static_cast<int32_t>(kd_.mantissa) * rate, kd_.shift);
+  return static_cast<int16_t>(clamp32(out, out_limit_));
+}
+
+float Pid::integrator() const { return static_cast<float>(integ_) / pow2(ki_.shift); }
+
+}  // namespace fc

@@ -1,0 +1,61 @@
+#include "board.h"
+
+#include <EEPROM.h>
+#include <avr/io.h>
+#include <avr/wdt.h>
+#include <string.h>
+
+namespace {
+
+constexpr uint8_t kPaint = 0xC5;
+constexpr int kConfigAddress = 0;
+static_assert(fc::kConfigImageSize <= E2END + 1, "the config image fits the EEPROM");
+
+// Survives the .bss clearing that runs after early_init().
+uint8_t mcusr_at_boot __attribute__((section(".noinit")));
+
+}  // namespace
+
+extern uint8_t _end;  // end of .bss: nothing uses the heap, so the stack grows down towards it
+
+// Runs in .init3: after the stack pointer is set, before .data/.bss and constructors. naked, so
+// it pushes nothing and falls through to the next init section. A watchdog reset leaves the
+// watchdog running at its shortest period: it must be stopped before the slow boot.
+extern "C" void early_init() __attribute__((naked, used, section(".init3")));
+extern "C" void early_init() {
+  mcusr_at_boot = MCUSR;
+  MCUSR = 0;
+  wdt_disable();
+  for (uint8_t* p = &_end; p < reinterpret_cast<uint8_t*>(SP); ++p) *p = kPaint;
+}
+
+uint16_t AvrBoard::stack_free() {
+  const uint8_t* p = &_end;
+  while (p < reinterpret_cast<const uint8_t*>(SP) && *p == kPaint) ++p;
+  return static_cast<uint16_t>(p - &_end);
+}
+
+uint8_t AvrBoard::reset_cause() { return mcusr_at_boot; }
+
+void AvrBoard::raw_imu(proto::RawImuOut& out) {
+  int16_t acc[3], gyro[3];
+  imu_.multiwii(acc, gyro);
+  memcpy(out.acc, acc, sizeof acc);
+  memcpy(out.gyro, gyro, sizeof gyro);
+  memset(out.mag, 0, sizeof out.mag);  // no magnetometer
+}
+
+void AvrBoard::save_config(const fc::Config& c) {
+  uint8_t image[fc::kConfigImageSize];
+  fc::config_serialize(c, image);
+  for (uint16_t i = 0; i < sizeof image; ++i) {
+    EEPROM.update(kConfigAddress + i, image[i]);  // ~3.4 ms per changed byte on hardware
+    wdt_reset();
+  }
+}
+
+proto::ConfigStatus AvrBoard::load_config(fc::Config& c) {
+  uint8_t image[fc::kConfigImageSize];
+  for (uint16_t i = 0; i < sizeof image; ++i) image[i] = EEPROM.read(kConfigAddress + i);
+  return fc::config_deserialize(image, c);
+}

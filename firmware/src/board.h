@@ -1,0 +1,24 @@
+// The AVR side of fc::Board, plus the boot-time captures it reports: the reset cause (MCUSR,
+// saved before anything clears it) and the stack high-water mark (RAM painted at boot).
+#pragma once
+#include <stdint.h>
+
+#include "config.h"
+#include "imu.h"
+#include "msp_handler.h"
+
+class AvrBoard : public fc::Board {
+ public:
+  explicit AvrBoard(const Mpu6050& imu) : imu_(imu) {}
+
+  void raw_imu(proto::RawImuOut& out) override;
+  uint16_t i2c_errors() override { return imu_.errors(); }
+  uint16_t stack_free() override;
+  uint8_t reset_cause() override;
+  void save_config(const fc::Config& c) override;
+
+  static proto::ConfigStatus load_config(fc::Config& c);
+
+ private:
+  const Mpu6050& imu_;
+};

@@ -1,0 +1,136 @@
+// quadhil flight controller, ATmega2560. The CPU sleeps (SLEEP_MODE_IDLE) between scheduler
+// ticks; interrupts (UART bytes, Arduino's millis timer) only fill buffers. Each tick drains
+// the received bytes through the ports' MSP parsers, checks the failsafe, samples the IMU when
+// the attitude is onboard, and runs the control law if a new state has arrived: a HIL frame
+// reaches the OCRs within one tick plus the compute time. Working once per tick instead of once
+// per byte keeps a wake-up to a few instructions, which is what lets the emulator fast-forward.
+#include <Arduino.h>
+#include <avr/interrupt.h>
+#include <avr/sleep.h>
+#include <avr/wdt.h>
+
+#include "board.h"
+#include "complementary_filter.h"
+#include "esc_output.h"
+#include "imu.h"
+#include "msp_handler.h"
+#include "scheduler.h"
+#include "stabilizer.h"
+#include "uart.h"
+
+namespace {
+
+constexpr uint8_t kImuEveryTicks = proto::kTickHz / proto::kOnboardRateHz;
+static_assert(proto::kTickHz % proto::kOnboardRateHz == 0, "onboard rate divides the tick");
+
+Mpu6050 imu;
+AvrBoard board(imu);
+fc::Stabilizer stabilizer;
+fc::MspHandler msp(stabilizer, board);
+fc::ComplementaryFilter filter;
+EscOutput esc;
+fc::MspParser usb_parser, radio_parser;
+uint8_t radio_uart = 0;  // the USART radio is open on, 0: none
+uint32_t last_tick = 0, last_imu_tick = 0;
+
+void open_radio(uint8_t n) {
+  radio.end();
+  radio_parser.reset();
+  radio_uart = n;
+  if (n) radio.begin(n, proto::kBaud);
+}
+
+// Out of line and rare: the reply buffer and the inlined MSP handler make a large stack frame,
+// which the per-byte path should not set up.
+__attribute__((noinline)) void respond(Uart& port, const fc::MspParser& parser,
+                                       fc::MspParser::Result r, uint32_t now) {
+  uint8_t out[fc::kMspFrameMax];
+  const uint8_t n = msp.dispatch(parser, r, now, out);
+  if (!n) return;
+  // Like MultiWii, drop a reply the TX buffer cannot take rather than wait for room.
+  if (port.tx_free() >= n) {
+    port.write(out, n);
+  } else {
+    ++stabilizer.counters.tx_dropped;
+  }
+}
+
+void drain(Uart& port, fc::MspParser& parser) {
+  if (!port.available()) return;
+  const uint32_t now = millis();
+  do {
+    const fc::MspParser::Result r = parser.feed(port.read());
+    if (r != fc::MspParser::kNone) respond(port, parser, r, now);
+  } while (port.available());
+}
+
+void sample_imu() {
+  if (!imu.read()) return;
+  float gyro[3], acc[3];
+  imu.body(gyro, acc);
+  filter.update(gyro, acc, 1.0f / proto::kOnboardRateHz);
+  fc::State est;
+  filter.write(est);
+  stabilizer.onboard_state(est);
+}
+
+void on_tick(uint32_t tick) {
+  drain(usb, usb_parser);
+  drain(radio, radio_parser);
+  if (stabilizer.config().sys.telemetry_uart != radio_uart) {
+    open_radio(stabilizer.config().sys.telemetry_uart);
+  }
+  stabilizer.tick(millis());
+  if (stabilizer.source() != proto::Source::hil && imu.present() &&
+      tick - last_imu_tick >= kImuEveryTicks) {
+    last_imu_tick = tick;
+    sample_imu();
+  }
+  if (stabilizer.due()) {
+    const uint32_t start = micros();
+    stabilizer.run();
+    esc.write(stabilizer.motors());
+    const uint32_t took = micros() - start;
+    stabilizer.record_cycle(static_cast<uint16_t>(took > UINT16_MAX ? UINT16_MAX : took));
+  } else {
+    esc.write(stabilizer.motors());  // a disarm (MSP or failsafe) between runs
+  }
+}
+
+// Sleeps until the next tick and returns its count. The check runs with interrupts off, and
+// sei's one-instruction delay means a tick arriving after it still wakes the sleep.
+uint32_t wait_for_tick() {
+  for (;;) {
+    cli();
+    const uint32_t tick = qh_tick_count;
+    if (tick != last_tick) {
+      sei();
+      return tick;
+    }
+    sleep_enable();
+    sei();
+    sleep_cpu();
+    sleep_disable();
+  }
+}
+
+}  // namespace
+
+void setup() {
+  fc::Config config;
+  const proto::ConfigStatus status = AvrBoard::load_config(config);
+  esc.begin(config.sys.motor_min_us);  // first, so the ESCs never see anything but min
+  usb.begin(0, proto::kBaud);
+  imu.begin();
+  stabilizer.begin(config, status, imu.present());
+  open_radio(config.sys.telemetry_uart);
+  scheduler_begin();
+  set_sleep_mode(SLEEP_MODE_IDLE);
+  wdt_enable(WDTO_250MS);
+}
+
+void loop() {
+  last_tick = wait_for_tick();
+  wdt_reset();
+  on_tick(last_tick);
+}

@@ -1,0 +1,28 @@
+#include "scheduler.h"
+
+#include <avr/interrupt.h>
+#include <avr/io.h>
+
+#include "protocol_gen.h"
+
+extern "C" {
+volatile uint32_t qh_tick_count __attribute__((used)) = 0;
+}
+
+ISR(TIMER2_COMPA_vect) { ++qh_tick_count; }
+
+void scheduler_begin() {
+  TCCR1A = TCCR1B = 0;
+  TCCR5A = TCCR5B = 0;
+  constexpr uint32_t kPrescaler = 64;
+  constexpr uint32_t kTop = F_CPU / kPrescaler / proto::kTickHz - 1;
+  static_assert(kTop <= 255 && F_CPU % (kPrescaler * proto::kTickHz) == 0,
+                "tick_hz must be an exact 8-bit division of F_CPU / 64");
+  TCCR2B = 0;
+  TCNT2 = 0;
+  OCR2A = kTop;
+  TCCR2A = _BV(WGM21);  // CTC, top OCR2A
+  TIFR2 = _BV(OCF2A);
+  TIMSK2 = _BV(OCIE2A);
+  TCCR2B = _BV(CS22);   // clk/64 (Timer2's own prescaler table)
+}

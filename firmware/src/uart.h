@@ -1,0 +1,55 @@
+// Interrupt-driven USART with ring buffers, in place of Arduino's HardwareSerial: its virtual
+// calls and ~120-cycle interrupts made serial bytes the largest item in the emulated duty
+// cycle. Two instances: `usb` on USART0 and `radio` on whichever of USART1..3 the config names
+// (only the enabled port raises interrupts, so they can share one set of buffers).
+#pragma once
+#include <avr/io.h>
+#include <stdint.h>
+
+class Uart {
+ public:
+  static constexpr uint8_t kRxSize = 64;   // > one tick of bytes at 115200 baud (~12)
+  static constexpr uint8_t kTxSize = 128;  // MultiWii's TX buffer: two of the largest replies
+
+  void begin(uint8_t usart, uint32_t baud);  // usart 0..3
+  void end();
+
+  bool available() const { return rx_head_ != rx_tail_; }
+  uint8_t read() {  // only when available()
+    const uint8_t c = rx_[rx_tail_];
+    rx_tail_ = static_cast<uint8_t>((rx_tail_ + 1) & (kRxSize - 1));
+    return c;
+  }
+  uint8_t tx_free() const {
+    return static_cast<uint8_t>((tx_tail_ - tx_head_ - 1) & (kTxSize - 1));
+  }
+  void write(const uint8_t* p, uint8_t n);  // only n <= tx_free()
+
+  // The interrupts' bodies, inlined: a call from an ISR makes it save every call-clobbered
+  // register, which doubles its cost.
+  __attribute__((always_inline)) void on_rx(uint8_t c) {
+    const uint8_t next = static_cast<uint8_t>((rx_head_ + 1) & (kRxSize - 1));
+    if (next != rx_tail_) {  // full: the byte is lost, and its frame's checksum will say so
+      rx_[rx_head_] = c;
+      rx_head_ = next;
+    }
+  }
+  __attribute__((always_inline)) void on_udre() {
+    const uint8_t tail = tx_tail_;
+    if (tail != tx_head_) {  // empty when write() re-enabled the interrupt as the last byte left
+      regs_[kUdr] = tx_[tail];
+      tx_tail_ = static_cast<uint8_t>((tail + 1) & (kTxSize - 1));
+    }
+    if (tx_tail_ == tx_head_) regs_[kB] &= static_cast<uint8_t>(~_BV(UDRIE0));
+  }
+
+ private:
+  static constexpr uint8_t kB = 1, kC = 2, kUbrrL = 4, kUbrrH = 5, kUdr = 6;  // from UCSRnA
+
+  volatile uint8_t* regs_ = nullptr;  // UCSRnA of the open USART
+  volatile uint8_t rx_head_ = 0, rx_tail_ = 0, tx_head_ = 0, tx_tail_ = 0;
+  volatile uint8_t rx_[kRxSize];  // volatile: shared with the interrupts, in order with the indices
+  volatile uint8_t tx_[kTxSize];
+};
+
+extern Uart usb, radio;
