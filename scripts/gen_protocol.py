@@ -52,7 +52,14 @@ def header(proto) -> str:
     out.append("// motor n -> timer number and output channel ('A'..'C')")
     out.append(f"constexpr uint8_t kMotorTimer[{len(outs)}] = {{{', '.join(o[0] for o in outs)}}};")
     out.append(f"constexpr char kMotorChannel[{len(outs)}] = {{{', '.join(repr(o[1]) for o in outs)}}};")
-    out += ["", "// Controller"]
+    rc = raw["rc"]
+    out += ["", "// RC receiver (PPM on ICP5)"]
+    for k, v in rc.items():
+        if isinstance(v, int):
+            out.append(f"constexpr uint16_t kRc{camel(k)} = {v};")
+    out += [f"constexpr uint8_t kRcChannelCount = {len(rc['channels'])};", "enum RcChannel : uint8_t {"]
+    out += [f"  kRc{camel(c)} = {i}," for i, c in enumerate(rc["channels"])]
+    out += ["};", "", "// Controller"]
     for k, v in raw["controller"].items():
         out.append(f"constexpr uint16_t k{camel(k)} = {v};")
     for ename, members in raw["enum"].items():

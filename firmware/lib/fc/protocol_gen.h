@@ -29,6 +29,25 @@ constexpr uint32_t kTelemetryUart = 1UL;
 constexpr uint8_t kMotorTimer[4] = {3, 3, 4, 3};
 constexpr char kMotorChannel[4] = {'C', 'A', 'A', 'B'};
 
+// RC receiver (PPM on ICP5)
+constexpr uint16_t kRcFrameUs = 22500;
+constexpr uint16_t kRcMarkUs = 300;
+constexpr uint16_t kRcSyncMinUs = 3000;
+constexpr uint16_t kRcMinUs = 900;
+constexpr uint16_t kRcMaxUs = 2100;
+constexpr uint16_t kRcLossMs = 250;
+constexpr uint8_t kRcChannelCount = 8;
+enum RcChannel : uint8_t {
+  kRcRoll = 0,
+  kRcPitch = 1,
+  kRcYaw = 2,
+  kRcThrottle = 3,
+  kRcAux1 = 4,
+  kRcAux2 = 5,
+  kRcAux3 = 6,
+  kRcAux4 = 7,
+};
+
 // Controller
 constexpr uint16_t kHoverUs = 1314;
 constexpr uint16_t kTickHz = 1000;
