@@ -92,7 +92,8 @@ class LockstepRun:
     def __init__(self, elf: str | Path, scenario: Scenario, log_path: str | Path,
                  dt: float = 0.008, telemetry_hz: float = 25.0, plant_params: dict | None = None,
                  eeprom_path: str | Path | None = None, gains: dict[str, dict] | None = None,
-                 progress=None, live=None, pace: float | None = None) -> None:
+                 progress=None, live=None, pace: float | None = None,
+                 on_step=None) -> None:
         self.elf = Path(elf)
         if not self.elf.exists():
             raise RunError(f"firmware ELF {self.elf} not found: build it with `quadhil build`")
@@ -109,6 +110,7 @@ class LockstepRun:
         self.progress = progress
         self.pace = pace                # None: as fast as possible; else x real time
         self.override = None            # a setpoint from a live viewer replaces the schedule
+        self.on_step = on_step          # called with the run after every step (benchmarks)
         self.live_io = LiveIO(live) if live is not None else None
         # Partial overrides complete with the protocol's defaults: QH_SET_GAINS sets all five.
         self.gains = {}
@@ -229,6 +231,8 @@ class LockstepRun:
                 self.log.row(row)
                 if self.live_io:
                     self.live_io.incoming(self, row, sent)
+                if self.on_step:
+                    self.on_step(self)
                 if self.pace:
                     ahead = (t + self.dt) / self.pace - (time.perf_counter() - wall0)
                     if ahead > 0:

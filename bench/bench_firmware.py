@@ -1,0 +1,77 @@
+#!/usr/bin/env python3
+"""Firmware budgets under the emulator, cycle-exact: CPU time per 8 ms HIL period (busy cycles
+= emulated cycles minus cycles asleep, per step), the firmware's own control-law timing
+(micros(), 4 us resolution, QH_TELEMETRY cycle_us / cycle_max_us), idle fraction, stack
+high-water mark (QH_BOARD_INFO), and static RAM / flash from the ELF.
+
+    .venv/bin/python bench/bench_firmware.py [--axis x]
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from quadhil import msp, protocol, scenario
+from quadhil.lockstep import LockstepRun
+from quadhil.pio import firmware_elf_path
+
+F_CPU = 16e6
+
+
+def elf_sizes(elf: Path) -> dict:
+    out = subprocess.run(["avr-size", "-A", str(elf)], capture_output=True, text=True,
+                         check=True).stdout
+    sec = {ln.split()[0]: int(ln.split()[1]) for ln in out.splitlines()
+           if ln.startswith(".") and len(ln.split()) >= 2}
+    return {"flash": sec.get(".text", 0) + sec.get(".data", 0),
+            "ram": sec.get(".data", 0) + sec.get(".bss", 0) + sec.get(".noinit", 0)}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--axis", default="x")
+    ap.add_argument("--elf", default=str(firmware_elf_path()))
+    a = ap.parse_args()
+    busy = []
+    prev = {}
+
+    info_id = protocol.load()["QH_BOARD_INFO"].id
+
+    def sample(run):
+        if len(busy) == 1000:        # ask the flying board for its stack high-water mark
+            run.emu.uart_write(0, msp.encode(info_id))
+        s = run.emu.stats()
+        if prev:
+            busy.append((s["cycles"] - prev["c"]) - (s["sleep_cycles"] - prev["s"]))
+        prev.update(c=s["cycles"], s=s["sleep_cycles"])
+
+    with tempfile.TemporaryDirectory() as tmp:
+        run = LockstepRun(a.elf, scenario.step(a.axis), Path(tmp) / "run.csv", on_step=sample)
+        r = run.run()
+    payload = next(p for d, cmd, p in run.tele.replies if cmd == info_id and d == ">")
+    info = protocol.load()["QH_BOARD_INFO"].out.unpack(payload)
+    busy = np.array(busy[1:], dtype=float)
+    period = 0.008 * F_CPU
+    t = r.telemetry
+    sizes = elf_sizes(Path(a.elf))
+    print(f"firmware {a.elf}")
+    print(f"HIL period (8 ms, {a.axis} step, position mode, telemetry polled at 25 Hz):")
+    print(f"  CPU busy per period: mean {busy.mean() / 16:.0f} us, worst {busy.max() / 16:.0f} us "
+          f"({100 * busy.mean() / period:.1f} % / {100 * busy.max() / period:.1f} % of 8 ms)")
+    print(f"  idle fraction: {r.emulator['sleep_fraction']:.3f}")
+    print(f"  control law (firmware's micros()): last {t.get('cycle_us')} us, "
+          f"worst {t.get('cycle_max_us')} us")
+    print(f"static RAM: {sizes['ram']} B of 8192 ({100 * sizes['ram'] / 8192:.1f} %)")
+    print(f"flash:      {sizes['flash']} B of 253952 ({100 * sizes['flash'] / 253952:.1f} %)")
+    print(f"stack never used (after {len(busy) * 0.008:.0f} s of flight): {info['stack_free']} B "
+          f"of the {8192 - sizes['ram']} B left after static RAM")
+
+
+if __name__ == "__main__":
+    main()
