@@ -23,6 +23,7 @@ from .plant import make_plant, plant_meta
 from .scenario import Scenario
 
 BOOT_S = 0.3            # firmware start-up (Arduino init, serial, config load) before arming
+BOOT_READY_S = 0.1      # the firmware answers MSP from here on
 SPOOL_S = 0.5           # after arming the vehicle stays clamped while the rotors spin up
 GAIN_KEYS = ("kp", "ki", "kd", "i_limit", "out_limit")
 ARM_TIMEOUT_S = 0.5     # emulated time allowed for the arm acknowledgement
@@ -138,28 +139,41 @@ class LockstepRun:
         return msp.encode(m.id, m.inp.pack(values) if m.inp else b"")
 
     def _boot_and_arm(self, state: np.ndarray) -> None:
-        """Stream the resting state while the firmware boots, then set the first setpoint and
-        arm. The plant is frozen meanwhile: the vehicle sits clamped on the stand."""
-        for _ in range(round(BOOT_S / self.dt)):
-            self.emu.step_with_input(self.cycles, 0, self.encoder.encode(state))
-        self.tele.feed(self.emu.uart_read(0))
+        """Stream the resting state while the firmware boots, apply the gain overrides and read
+        every loop's gains back (one request per step: the board's TX ring holds 128 bytes),
+        then set the first setpoint and arm. The vehicle sits clamped on the stand meanwhile."""
+        requests = [b"".join(self._request("QH_SET_GAINS", {"loop": self.proto.loop_index(n), **g})
+                             for n, g in self.gains.items())]
+        requests += [self._request("QH_GAINS", {"loop": i}) for i in range(len(self.proto.loops))]
+        first = round(BOOT_READY_S / self.dt)
+        for k in range(round(BOOT_S / self.dt)):
+            extra = requests[k - first] if 0 <= k - first < len(requests) else b""
+            self.emu.step_with_input(self.cycles, 0, extra + self.encoder.encode(state))
+            self.tele.feed(self.emu.uart_read(0))
+        gains = self.proto["QH_GAINS"]
+        for direction, cmd, payload in self.tele.replies:
+            if direction == "!":
+                raise RunError(f"the firmware refused {self.proto.by_id(cmd).name} during set-up")
+        flown = [gains.out.unpack(p) for d, c, p in self.tele.replies if c == gains.id]
+        if len(flown) != len(self.proto.loops):
+            raise RunError(f"the firmware answered {len(flown)} of {len(self.proto.loops)} "
+                           "gain requests during set-up")
+        self.log.meta["gains"] = {self.proto.loops[g["loop"]]["name"]:
+                                  {k: g[k] for k in GAIN_KEYS} for g in flown}
+        self.log.write_sidecar()
         self.tele.replies.clear()
         sp0 = self.sc.schedule[0][1]
-        setup = b"".join(self._request("QH_SET_GAINS", {"loop": self.proto.loop_index(n), **g})
-                         for n, g in self.gains.items())
-        setup += self._request("QH_SETPOINT", sp0.msp()) + self._request("QH_ARM", {"arm": 1})
+        setup = self._request("QH_SETPOINT", sp0.msp()) + self._request("QH_ARM", {"arm": 1})
         arm_id = self.proto["QH_ARM"].id
         for i in range(round(ARM_TIMEOUT_S / self.dt)):
             self.emu.step_with_input(self.cycles, 0, (setup if i == 0 else b"")
-                             + self.encoder.encode(state))
+                                     + self.encoder.encode(state))
             self.tele.feed(self.emu.uart_read(0))
             for direction, cmd, payload in self.tele.replies:
-                if direction == "!" and cmd != arm_id:
-                    raise RunError(f"the firmware refused {self.proto.by_id(cmd).name} "
-                                   "during set-up")
                 if cmd == arm_id:
                     if direction == "!" or payload != b"\x01":
                         raise RunError("the firmware refused to arm")
+                    self.tele.replies.clear()
                     return
         raise RunError(f"no arm acknowledgement from the firmware within {ARM_TIMEOUT_S} s "
                        f"(emulated); UART0 stats: {self.emu.stats()['uart'][0]}")
