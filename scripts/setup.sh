@@ -18,10 +18,12 @@ die() { printf '\033[1;31m[setup] error:\033[0m %s\n' "$*" >&2; exit 1; }
 
 # Debian packages, and why: AVR toolchain + Arduino core build the firmware; avrdude flashes it;
 # simavr runs it in CI; doctest runs the firmware's host tests; clang's libFuzzer fuzzes the MSP
-# parser; cmake/g++/python3-dev build the native host parts.
+# parser; cmake/g++/python3-dev build the native host parts; chromium + its driver run the live
+# view's browser test; npm bundles the view's front-end libraries.
 APT_PACKAGES=(gcc-avr binutils-avr avr-libc arduino-core-avr avrdude simavr libsimavr-dev
               libelf-dev doctest-dev cmake g++ make pkg-config python3 python3-venv python3-dev
-              clang libclang-rt-14-dev socat)
+              clang libclang-rt-14-dev socat chromium chromium-driver)
+command -v npm >/dev/null || APT_PACKAGES+=(nodejs npm)
 
 install_apt() {
   local missing=()
@@ -79,6 +81,9 @@ fi
 cmake --build "$BUILD" -j"$(nproc)" -- --no-print-directory >"$STATE/cmake-build.log" 2>&1 \
   || { cat "$STATE/cmake-build.log" >&2; die "native build failed"; }
 cmake --install "$BUILD" --prefix "$ROOT/host" >/dev/null || die "native install failed"
+
+# The live view's front-end libraries, bundled locally (no CDN at run time).
+"$ROOT/scripts/setup_web.sh" || die "live view set-up failed"
 
 # Generated protocol files must match protocol.toml.
 "$PY" scripts/gen_protocol.py >/dev/null

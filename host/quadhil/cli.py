@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import cli_experiments
+from . import cli_experiments, cli_view
 from .errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError, parse_assignments
 
 
@@ -117,9 +117,23 @@ def run_lockstep(args, scenario):
     elf = Path(args.elf) if args.elf else firmware_elf_path()
     out = Path(args.out)
     log = out / f"{scenario.name}.csv"
+    channel = None
+    pace = getattr(args, "speed", None)
+    if getattr(args, "view", False):
+        from .live import LiveChannel
+        channel = LiveChannel()
+        channel.meta = {"scenario": scenario.name}
+        pace = pace or 1.0
+    if pace is not None and pace <= 0:
+        raise CliError("--speed must be > 0")
     run = LockstepRun(elf, scenario, log, plant_params=parse_assignments(args.param, "--param"),
-                      progress=progress_printer(scenario.name))
-    return run.run()
+                      progress=progress_printer(scenario.name), live=channel, pace=pace)
+    view = cli_view.attach(args, channel) if channel else None
+    try:
+        return run.run()
+    finally:
+        if view:
+            view.close()
 
 
 def summarize(result, scenario) -> dict:
@@ -400,7 +414,10 @@ def build_parser() -> argparse.ArgumentParser:
                                               "(default: the paper's)")
     s.add_argument("--window", type=float, help="s flown after the step (default: the paper's)")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    s.add_argument("--speed", type=float, help="pace at this x real time (default: as fast as "
+                                               "possible; 1 with --view)")
     add_run_options(s)
+    cli_view.add_view_options(s)
 
     st = sub.add_parser("step", help="the paper's step response on one axis (yaw 30 deg, "
                                      "pitch 15 deg, z 1.25 m, x 0.75 m), plotted against a "
@@ -474,6 +491,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--target", type=float, help="step target for overshoot (default: A's setpoint)")
     c.add_argument("--json", action="store_true")
     cli_experiments.register(sub)
+    cli_view.register(sub)
     return p
 
 
@@ -495,7 +513,7 @@ def main(argv: list[str] | None = None) -> int:
     codes = ((CliError, None), (MspError, EXIT_TARGET), (PioError, EXIT_FAIL),
              (RunError, EXIT_FAIL), (StateOutOfRange, EXIT_FAIL), ((ValueError, FileNotFoundError), EXIT_USAGE))
     try:
-        return {**COMMANDS, **cli_experiments.COMMANDS}[args.command](args)
+        return {**COMMANDS, **cli_experiments.COMMANDS, **cli_view.COMMANDS}[args.command](args)
     except KeyboardInterrupt:
         print("quadhil: interrupted", file=sys.stderr)
         return 130

@@ -22,6 +22,7 @@ class LiveIO:
         self.waiting: collections.deque = collections.deque()  # (msp id, command, collector)
         self.record: runlog.RunLog | None = None
         self.last_frame: dict | None = None
+        self.gain_reads: collections.deque = collections.deque()  # (command, collector, loops)
 
     def _req(self, name: str, values: dict | None = None) -> bytes:
         m = self.proto[name]
@@ -35,8 +36,17 @@ class LiveIO:
         for cmd in self.ch.drain():
             try:
                 data += self._command(run, cmd)
-            except (ValueError, KeyError, OSError) as e:
+            except (ValueError, KeyError, TypeError, OSError) as e:
                 self.ch.reply(cmd, False, error=str(e))
+        # One QH_GAINS request at a time: six replies at once overflow the board's 64-byte TX
+        # buffer, and the firmware drops a reply that does not fit (as MultiWii does).
+        gains_id = self.proto["QH_GAINS"].id
+        if self.gain_reads and not any(w[0] == gains_id for w in self.waiting):
+            cmd, collector, loops = self.gain_reads[0]
+            self._expect("QH_GAINS", cmd, collector)
+            data += self._req("QH_GAINS", {"loop": loops.pop(0)})
+            if not loops:
+                self.gain_reads.popleft()
         return data
 
     def _command(self, run, cmd: Command) -> bytes:
@@ -46,17 +56,14 @@ class LiveIO:
             return self._req("QH_ARM", {"arm": int(cmd.kind == "arm")})
         if cmd.kind == "setpoint":
             base = run.override or run.sc.setpoint_at(0.0)
-            run.override = replace(base, **{k: (v if k == "mode" else float(v))
-                                            for k, v in a.items()})
+            sp = replace(base, **{k: (v if k == "mode" else float(v)) for k, v in a.items()})
+            sp.msp()                # out of the wire range: refuse here, not in the step loop
+            run.override = sp
             self.ch.reply(cmd, True, setpoint=vars(run.override))
             return b""
         if cmd.kind == "get_gains":
-            collector: list = []
-            out = b""
-            for i in range(len(self.proto.loops)):
-                self._expect("QH_GAINS", cmd, collector)
-                out += self._req("QH_GAINS", {"loop": i})
-            return out
+            self.gain_reads.append((cmd, [], list(range(len(self.proto.loops)))))
+            return b""
         if cmd.kind == "set_gains":
             i = self.proto.loop_index(a["loop"])
             g = {k: float(a[k]) for k in GAIN_KEYS}

@@ -1,0 +1,86 @@
+"""`quadhil view`, its console, and the options other commands use to attach the view."""
+
+import argparse
+import csv
+import io
+import math
+
+import pytest
+
+from quadhil import cli_view
+from quadhil.cli import CliError
+from quadhil.live import LiveChannel
+from quadhil.view import commands
+
+GAINS = {"pitch": {"kp": 190.0, "ki": 20.0, "kd": 9.0, "i_limit": 60.0, "out_limit": 250.0}}
+
+
+def parser():
+    p = argparse.ArgumentParser(prog="quadhil")
+    sub = p.add_subparsers(dest="command", required=True)
+    cli_view.register(sub)
+    s = sub.add_parser("sim")
+    cli_view.add_view_options(s)
+    return p
+
+
+@pytest.mark.parametrize("line, kind, args", [
+    ("arm", "arm", {}),
+    ("save", "save_gains", {}),
+    ("step pitch", "setpoint", {"mode": "attitude", "x": 0.0, "y": 0.0, "z": 0.0, "roll": 0.0,
+                                "pitch": math.radians(15), "yaw": 0.0}),
+    ("step z 0.5", "setpoint", {"mode": "position", "x": 0.0, "y": 0.0, "z": -0.5, "roll": 0.0,
+                                "pitch": 0.0, "yaw": 0.0}),
+    ("step hold", "setpoint", {"mode": "position", "x": 0.0, "y": 0.0, "z": 0.0, "roll": 0.0,
+                               "pitch": 0.0, "yaw": 0.0}),
+    ("setpoint mode=attitude yaw=30 z=-1", "setpoint",
+     {"mode": "attitude", "yaw": math.radians(30), "z": -1.0}),
+    ("gains", "get_gains", {}),
+    ("gains pitch kp=200 save", "set_gains",
+     {"loop": "pitch", "kp": 200.0, "ki": 20.0, "kd": 9.0, "i_limit": 60.0, "out_limit": 250.0,
+      "save": True}),
+    ("record", "record_start", {}),
+    ("record runs/mine.csv", "record_start", {"path": "runs/mine.csv"}),
+    ("record stop", "record_stop", {}),
+])
+def test_console_lines_are_the_page_commands(line, kind, args):
+    k, a = cli_view.parse_console(line, GAINS)
+    assert k == kind
+    assert commands.check(k, a) == pytest.approx(args)
+
+
+@pytest.mark.parametrize("line", ["fly", "step up", "gains yaw kp=1", "record a b", "arm now"])
+def test_console_rejects_what_it_cannot_read(line):
+    with pytest.raises(ValueError):
+        cli_view.parse_console(line, GAINS)
+
+
+def test_view_options_on_another_command_are_prefixed_and_off_by_default():
+    args = parser().parse_args(["sim"])
+    assert cli_view.attach(args, LiveChannel()) is None
+    args = parser().parse_args(["sim", "--view", "--view-port", "0", "--no-browser"])
+    view = cli_view.attach(args, LiveChannel())
+    try:
+        assert view.url.startswith("http://127.0.0.1:")
+    finally:
+        view.close()
+
+
+def test_remote_bind_without_token_is_a_usage_error():
+    args = parser().parse_args(["view", "--bind", "0.0.0.0", "--no-browser"])
+    with pytest.raises(CliError, match="token"):
+        cli_view.attach(args, LiveChannel())
+
+
+def test_quadhil_view_flies_serves_and_takes_console_commands(elf, tmp_path, monkeypatch,
+                                                            capsys):
+    monkeypatch.setattr("sys.stdin", io.StringIO(f"record {tmp_path / 'rec.csv'}\n"))
+    args = parser().parse_args(["view", "--duration", "1.5", "--no-browser",
+                                "--out", str(tmp_path)])
+    assert cli_view.COMMANDS["view"](args) == 0
+    out = capsys.readouterr().out
+    assert "live view: http://127.0.0.1:" in out
+    assert f"record_start #1: ok path={tmp_path / 'rec.csv'}" in out
+    with open(tmp_path / "rec.csv", newline="") as f:
+        assert len(list(csv.reader(f))) > 100          # 1.5 s at 125 Hz, from the first step
+    assert (tmp_path / "view-hover.csv").exists()
