@@ -21,6 +21,7 @@ from .hil_frame import HilFrameEncoder
 from .live_io import LiveIO
 from .plant import make_plant, plant_meta
 from .scenario import Scenario
+from .sensors import ImuModel
 
 BOOT_S = 0.3            # firmware start-up (Arduino init, serial, config load) before arming
 BOOT_READY_S = 0.1      # the firmware answers MSP from here on
@@ -94,14 +95,17 @@ class LockstepRun:
                  dt: float = 0.008, telemetry_hz: float = 25.0, plant_params: dict | None = None,
                  eeprom_path: str | Path | None = None, gains: dict[str, dict] | None = None,
                  progress=None, live=None, pace: float | None = None,
-                 on_step=None) -> None:
+                 on_step=None, imu: ImuModel | None = None, rc_schedule=None) -> None:
         self.elf = Path(elf)
         if not self.elf.exists():
             raise RunError(f"firmware ELF {self.elf} not found: build it with `quadhil build`")
         self.sc = scenario
         self.dt = dt
         self.proto = protocol.load()
-        self.emu = Emulator(str(self.elf), eeprom_path=str(eeprom_path) if eeprom_path else None)
+        self.emu = Emulator(str(self.elf), eeprom_path=str(eeprom_path) if eeprom_path else None,
+                            mpu6050=imu is not None)
+        self.imu = imu                  # the board's MPU-6050, fed from the plant every step
+        self.rc_schedule = rc_schedule  # t -> 8 RC pulses [us], None: signal lost; t = 0 pre-flight
         self.cycles = round(dt * self.emu.frequency)
         self.plant = make_plant(scenario, dt, plant_params or {})
         self.encoder = HilFrameEncoder()
@@ -131,12 +135,25 @@ class LockstepRun:
                 "free_dof": self.sc.free_dof, "disturbances": vars(self.sc.disturbances),
                 "seed": self.sc.seed, "dt_s": self.dt, "firmware": str(self.elf),
                 "firmware_sha256": file_sha256(self.elf), "plant": plant_meta(self.plant),
-                "gain_overrides": self.gains,
+                "gain_overrides": self.gains, "imu": self.imu.meta() if self.imu else None,
+                "rc_schedule": self.rc_schedule is not None,
                 "quadhil_version": __version__, "numpy_version": np.__version__}
 
     def _request(self, name: str, values: dict | None = None) -> bytes:
         m = self.proto[name]
         return msp.encode(m.id, m.inp.pack(values) if m.inp else b"")
+
+    def _onboard_inputs(self, t: float, at_rest: bool = True) -> None:
+        """The board's own sensors for the coming step: the MPU-6050 sample from the plant state
+        (on the stand only gravity acts) and the RC receiver's pulses at t."""
+        if self.imu:
+            gyro, acc = self.imu.from_state(self.plant.plant.state, at_rest)
+            self.emu.mpu6050_set(gyro, acc, self.imu.temp_c)
+        if self.rc_schedule:
+            channels = self.rc_schedule(t)
+            if channels is not None:
+                self.emu.set_rc(channels)
+            self.emu.rc_enable(channels is not None)
 
     def _boot_and_arm(self, state: np.ndarray) -> None:
         """Stream the resting state while the firmware boots, apply the gain overrides and read
@@ -148,6 +165,7 @@ class LockstepRun:
         first = round(BOOT_READY_S / self.dt)
         for k in range(round(BOOT_S / self.dt)):
             extra = requests[k - first] if 0 <= k - first < len(requests) else b""
+            self._onboard_inputs(0.0)
             self.emu.step_with_input(self.cycles, 0, extra + self.encoder.encode(state))
             self.tele.feed(self.emu.uart_read(0))
         gains = self.proto["QH_GAINS"]
@@ -166,6 +184,7 @@ class LockstepRun:
         setup = self._request("QH_SETPOINT", sp0.msp()) + self._request("QH_ARM", {"arm": 1})
         arm_id = self.proto["QH_ARM"].id
         for i in range(round(ARM_TIMEOUT_S / self.dt)):
+            self._onboard_inputs(0.0)
             self.emu.step_with_input(self.cycles, 0, (setup if i == 0 else b"")
                                      + self.encoder.encode(state))
             self.tele.feed(self.emu.uart_read(0))
@@ -184,6 +203,7 @@ class LockstepRun:
         frame = None
         for _ in range(round(SPOOL_S / self.dt)):
             frame = self.encoder.encode(state)
+            self._onboard_inputs(0.0)
             self.plant.step(self.emu.step_with_input(self.cycles, 0, frame), self.dt)
             self.plant.plant.body.reset()
         self.tele.feed(self.emu.uart_read(0))
@@ -203,6 +223,7 @@ class LockstepRun:
             self._spool_up(state)
             wall0 = time.perf_counter()
             sp_prev = None
+            resting = True
             for k in range(n):
                 t = k * self.dt
                 sp = self.override or self.sc.setpoint_at(t)
@@ -223,6 +244,7 @@ class LockstepRun:
                 poll = k % self.tele_every == 0
                 if poll:
                     data += self._request("QH_TELEMETRY")
+                self._onboard_inputs(t, resting)
                 a = time.perf_counter()
                 if jitter_cycles:
                     j = int(self.rng.integers(0, 2 * jitter_cycles + 1))
@@ -230,11 +252,11 @@ class LockstepRun:
                     motors = self.emu.step_with_input(self.cycles - j, 0, data)
                 else:
                     motors = self.emu.step_with_input(self.cycles, 0, data)
-                if poll or self.live_io:
-                    self.tele.feed(self.emu.uart_read(0))
+                self.tele.feed(self.emu.uart_read(0))
                 b = time.perf_counter()
                 # Disarmed (all four at the minimum command) the vehicle rests on the stand.
-                if motors.max() > motor_min:
+                resting = motors.max() <= motor_min
+                if not resting:
                     self.plant.step(motors, self.dt)
                     state = self.plant.state_vector()
                 c = time.perf_counter()
