@@ -9,6 +9,8 @@ add_library(quademu SHARED
   src/supervise.c
   src/uart.c
   src/motors.c
+  src/mpu6050.c
+  src/ppm.c
   src/eeprom.c
   src/debug.c
   src/bridge.c
@@ -16,6 +18,6 @@ add_library(quademu SHARED
 set_target_properties(quademu PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
 target_include_directories(quademu PUBLIC include)
 target_compile_options(quademu PRIVATE -Wall -Wextra)
-target_link_libraries(quademu PRIVATE PkgConfig::SIMAVR PkgConfig::LIBELF)
+target_link_libraries(quademu PRIVATE PkgConfig::SIMAVR PkgConfig::LIBELF m)
 
 install(TARGETS quademu LIBRARY DESTINATION ${QUADHIL_PKG_DIR})

@@ -17,6 +17,7 @@ extern "C" {
 
 #define QE_UARTS 4
 #define QE_MOTORS 4
+#define QE_PPM_CHANNELS 8
 #define QE_MSG_LEN 256
 
 typedef struct qe qe_t;
@@ -49,6 +50,11 @@ typedef struct qe_config {
 	double boot_ms;			/* longer window for the first advance after start or reset */
 	int raise_on_reset;		/* report every reset as a QE_FAULT_RESET fault */
 	int log_level;			/* simavr messages at or below this level go to stderr */
+	/* RC receiver signal (protocol.toml [rc]; quadhil.emulator passes that file's values) */
+	const char *ppm_pin;		/* port letter and bit, e.g. "L1" (ICP5) */
+	uint32_t ppm_frame_us;		/* frame period, first falling edge to the next frame's */
+	uint32_t ppm_mark_us;		/* low mark that starts every channel */
+	uint32_t ppm_sync_min_us;	/* a gap longer than this between falling edges ends a frame */
 } qe_config_t;
 
 typedef struct qe_uart_stats {
@@ -67,6 +73,9 @@ typedef struct qe_stats {
 	int32_t heartbeat_addr;		/* data address of qh_tick_count, -1 if the ELF lacks it */
 	uint32_t heartbeat;		/* its current value */
 	qe_uart_stats_t uart[QE_UARTS];
+	uint64_t mpu6050_reads;		/* SLA+R transactions the MPU-6050 answered */
+	uint64_t ppm_frames;		/* complete PPM frames driven onto the pin */
+	uint32_t ppm_late_max;		/* the most cycles a PPM edge lagged its exact cycle */
 } qe_stats_t;
 
 typedef struct qe_fault {
@@ -119,6 +128,20 @@ int qe_get_fault(qe_t *e, qe_fault_t *f);
 
 /* Copy of the emulated EEPROM; returns its size. */
 size_t qe_eeprom(const qe_t *e, uint8_t *buf, size_t cap);
+
+/* MPU-6050 on TWI 0 at a 7-bit address (0x68; 0x69 with AD0 high), lying flat and still (+1 g on
+ * its z axis, 25 deg C) until qe_mpu6050_set. Without one the bus is empty: transfers are NACKed. */
+int qe_mpu6050_attach(qe_t *e, int addr);
+/* Its next sample, in the sensor frame: rad/s, m/s^2 (specific force), deg C. The chip scales
+ * them by its configured ranges when the firmware starts a read, saturating at int16. */
+int qe_mpu6050_set(qe_t *e, const double gyro_radps[3], const double accel_mps2[3],
+		double temp_c);
+
+/* RC receiver on ppm_pin: off (no receiver: the pin is untouched) until enabled. Channel values
+ * in us (longer than the mark) take effect at the next frame. Disabling is a signal loss: the
+ * line stays idle high. */
+int qe_ppm_set(qe_t *e, const uint16_t us[QE_PPM_CHANNELS]);
+int qe_ppm_enable(qe_t *e, int on);
 
 /* Free-running bridge of UART0: a pty and/or a TCP server (port 0 picks one). */
 int qe_bridge_open(qe_t *e, int pty, const char *bind_addr, int tcp_port, qe_endpoints_t *out);

@@ -82,6 +82,10 @@ void qe_config_init(qe_config_t *cfg)
 	cfg->heartbeat_ms = 50;
 	cfg->boot_ms = 1000;
 	cfg->log_level = LOG_ERROR;
+	cfg->ppm_pin = "L1";
+	cfg->ppm_frame_us = 22500;
+	cfg->ppm_mark_us = 300;
+	cfg->ppm_sync_min_us = 3000;
 }
 
 static void free_firmware(elf_firmware_t *fw)
@@ -138,7 +142,7 @@ qe_t *qe_open(const qe_config_t *cfg, char *err, size_t errlen)
 	qe_on_reset(e, no_level_polling, NULL);
 	no_level_polling(e, NULL);
 
-	if (qe_uart_init(e) || qe_motors_init(e, cfg->motor_outputs) ||
+	if (qe_uart_init(e) || qe_motors_init(e, cfg->motor_outputs) || qe_ppm_init(e, cfg) ||
 			qe_eeprom_init(e, cfg->eeprom_path) ||
 			(cfg->vcd_path && qe_vcd_init(e, cfg->vcd_path, cfg->vcd_signals)) ||
 			(cfg->gdb_port && qe_gdb_init(e, cfg->gdb_port)))
@@ -251,4 +255,7 @@ void qe_get_stats(const qe_t *e, qe_stats_t *s)
 		s->uart[i] = e->uart[i].st;
 		s->uart[i].queued = e->uart[i].rx.len;
 	}
+	s->mpu6050_reads = e->mpu.reads;
+	s->ppm_frames = e->ppm.frames;
+	s->ppm_late_max = e->ppm.late_max;
 }

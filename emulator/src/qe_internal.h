@@ -12,6 +12,8 @@
 
 #define QE_EDGE_RING 256
 #define QE_RESET_HOOKS 8
+#define QE_MPU_REGS 128
+#define QE_PPM_EDGES (2 * QE_PPM_CHANNELS + 2)	/* a fall and a rise per channel and the end mark */
 
 /* Bits of qe.event, set from simavr callbacks and handled by the run loop between instructions. */
 enum {
@@ -46,6 +48,33 @@ typedef struct qe_motor {
 	size_t count;				/* widths in ring, up to QE_EDGE_RING */
 	size_t next;
 } qe_motor_t;
+
+typedef struct qe_mpu6050 {
+	avr_irq_t *twi;			/* TWI_IRQ_COUNT IRQs of TWI 0 */
+	uint8_t addr;			/* 7-bit address, 0: not attached */
+	uint8_t reg[QE_MPU_REGS];
+	uint8_t ptr;			/* register pointer: kept across a repeated start */
+	int selected;			/* addressed since the last START */
+	unsigned written;		/* bytes written since SLA+W: the first sets the pointer */
+	double gyro[3], accel[3], temp;	/* host values, sensor frame, SI units */
+	uint64_t reads;
+} qe_mpu6050_t;
+
+typedef struct qe_ppm {
+	avr_irq_t *pin;
+	char port;
+	uint8_t bit;
+	uint16_t r_pin;			/* PINx data address */
+	uint32_t mark_us;
+	uint64_t mark, frame, gap;	/* cycles; gap: the sync gap between falling edges */
+	uint16_t us[QE_PPM_CHANNELS];	/* values for the next frame */
+	int have_values, on, driven, level;
+	uint64_t edge[QE_PPM_EDGES];	/* this frame's edges, cycles after its start */
+	uint64_t start, period;		/* this frame's first cycle and length */
+	int next;			/* index of the next edge */
+	uint64_t frames;
+	uint32_t late_max;
+} qe_ppm_t;
 
 typedef struct qe_bridge {
 	int pty_master, pty_slave;		/* the slave is held open so the master never hangs up */
@@ -84,6 +113,8 @@ struct qe {
 	qe_uart_t uart[QE_UARTS];
 	qe_motor_t motor[QE_MOTORS];
 	int edge_capture;
+	qe_mpu6050_t mpu;
+	qe_ppm_t ppm;
 
 	char *eeprom_path;
 	uint8_t *eeprom_saved;		/* contents last written to the file */
@@ -130,6 +161,9 @@ void qe_uart_free(qe_t *e);
 
 /* motors.c */
 int qe_motors_init(qe_t *e, const char *outputs);
+
+/* ppm.c */
+int qe_ppm_init(qe_t *e, const qe_config_t *cfg);
 
 /* eeprom.c */
 int qe_eeprom_init(qe_t *e, const char *path);

@@ -22,6 +22,8 @@ import numpy as np
 F_CPU = 16_000_000
 UARTS = 4
 MOTORS = 4
+RC_CHANNELS = 8
+MPU6050_ADDR = 0x68
 _EDGE_RING = 256
 _MSG = 256
 
@@ -48,7 +50,9 @@ class _Config(C.Structure):
                 ("motor_outputs", C.c_char_p), ("vcd_path", C.c_char_p),
                 ("vcd_signals", C.c_char_p), ("gdb_port", C.c_int),
                 ("heartbeat_ms", C.c_double), ("boot_ms", C.c_double),
-                ("raise_on_reset", C.c_int), ("log_level", C.c_int)]
+                ("raise_on_reset", C.c_int), ("log_level", C.c_int),
+                ("ppm_pin", C.c_char_p), ("ppm_frame_us", C.c_uint32),
+                ("ppm_mark_us", C.c_uint32), ("ppm_sync_min_us", C.c_uint32)]
 
 
 class _UartStats(C.Structure):
@@ -58,7 +62,9 @@ class _UartStats(C.Structure):
 class _Stats(C.Structure):
     _fields_ = [("cycles", C.c_uint64), ("sleep_cycles", C.c_uint64), ("resets", C.c_uint64),
                 ("wall_s", C.c_double), ("heartbeat_addr", C.c_int32),
-                ("heartbeat", C.c_uint32), ("uart", _UartStats * UARTS)]
+                ("heartbeat", C.c_uint32), ("uart", _UartStats * UARTS),
+                ("mpu6050_reads", C.c_uint64), ("ppm_frames", C.c_uint64),
+                ("ppm_late_max", C.c_uint32)]
 
 
 class _Fault(C.Structure):
@@ -107,6 +113,10 @@ def _lib() -> C.CDLL:
             ("qe_get_stats", None, [h, C.POINTER(_Stats)]),
             ("qe_get_fault", i, [h, C.POINTER(_Fault)]),
             ("qe_eeprom", sz, [h, p, sz]),
+            ("qe_mpu6050_attach", i, [h, i]),
+            ("qe_mpu6050_set", i, [h, p, p, d]),
+            ("qe_ppm_set", i, [h, p]),
+            ("qe_ppm_enable", i, [h, i]),
             ("qe_bridge_open", i, [h, i, C.c_char_p, i, C.POINTER(_Endpoints)]),
             ("qe_bridge_run", i, [h, d, d]),
             ("qe_bridge_stop", None, [h]),
@@ -123,6 +133,11 @@ def default_motor_outputs() -> list[str]:
     return list(protocol.load().raw["board"]["motor_outputs"])
 
 
+def _rc_format() -> dict:
+    from quadhil import protocol
+    return protocol.load().raw["rc"]
+
+
 class Emulator:
     """One emulated board. Lockstep calls (run_to, step, step_with_input) advance it to exact
     cycles; serve() runs it free at real time with UART0 on a pty and/or TCP.
@@ -133,13 +148,16 @@ class Emulator:
     gdb_port: start halted with simavr's GDB server there (it binds all interfaces).
     heartbeat_ms: qh_tick_count must advance within this emulated window (0: off); the first
     advance after start or a reset may take boot_ms.
+    mpu6050: attach an MPU-6050 at 0x68 on the I2C bus (else the bus is empty), lying flat and
+    still until mpu6050_set().
+    The RC receiver (protocol.toml [rc]) is off until rc_enable().
     """
 
     def __init__(self, elf_path: str | os.PathLike, eeprom_path: str | os.PathLike | None = None,
                  motor_outputs: Sequence[str] | None = None, vcd_path: str | os.PathLike | None = None,
                  vcd_signals: Sequence[str] | None = None, gdb_port: int | None = None, *,
                  heartbeat_ms: float = 50.0, boot_ms: float = 1000.0,
-                 raise_on_reset: bool = False, log_level: int = 2):
+                 raise_on_reset: bool = False, log_level: int = 2, mpu6050: bool = False):
         lib = _lib()
         self._lib = lib
         self._h = None
@@ -156,6 +174,10 @@ class Emulator:
         cfg.gdb_port = gdb_port or 0
         cfg.heartbeat_ms, cfg.boot_ms = heartbeat_ms, boot_ms
         cfg.raise_on_reset, cfg.log_level = int(raise_on_reset), log_level
+        rc = _rc_format()
+        cfg.ppm_pin = rc["pin"].encode()
+        cfg.ppm_frame_us, cfg.ppm_mark_us = rc["frame_us"], rc["mark_us"]
+        cfg.ppm_sync_min_us = rc["sync_min_us"]
         err = C.create_string_buffer(_MSG)
         self._h = lib.qe_open(C.byref(cfg), err, _MSG)
         if not self._h:
@@ -167,8 +189,13 @@ class Emulator:
         self._rx = C.create_string_buffer(1 << 16)
         self._edges = np.zeros(_EDGE_RING, dtype=np.uint32)
         self._stop = threading.Event()
-        # bound once: the closed loop calls step_with_input thousands of times per second
+        self._gyro, self._accel = (C.c_double * 3)(), (C.c_double * 3)()
+        self._rc = (C.c_uint16 * RC_CHANNELS)()
+        # bound once: the closed loop calls these thousands of times per second
         self._step_io = lib.qe_step_io
+        self._mpu_set = lib.qe_mpu6050_set
+        if mpu6050:
+            self.mpu6050_attach()
 
     # -- lifetime --------------------------------------------------------------------------
     def close(self) -> None:
@@ -253,6 +280,38 @@ class Emulator:
         return [self._edges[:self._lib.qe_edge_widths(h, m, p, _EDGE_RING)] / us
                 for m in range(MOTORS)]
 
+    # -- sensors -------------------------------------------------------------------------
+    def mpu6050_attach(self, addr: int = MPU6050_ADDR) -> None:
+        """Put an MPU-6050 on the I2C bus (7-bit addr; 0x69 is AD0 high). Once per emulator."""
+        self._check(self._lib.qe_mpu6050_attach(self._handle(), addr))
+
+    def mpu6050_set(self, gyro_radps: Sequence[float], accel_mps2: Sequence[float],
+                    temp_c: float = 25.0) -> None:
+        """The MPU-6050's sample from now on, in its own (sensor) axes: angular rate [rad/s],
+        specific force [m/s^2], die temperature [deg C]. It scales them by the ranges the
+        firmware configured, saturating like the chip."""
+        g, a = self._gyro, self._accel
+        g[0], g[1], g[2] = gyro_radps
+        a[0], a[1], a[2] = accel_mps2
+        status = self._mpu_set(self._h or self._handle(), g, a, temp_c)
+        if status:
+            self._check(status)
+
+    def set_rc(self, channels_us: Sequence[int]) -> None:
+        """The receiver's 8 channel pulses [us], MultiWii order (protocol.toml [rc]); they take
+        effect at the next PPM frame."""
+        if len(channels_us) != RC_CHANNELS:
+            raise EmulatorError(f"set_rc needs {RC_CHANNELS} channels, got {len(channels_us)}")
+        for i, us in enumerate(channels_us):
+            if not 0 <= us <= 0xFFFF:
+                raise EmulatorError(f"RC channel {i + 1}: {us} us is out of range")
+            self._rc[i] = int(us)
+        self._check(self._lib.qe_ppm_set(self._handle(), self._rc))
+
+    def rc_enable(self, on: bool = True) -> None:
+        """Start the PPM signal (set_rc first) or stop it: a signal loss, the line idles high."""
+        self._check(self._lib.qe_ppm_enable(self._handle(), int(on)))
+
     def eeprom(self) -> bytes:
         buf = C.create_string_buffer(8192)
         n = self._lib.qe_eeprom(self._handle(), buf, len(buf))
@@ -277,6 +336,9 @@ class Emulator:
             "heartbeat": s.heartbeat if s.heartbeat_addr >= 0 else None,
             "uart": [{"in": u.in_, "out": u.out, "queued": u.queued, "dropped": u.dropped,
                       "xoff": u.xoff} for u in s.uart],
+            "mpu6050_reads": s.mpu6050_reads,
+            "ppm_frames": s.ppm_frames,
+            "ppm_late_max_cycles": s.ppm_late_max,
         }
 
     # -- free-running ----------------------------------------------------------------------

@@ -19,13 +19,15 @@ FIRMWARES = {
     "faults_nohb": ("faults.c", "atmega2560", ["-Dqh_tick_count=no_heartbeat"]),
     "eeprom": ("eeprom.c", "atmega2560", []),
     "wrongmcu": ("wrongmcu.c", "atmega328p", []),
+    "mpu": ("mpu.c", "atmega2560", []),
+    "ppm": ("ppm.c", "atmega2560", []),
 }
 
 
 def build(name: str) -> Path:
     src, mcu, flags = FIRMWARES[name]
     elf = OUT / f"{name}.elf"
-    inputs = [SRC / src, SRC / "fw.h", Path(__file__)]
+    inputs = [SRC / src, *SRC.glob("*.h"), Path(__file__)]
     if elf.exists() and elf.stat().st_mtime >= max(p.stat().st_mtime for p in inputs):
         return elf
     if not shutil.which("avr-gcc"):

@@ -1,0 +1,73 @@
+"""Onboard sensors of the emulated vehicle: the MPU-6050's gyro and accelerometer readings from
+the plant's state, in the chip's own axes, with seeded bias and white noise.
+
+The chip is mounted x forward, z up (the firmware's imu.cpp assumes so), i.e. rotated 180 deg
+about the body x axis: sensor = R_MOUNT @ body, with the body frame B x forward, y right, z down.
+A gyro measures the body rates; an accelerometer measures specific force, the acceleration of
+its case minus gravity, f_B = R_BN (a_N - g_N) with g_N = (0, 0, +g) in NED. At rest and level
+it reads -g on body z, which is +1 g on the chip's z (up) axis.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+from . import _dynamics
+
+STANDARD_G = 9.80665
+G_N = np.array([0.0, 0.0, STANDARD_G])
+R_MOUNT = np.diag([1.0, -1.0, -1.0])    # sensor = R_MOUNT @ body
+
+
+def _vec3(v, name: str) -> np.ndarray:
+    a = np.array(v, dtype=float).reshape(-1)
+    if a.shape != (3,) or not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} needs 3 finite values, got {v!r}")
+    return a
+
+
+class ImuModel:
+    """One MPU-6050 sample per call. Noise is white with the given standard deviation per axis
+    and sample (rad/s, m/s^2); biases are constant offsets in the sensor axes (rad/s, m/s^2).
+    The same seed repeats the same noise. The mounting error is zero: sensor = R_MOUNT @ body."""
+
+    def __init__(self, noise_gyro: float = 0.0, noise_acc: float = 0.0,
+                 bias_gyro: Sequence[float] = (0.0, 0.0, 0.0),
+                 bias_acc: Sequence[float] = (0.0, 0.0, 0.0), seed: int = 0,
+                 temp_c: float = 25.0) -> None:
+        if not (noise_gyro >= 0 and noise_acc >= 0):
+            raise ValueError("noise standard deviations must be >= 0")
+        self.noise_gyro, self.noise_acc = float(noise_gyro), float(noise_acc)
+        self.bias_gyro = _vec3(bias_gyro, "bias_gyro")
+        self.bias_acc = _vec3(bias_acc, "bias_acc")
+        self.temp_c = float(temp_c)
+        self.seed = seed
+        self.rng = np.random.default_rng([seed, 2])
+
+    def meta(self) -> dict:
+        """The model's parameters, for a run log."""
+        return {"noise_gyro": self.noise_gyro, "noise_acc": self.noise_acc,
+                "bias_gyro": self.bias_gyro.tolist(), "bias_acc": self.bias_acc.tolist(),
+                "seed": self.seed, "temp_c": self.temp_c}
+
+    def measure(self, rates_b, acc_n, quat) -> tuple[np.ndarray, np.ndarray]:
+        """(gyro, accel) in the sensor axes [rad/s, m/s^2] for body rates (p, q, r), the mass
+        centre's N-frame acceleration and the attitude quaternion (w, x, y, z), B->N."""
+        r_nb = _dynamics.quat_to_dcm(quat)      # v_N = R_NB v_B
+        f_b = r_nb.T @ (np.asarray(acc_n, dtype=float) - G_N)
+        gyro = R_MOUNT @ np.asarray(rates_b, dtype=float) + self.bias_gyro
+        acc = R_MOUNT @ f_b + self.bias_acc
+        if self.noise_gyro:
+            gyro = gyro + self.noise_gyro * self.rng.standard_normal(3)
+        if self.noise_acc:
+            acc = acc + self.noise_acc * self.rng.standard_normal(3)
+        return gyro, acc
+
+    def from_state(self, state: dict, at_rest: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """measure() from a plant state dict (rates, acc, quat). at_rest: the vehicle sits still
+        on its stand, whatever the free-flying state's acceleration says."""
+        if at_rest:
+            return self.measure((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), state["quat"])
+        return self.measure(state["rates"], state["acc"], state["quat"])
