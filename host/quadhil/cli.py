@@ -273,16 +273,24 @@ def cmd_hil(args) -> int:
     from .targets import open_target
     scenario = scenario_from_args(args)
     source = open_loadcell(args.loadcell, args.calibration)
+    channel = view = None
+    if args.view:
+        from .live import LiveChannel
+        channel = LiveChannel()
+        channel.meta = {"scenario": scenario.name, "target": args.port}
     try:
         with open_target(args.port, timeout=0.5) as client:
             run = RealtimeRun(client, source, scenario, Path(args.out) / f"hil-{scenario.name}.csv",
                               tare_max_std=args.tare_max_std,
-                              progress=progress_printer(scenario.name))
+                              progress=progress_printer(scenario.name), live=channel)
+            view = cli_view.attach(args, channel) if channel else None
             result = run.run()
     except (HilError, TimeoutError) as e:
         raise CliError(str(e), EXIT_FAIL) from None
     finally:
         source.close()
+        if view:
+            view.close()
     print(f"log:      {result.log}\n"
           f"steps:    {result.steps} at 125 Hz, {result.overruns} overruns\n"
           f"jitter:   mean {result.jitter_us['mean']:.0f} us, p99 {result.jitter_us['p99']:.0f} us, "
@@ -459,6 +467,7 @@ def build_parser() -> argparse.ArgumentParser:
     h.add_argument("--out", default="runs")
     h.add_argument("--name")
     h.add_argument("--dof", help="free degrees of freedom of the simulated rig (xyzrpy)")
+    cli_view.add_view_options(h)
     # Disturbances are the emulated plant's; the real rig brings its own.
     h.set_defaults(seed=0, wind="0,0,0", gust=0.0, lc_noise=0.0, lc_bias="0,0,0,0,0,0",
                    latency=0.0, jitter=0.0, drop=0.0)

@@ -15,6 +15,7 @@ import numpy as np
 
 from . import _dynamics, loadcell, msp, protocol, runlog
 from .hil_frame import HilFrameEncoder
+from .live_io import LiveIO
 from .lockstep import SPOOL_S, TelemetryReader, telemetry_row
 from .plant import DOF_LETTERS
 from .scenario import Scenario
@@ -39,7 +40,7 @@ class RealtimeRun:
     def __init__(self, client: msp.MspClient, source: loadcell.LoadCellSource,
                  scenario: Scenario, log_path: str | Path, rate_hz: float = 125.0,
                  tare_samples: int = 100, tare_max_std: float = 0.2,
-                 telemetry_hz: float = 10.0, progress=None) -> None:
+                 telemetry_hz: float = 10.0, progress=None, live=None) -> None:
         self.c = client
         self.source = source
         self.sc = scenario
@@ -54,6 +55,8 @@ class RealtimeRun:
         self.body = _dynamics.RigidBody()
         self.body.free_dof = [ch in scenario.free_dof for ch in DOF_LETTERS]
         self.log_path = Path(log_path)
+        self.override = None            # a setpoint from a live viewer replaces the schedule
+        self.live_io = LiveIO(live) if live is not None else None
 
     def _frame(self, name: str, values: dict | None = None) -> bytes:
         m = self.proto[name]
@@ -83,7 +86,7 @@ class RealtimeRun:
     def run(self) -> RealtimeResult:
         info = self._check_target()
         source = self._tare()
-        log = runlog.RunLog(self.log_path, {"kind": "realtime", "target": self.c.t.name,
+        self.log = log = runlog.RunLog(self.log_path, {"kind": "realtime", "target": self.c.t.name,
                                             "scenario": self.sc.name, "board": info,
                                             "step_axis": self.sc.step_axis,
                                             "period_s": self.period})
@@ -118,8 +121,10 @@ class RealtimeRun:
                                    f"{1e3 * (time.monotonic() - stamp):.0f} ms old)")
                 self.body.step(wrench, self.period)
                 state = self._state()
-                sp = self.sc.setpoint_at(t)
+                sp = self.override or self.sc.setpoint_at(t)
                 data = self.encoder.encode(state)
+                if self.live_io:
+                    data += self.live_io.outgoing(self, t)
                 if sp != sp_prev:
                     data += self._frame("QH_SETPOINT", sp.msp())
                     sp_prev = sp
@@ -127,8 +132,11 @@ class RealtimeRun:
                     data += self._frame("QH_TELEMETRY")
                 self.c.t.write(data)
                 self.tele.feed(self.c.t.read_nowait())
-                log.row([t + self.period, *state, *sp.row(), *wrench, *([None] * 4),
-                         *telemetry_row(self.tele.take())])
+                row = [t + self.period, *state, *sp.row(), *wrench, *([None] * 4),
+                       *telemetry_row(self.tele.take())]
+                log.row(row)
+                if self.live_io:
+                    self.live_io.incoming(self, row, state)
                 if time.perf_counter() - due > self.period:
                     overruns += 1
                 if self.progress and k % 125 == 0:
@@ -140,6 +148,8 @@ class RealtimeRun:
             stats = {"mean": float(jitter.mean()), "p99": float(np.percentile(jitter, 99)),
                      "max": float(jitter.max())}
             log.close(overruns=overruns, jitter_us=stats)
+            if self.live_io:
+                self.live_io.close()
         if self.progress:
             self.progress(n, n)
         return RealtimeResult(log.path, n, overruns, stats, self.tele.latest or {})

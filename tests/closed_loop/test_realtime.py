@@ -7,6 +7,7 @@ import socket
 import subprocess
 import sys
 import time
+import urllib.request
 
 import numpy as np
 
@@ -32,11 +33,17 @@ def test_realtime_hil_hover_against_free_running_emulator(elf, tmp_path):
                 break
             time.sleep(0.1)
         assert link.exists(), "emulator did not publish its pty"
-        r = subprocess.run([sys.executable, "-m", "quadhil.cli", "hil", "--port", str(link),
-                            "--loadcell", f"udp://127.0.0.1:{udp}", "--window", "3",
-                            "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
-        assert r.returncode == 0, r.stderr
-        assert "overruns" in r.stdout
+        hil = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "hil", "--port", str(link),
+                                "--loadcell", f"udp://127.0.0.1:{udp}", "--window", "3",
+                                "--out", str(tmp_path), "--view", "--no-browser"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        url = hil.stdout.readline().split("live view:")[-1].strip()
+        assert url.startswith("http://127.0.0.1:"), url
+        with urllib.request.urlopen(url, timeout=5) as page:    # the view serves during the run
+            assert page.status == 200
+        out, err = hil.communicate(timeout=60)
+        assert hil.returncode == 0, err
+        assert "overruns" in out
     finally:
         emu.terminate()
         emu.wait(timeout=10)
