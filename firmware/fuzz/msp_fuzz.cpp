@@ -1,7 +1,9 @@
 // libFuzzer target: arbitrary bytes through the MSP parsers and handler of a live stabilizer,
-// with the failsafe and the control law running as time advances. Traps when a reply is not a
-// well-formed frame inside its buffer, a motor leaves its range, disarmed motors are not at
-// motor_min, or a request leaves the config invalid. Build and run: tests/firmware/test_fuzz.py.
+// with the failsafe and the control law running as time advances; bytes 768..1023 of every
+// 1 KB are PPM edge intervals for the RC decoder instead (byte * 16 ticks of 0.5 us). Traps when
+// a reply is not a well-formed frame inside its buffer, a motor leaves its range, disarmed
+// motors are not at motor_min, or a request leaves the config (gains, system, trajectory table)
+// invalid. Build and run: tests/firmware/test_fuzz.py.
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
@@ -40,6 +42,7 @@ void check_reply(const uint8_t* out, uint8_t n) {
 
 void check_state(const fc::Stabilizer& st) {
   const proto::QhConfigOut& c = st.config().sys;
+  FuzzBoard::check(fc::config_valid(st.config()));
   FuzzBoard::check(fc::sys_valid(c));
   for (uint8_t i = 0; i < proto::kLoopCount; ++i) {
     FuzzBoard::check(fc::gains_valid(i, st.config().gains[i]));
@@ -64,8 +67,16 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   fc::MspHandler msp(st, board);
   fc::MspParser ports[2];
   uint32_t now = 0;
+  uint16_t ppm_ticks = 0;
   constexpr size_t kCanary = 16;
   for (size_t i = 0; i < size; ++i) {
+    if ((i & 0x3FF) >= 768) {
+      ppm_ticks = static_cast<uint16_t>(ppm_ticks + data[i] * 16);
+      st.rc_edge(ppm_ticks, now);
+      if (data[i] == 0) st.rc_idle(now + 100);
+      check_state(st);
+      continue;
+    }
     uint8_t out[fc::kMspFrameMax + kCanary];
     memset(out, 0xA5, sizeof out);
     // Two ports, switching every 256 bytes, each with its own parser.

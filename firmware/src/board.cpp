@@ -45,17 +45,14 @@ void AvrBoard::raw_imu(proto::RawImuOut& out) {
   memset(out.mag, 0, sizeof out.mag);  // no magnetometer
 }
 
+// Byte by byte, without an image buffer on the stack (the image is ~300 bytes).
 void AvrBoard::save_config(const fc::Config& c) {
-  uint8_t image[fc::kConfigImageSize];
-  fc::config_serialize(c, image);
-  for (uint16_t i = 0; i < sizeof image; ++i) {
-    EEPROM.update(kConfigAddress + i, image[i]);  // ~3.4 ms per changed byte on hardware
+  fc::config_write(c, [](uint16_t i, uint8_t b) {
+    EEPROM.update(kConfigAddress + i, b);  // ~3.4 ms per changed byte on hardware
     wdt_reset();
-  }
+  });
 }
 
 proto::ConfigStatus AvrBoard::load_config(fc::Config& c) {
-  uint8_t image[fc::kConfigImageSize];
-  for (uint16_t i = 0; i < sizeof image; ++i) image[i] = EEPROM.read(kConfigAddress + i);
-  return fc::config_deserialize(image, c);
+  return fc::config_read(c, [](uint16_t i) { return EEPROM.read(kConfigAddress + i); });
 }

@@ -1,9 +1,10 @@
 // quadhil flight controller, ATmega2560. The CPU sleeps (SLEEP_MODE_IDLE) between scheduler
-// ticks; interrupts (UART bytes, Arduino's millis timer) only fill buffers. Each tick drains
-// the received bytes through the ports' MSP parsers, checks the failsafe, samples the IMU when
-// the attitude is onboard, and runs the control law if a new state has arrived: a HIL frame
-// reaches the OCRs within one tick plus the compute time. Working once per tick instead of once
-// per byte keeps a wake-up to a few instructions, which is what lets the emulator fast-forward.
+// ticks; interrupts (UART bytes, PPM edge captures, Arduino's millis timer) only fill buffers.
+// Each tick drains the received bytes through the ports' MSP parsers and the PPM captures
+// through the RC decoder, checks the failsafes, samples the IMU when the attitude is onboard,
+// and runs the control law if a new state has arrived: a HIL frame reaches the OCRs within one
+// tick plus the compute time. Working once per tick instead of once per byte keeps a wake-up to
+// a few instructions, which is what lets the emulator fast-forward.
 #include <Arduino.h>
 #include <avr/interrupt.h>
 #include <avr/sleep.h>
@@ -14,6 +15,7 @@
 #include "esc_output.h"
 #include "imu.h"
 #include "msp_handler.h"
+#include "rc_capture.h"
 #include "scheduler.h"
 #include "stabilizer.h"
 #include "uart.h"
@@ -64,14 +66,25 @@ void drain(Uart& port, fc::MspParser& parser) {
   } while (port.available());
 }
 
-void sample_imu() {
+void sample_imu(uint32_t now) {
   if (!imu.read()) return;
   float gyro[3], acc[3];
   imu.body(gyro, acc);
   filter.update(gyro, acc, 1.0f / proto::kOnboardRateHz);
   fc::State est;
   filter.write(est);
-  stabilizer.onboard_state(est);
+  stabilizer.onboard_state(est, now);
+}
+
+// The PPM captures since the last tick, through the decoder (a frame every ~22 ms).
+void poll_rc(uint32_t now) {
+  if (!rc_capture::pending()) {
+    stabilizer.rc_idle(now);
+    return;
+  }
+  if (!rc_capture::drain([now](uint16_t t) { stabilizer.rc_edge(t, now); })) {
+    stabilizer.rc_lost_edges();
+  }
 }
 
 void on_tick(uint32_t tick) {
@@ -80,11 +93,13 @@ void on_tick(uint32_t tick) {
   if (stabilizer.config().sys.telemetry_uart != radio_uart) {
     open_radio(stabilizer.config().sys.telemetry_uart);
   }
-  stabilizer.tick(millis());
+  const uint32_t now = millis();
+  poll_rc(now);
+  stabilizer.tick(now);
   if (stabilizer.source() != proto::Source::hil && imu.present() &&
       tick - last_imu_tick >= kImuEveryTicks) {
     last_imu_tick = tick;
-    sample_imu();
+    sample_imu(now);
   }
   if (stabilizer.due()) {
     const uint32_t start = micros();
@@ -125,6 +140,7 @@ void setup() {
   stabilizer.begin(config, status, imu.present());
   open_radio(config.sys.telemetry_uart);
   scheduler_begin();
+  rc_capture::begin();
   set_sleep_mode(SLEEP_MODE_IDLE);
   wdt_enable(WDTO_250MS);
 }

@@ -7,5 +7,6 @@
 extern "C" volatile uint32_t qh_tick_count;
 
 // Starts the tick; also stops timers 1 and 5, which Arduino's init() runs in phase-correct PWM
-// for analogWrite: nothing here uses them, and simavr 1.6 emulates that mode at great cost.
+// for analogWrite: simavr 1.6 emulates that mode at great cost. Timer 1 stays unused; timer 5
+// restarts in normal mode as the RC input capture (rc_capture.h).
 void scheduler_begin();

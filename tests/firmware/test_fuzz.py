@@ -42,11 +42,25 @@ def seeds():
     yield (request("QH_SET_GAINS", loop=2, **gains) + request("QH_GAINS", loop=2) +
            request("PID") + request("SET_PID", pid=[50] * 30) + request("EEPROM_WRITE"))
     cfg = dict(failsafe_ms=200, source=1, telemetry_uart=2, motor_min_us=1000,
-               motor_idle_us=1100, motor_max_us=1900, hover_us=1400)
+               motor_idle_us=1100, motor_max_us=1900, hover_us=1400, setpoint_source=1)
     yield (request("QH_SET_CONFIG", **cfg) + request("QH_CONFIG") +
            request("SET_RAW_RC", channel=[1500, 1500, 1500, 1200, 2000, 1000, 900, 0]) +
            request("RC") + request("QH_BOARD_INFO"))
     yield b"".join(msp.encode(m.id) for m in PROTO.messages.values() if not m.inp)
+    # A trajectory uploaded, started and played while armed; then RC flying via SET_RAW_RC.
+    traj = dict(cfg, source=0, setpoint_source=2)
+    points = b"".join(request("QH_TRAJ_SET_POINT", index=i, t=50 * i, x=100 * i, y=-50 * i,
+                              z=-500 - 100 * i, yaw=3000 * i - 9000, interp=i % 2)
+                      for i in range(6))
+    yield (request("QH_SET_CONFIG", **traj) + points + hil(0) + request("QH_ARM", arm=1) +
+           request("QH_TRAJ_CMD", cmd=1) + flight + request("QH_TRAJ_POINT", index=3) +
+           request("QH_TRAJ_CMD", cmd=0) + flight + request("QH_TRAJ_CMD", cmd=2) +
+           request("QH_TRAJ_CMD", cmd=4) + request("QH_TRAJ_CMD", cmd=3))
+    sticks = [1500, 1500, 2000, 1000, 1000, 2000, 1000, 1000]
+    yield (request("QH_SET_CONFIG", **dict(cfg, source=0)) +
+           b"".join(hil(i) + request("SET_RAW_RC", channel=sticks) for i in range(40)) +
+           request("SET_RAW_RC", channel=[1700, 1200, 1600, 1500, 2000, 2000, 2000, 1000]) +
+           flight + request("RC") + request("QH_TELEMETRY"))
 
 
 @pytest.fixture(scope="module")

@@ -14,12 +14,6 @@ constexpr float kMaxOutUs = 1000.0f, kMaxTiltRad = 1.5f;
 // Far beyond any sane loop, and keeps every folded gain a 16-bit mantissa (pid.h).
 constexpr float kMaxGain = 3000.0f;
 
-uint8_t checksum(const uint8_t* p, uint16_t n) {
-  uint8_t sum = 0x55;
-  while (n--) sum = static_cast<uint8_t>(sum + *p++);
-  return sum;
-}
-
 bool in_range(float v, float hi) { return v >= 0.0f && v <= hi; }  // false for NaN
 
 }  // namespace
@@ -34,10 +28,12 @@ void config_defaults(Config& c) {
   c.sys.motor_idle_us = proto::kMotorIdleUs;
   c.sys.motor_max_us = proto::kMotorMaxUs;
   c.sys.hover_us = proto::kHoverUs;
+  c.sys.setpoint_source = static_cast<uint8_t>(proto::SetpointSource::host);
   for (uint8_t i = 0; i < proto::kLoopCount; ++i) {
     const proto::LoopDefaults& d = proto::kLoopDefaults[i];
     c.gains[i] = Gains{d.kp, d.ki, d.kd, d.i_limit, d.out_limit};
   }
+  memset(&c.trajectory, 0, sizeof c.trajectory);  // empty table
 }
 
 bool sys_valid(const proto::QhConfigOut& s) {
@@ -45,7 +41,8 @@ bool sys_valid(const proto::QhConfigOut& s) {
          s.source <= static_cast<uint8_t>(proto::Source::onboard) && s.telemetry_uart <= 3 &&
          s.motor_min_us >= kPulseFloorUs && s.motor_min_us <= s.motor_idle_us &&
          s.motor_idle_us <= s.hover_us && s.hover_us <= s.motor_max_us &&
-         s.motor_idle_us < s.motor_max_us && s.motor_max_us <= kPulseCeilUs;
+         s.motor_idle_us < s.motor_max_us && s.motor_max_us <= kPulseCeilUs &&
+         s.setpoint_source <= static_cast<uint8_t>(proto::SetpointSource::trajectory);
 }
 
 bool gains_valid(uint8_t loop, const Gains& g) {
@@ -55,25 +52,20 @@ bool gains_valid(uint8_t loop, const Gains& g) {
          in_range(g.i_limit, out_max) && in_range(g.out_limit, out_max);
 }
 
+bool config_valid(const Config& c) {
+  if (!sys_valid(c.sys) || !table_valid(c.trajectory)) return false;
+  for (uint8_t i = 0; i < proto::kLoopCount; ++i) {
+    if (!gains_valid(i, c.gains[i])) return false;
+  }
+  return true;
+}
+
 void config_serialize(const Config& c, uint8_t* image) {
-  image[0] = kConfigVersion;
-  memcpy(image + 1, &c, sizeof c);
-  image[kConfigImageSize - 1] = checksum(image, kConfigImageSize - 1);
+  config_write(c, [image](uint16_t i, uint8_t b) { image[i] = b; });
 }
 
 proto::ConfigStatus config_deserialize(const uint8_t* image, Config& c) {
-  config_defaults(c);
-  if (image[0] != kConfigVersion) return proto::ConfigStatus::defaults_old_layout;
-  if (checksum(image, kConfigImageSize - 1) != image[kConfigImageSize - 1]) {
-    return proto::ConfigStatus::defaults_bad_checksum;
-  }
-  Config loaded;
-  memcpy(&loaded, image + 1, sizeof loaded);
-  bool ok = sys_valid(loaded.sys);
-  for (uint8_t i = 0; i < proto::kLoopCount; ++i) ok = ok && gains_valid(i, loaded.gains[i]);
-  if (!ok) return proto::ConfigStatus::defaults_bad_checksum;  // a consistent but corrupt image
-  c = loaded;
-  return proto::ConfigStatus::loaded;
+  return config_read(c, [image](uint16_t i) { return image[i]; });
 }
 
 }  // namespace fc

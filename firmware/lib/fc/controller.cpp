@@ -38,7 +38,12 @@ Control Controller::update(const State& s, const Setpoint& sp, uint16_t hover_us
   Control u;
   attitude_control(pid_[proto::kLoopRoll], pid_[proto::kLoopPitch], pid_[proto::kLoopYaw], s,
                    target_, u);
-  u.uz = altitude_control(pid_[proto::kLoopAlt], s, target_.z, hover_us);
+  if (sp.collective_us) {  // no altitude measurement: the collective is commanded directly
+    pid_[proto::kLoopAlt].reset();
+    u.uz = static_cast<int16_t>(sp.collective_us);
+  } else {
+    u.uz = altitude_control(pid_[proto::kLoopAlt], s, target_.z, hover_us);
+  }
   return u;
 }
 

@@ -1,6 +1,7 @@
 // The nested controller of paper Fig. 5 with Crazyflie-style setpoint modes. Attitude mode:
 // roll, pitch, yaw and z setpoints, position loops off. Position mode: x, y, z and yaw
-// setpoints; the position loops make the roll and pitch targets.
+// setpoints; the position loops make the roll and pitch targets. A setpoint's collective_us
+// (types.h) bypasses the altitude loop.
 #pragma once
 #include "pid.h"
 #include "types.h"

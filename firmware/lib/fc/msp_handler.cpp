@@ -12,9 +12,10 @@ using namespace proto;
 constexpr uint8_t kMultiWiiVersion = 240;  // MultiWii 2.4
 constexpr uint8_t kMultitypeQuadP = 2;
 constexpr uint16_t kSensorAcc = 1;         // STATUS sensors bits: ACC 1, BARO 2, MAG 4
-constexpr uint16_t kRcIgnoreUs = 900;      // SET_RAW_RC values at or below: channel not overridden
-constexpr uint32_t kRcLapseMs = 125;       // the override ends this long after its last frame
-constexpr uint16_t kRcIdle[8] = {1500, 1500, 1500, 1000, 1000, 1000, 1000, 1000};
+// BOX: MultiWii's activation bits per box, three per AUX channel (low, middle, high): ARM is
+// AUX1 high (rc_commands.h); HIL follows the link, not a switch.
+constexpr uint16_t kBoxAux1High = 1 << 2;
+static_assert(proto::kRcChannelCount == 8, "RC and SET_RAW_RC carry the [rc] channels");
 constexpr float kRadToDeg = 180.0f / kPi;
 
 template <class T>
@@ -45,6 +46,9 @@ int8_t request_size(uint8_t cmd) {
     case kMspQhGains: return sizeof(QhGainsIn);
     case kMspQhSetGains: return sizeof(QhSetGainsIn);
     case kMspQhSetConfig: return sizeof(QhSetConfigIn);
+    case kMspQhTrajSetPoint: return sizeof(QhTrajSetPointIn);
+    case kMspQhTrajPoint: return sizeof(QhTrajPointIn);
+    case kMspQhTrajCmd: return sizeof(QhTrajCmdIn);
     case kMspIdent: case kMspStatus: case kMspRawImu: case kMspMotor: case kMspRc:
     case kMspAttitude: case kMspAltitude: case kMspAnalog: case kMspPid: case kMspBox:
     case kMspBoxnames: case kMspPidnames: case kMspEepromWrite: case kMspDebug:
@@ -75,10 +79,6 @@ uint8_t MspHandler::dispatch(const MspParser& port, MspParser::Result r, uint32_
   return 0;
 }
 
-bool MspHandler::rc_live(uint32_t now_ms) const {
-  return rc_seen_ && now_ms - rc_ms_ <= kRcLapseMs;
-}
-
 uint8_t MspHandler::bad_value(uint8_t cmd, uint8_t* out) {
   ++fc_.counters.rx_bad_value;
   return refuse(out, cmd);
@@ -99,16 +99,9 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
     case kMspQhHilState:
       fc_.hil_state(decode<QhHilStateIn>(payload), now_ms);
       return 0;
-    case kMspSetRawRc: {
-      const SetRawRcIn in = decode<SetRawRcIn>(payload);
-      if (!rc_live(now_ms)) memcpy(rc_, kRcIdle, sizeof rc_);
-      for (uint8_t i = 0; i < 8; ++i) {
-        if (in.channel[i] > kRcIgnoreUs) rc_[i] = in.channel[i];
-      }
-      rc_ms_ = now_ms;
-      rc_seen_ = true;
+    case kMspSetRawRc:
+      fc_.rc_override(decode<SetRawRcIn>(payload), now_ms);
       return 0;
-    }
     case kMspIdent: {
       const IdentOut r = {kMultiWiiVersion, kMultitypeQuadP, 0, 0};
       return reply(out, cmd, r);
@@ -136,7 +129,9 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
     }
     case kMspRc: {
       RcOut r;
-      memcpy(r.channel, rc_live(now_ms) ? rc_ : kRcIdle, sizeof r.channel);
+      uint16_t ch[kRcChannelCount];
+      fc_.rc_channels(now_ms, ch);
+      memcpy(r.channel, ch, sizeof r.channel);
       return reply(out, cmd, r);
     }
     case kMspAttitude: {
@@ -179,7 +174,7 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       return ack(out, cmd);
     }
     case kMspBox: {
-      const BoxOut r = {};  // no AUX-switch activation: ARM and HIL follow QH_ARM and the link
+      const BoxOut r = {{kBoxAux1High, 0}};
       return reply(out, cmd, r);
     }
     case kMspBoxnames:
@@ -232,7 +227,8 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
                                 u.uy, u.up, u.ur, u.uz, {m.us[0], m.us[1], m.us[2], m.us[3]},
                                 s.roll, s.pitch, s.yaw, s.z, c.cycle_us, c.cycle_max_us,
                                 c.hil_frames, c.rx_bad_crc, c.rx_bad_size, c.rx_bad_value,
-                                c.failsafe_count, c.last_seq};
+                                c.failsafe_count, c.last_seq, cfg.sys.setpoint_source,
+                                c.rc_frames, c.rc_bad_frames};
       return reply(out, cmd, r);
     }
     case kMspQhConfig:
@@ -243,6 +239,35 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       if (fc_.armed()) return refuse(out, cmd);
       return fc_.set_sys(decode<QhConfigOut>(payload)) ? ack(out, cmd) : bad_value(cmd, out);
     }
+    case kMspQhTrajSetPoint: {
+      const QhTrajSetPointIn in = decode<QhTrajSetPointIn>(payload);
+      const Waypoint p = {in.t, in.x, in.y, in.z, in.yaw, in.interp};
+      if (fc_.trajectory().running()) return refuse(out, cmd);
+      return fc_.traj_set_point(in.index, p) ? ack(out, cmd) : bad_value(cmd, out);
+    }
+    case kMspQhTrajPoint: {
+      const uint8_t i = decode<QhTrajPointIn>(payload).index;
+      const TrajectoryTable& t = cfg.trajectory;
+      if (i >= t.count) return bad_value(cmd, out);
+      const Waypoint& p = t.point[i];
+      const QhTrajPointOut r = {i, t.count, p.t, p.x, p.y, p.z, p.yaw, p.interp};
+      return reply(out, cmd, r);
+    }
+    case kMspQhTrajCmd:
+      switch (static_cast<TrajCmd>(decode<QhTrajCmdIn>(payload).cmd)) {
+        case TrajCmd::status: break;
+        case TrajCmd::start:
+          if (!fc_.traj_start(now_ms)) return refuse(out, cmd);
+          break;
+        case TrajCmd::stop: fc_.traj_stop(now_ms); break;
+        case TrajCmd::clear: fc_.traj_clear(now_ms); break;
+        case TrajCmd::save:
+          if (fc_.armed()) return refuse(out, cmd);  // as EEPROM_WRITE
+          board_.save_config(cfg);
+          break;
+        default: return bad_value(cmd, out);
+      }
+      return traj_status(cmd, now_ms, out);
     case kMspQhBoardInfo: {
       const QhBoardInfoOut r = {board_.reset_cause(), static_cast<uint8_t>(fc_.config_status()),
                                 kConfigVersion, board_.stack_free(), kTickHz};
@@ -250,6 +275,13 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
     }
   }
   return refuse(out, cmd);
+}
+
+uint8_t MspHandler::traj_status(uint8_t cmd, uint32_t now_ms, uint8_t* out) {
+  const Trajectory& t = fc_.trajectory();
+  const QhTrajCmdOut r = {static_cast<uint8_t>(t.state()), fc_.config().trajectory.count,
+                          t.segment(), t.elapsed(now_ms)};
+  return reply(out, cmd, r);
 }
 
 }  // namespace fc

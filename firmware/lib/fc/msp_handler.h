@@ -17,7 +17,7 @@ class Board {
   virtual uint16_t i2c_errors() = 0;
   virtual uint16_t stack_free() = 0;                // bytes the stack has never reached
   virtual uint8_t reset_cause() = 0;                // MCUSR at boot
-  virtual void save_config(const Config& c) = 0;    // EEPROM_WRITE
+  virtual void save_config(const Config& c) = 0;    // EEPROM_WRITE, QH_TRAJ_CMD save
 
  protected:
   ~Board() = default;
@@ -37,14 +37,11 @@ class MspHandler {
   uint8_t handle(uint8_t cmd, const uint8_t* payload, uint8_t size, uint32_t now_ms, uint8_t* out);
 
  private:
-  bool rc_live(uint32_t now_ms) const;
   uint8_t bad_value(uint8_t cmd, uint8_t* out);
+  uint8_t traj_status(uint8_t cmd, uint32_t now_ms, uint8_t* out);
 
   Stabilizer& fc_;
   Board& board_;
-  uint16_t rc_[8] = {};
-  uint32_t rc_ms_ = 0;
-  bool rc_seen_ = false;
 };
 
 }  // namespace fc

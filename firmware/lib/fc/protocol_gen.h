@@ -16,6 +16,7 @@ constexpr float kLsbRate = 0.001f;
 constexpr float kLsbPos = 0.001f;
 constexpr float kLsbVel = 0.001f;
 constexpr float kLsbUs = 1.0f;
+constexpr float kLsbTime = 0.01f;
 
 // Board
 constexpr const char* kMcu = "atmega2560";
@@ -36,6 +37,17 @@ constexpr uint16_t kRcSyncMinUs = 3000;
 constexpr uint16_t kRcMinUs = 900;
 constexpr uint16_t kRcMaxUs = 2100;
 constexpr uint16_t kRcLossMs = 250;
+constexpr uint16_t kRcMinChannels = 4;
+constexpr uint16_t kRcDeadbandUs = 20;
+constexpr uint16_t kRcTiltMax = 3500;
+constexpr uint16_t kRcYawRateMax = 1571;
+constexpr uint16_t kRcOffsetMax = 1000;
+constexpr uint16_t kRcAltMax = 2500;
+constexpr uint16_t kRcStickLowUs = 1100;
+constexpr uint16_t kRcStickHighUs = 1900;
+constexpr uint16_t kRcArmHoldMs = 1000;
+constexpr uint16_t kRcAuxLowUs = 1300;
+constexpr uint16_t kRcAuxHighUs = 1700;
 constexpr uint8_t kRcChannelCount = 8;
 enum RcChannel : uint8_t {
   kRcRoll = 0,
@@ -52,11 +64,19 @@ enum RcChannel : uint8_t {
 constexpr uint16_t kHoverUs = 1314;
 constexpr uint16_t kTickHz = 1000;
 constexpr uint16_t kOnboardRateHz = 250;
+constexpr uint16_t kImuTimeoutMs = 50;
+constexpr uint16_t kTrajectoryPoints = 16;
 
 enum class Source : uint8_t {
   hil = 0,
   mocap = 1,
   onboard = 2,
+};
+
+enum class SetpointSource : uint8_t {
+  host = 0,
+  rc = 1,
+  trajectory = 2,
 };
 
 enum class Mode : uint8_t {
@@ -70,6 +90,27 @@ enum class Flags : uint8_t {
   failsafe = 2,
   position_mode = 3,
   imu_present = 4,
+  rc_live = 5,
+  trajectory = 6,
+};
+
+enum class TrajCmd : uint8_t {
+  status = 0,
+  start = 1,
+  stop = 2,
+  clear = 3,
+  save = 4,
+};
+
+enum class TrajState : uint8_t {
+  idle = 0,
+  running = 1,
+  finished = 2,
+};
+
+enum class Interp : uint8_t {
+  step = 0,
+  linear = 1,
 };
 
 enum class ConfigStatus : uint8_t {
@@ -126,6 +167,9 @@ enum MspId : uint8_t {
   kMspQhConfig = 56,
   kMspQhSetConfig = 57,
   kMspQhBoardInfo = 58,
+  kMspQhTrajSetPoint = 59,
+  kMspQhTrajPoint = 60,
+  kMspQhTrajCmd = 61,
 };
 
 struct __attribute__((packed)) IdentOut {
@@ -299,8 +343,11 @@ struct __attribute__((packed)) QhTelemetryOut {
   uint16_t rx_bad_value;
   uint16_t failsafe_count;
   uint8_t last_seq;
+  uint8_t setpoint_source;
+  uint16_t rc_frames;
+  uint16_t rc_bad_frames;
 };
-static_assert(sizeof(QhTelemetryOut) == 49, "QhTelemetryOut layout");
+static_assert(sizeof(QhTelemetryOut) == 54, "QhTelemetryOut layout");
 
 struct __attribute__((packed)) QhConfigOut {
   uint16_t failsafe_ms;
@@ -310,8 +357,9 @@ struct __attribute__((packed)) QhConfigOut {
   uint16_t motor_idle_us;
   uint16_t motor_max_us;
   uint16_t hover_us;
+  uint8_t setpoint_source;
 };
-static_assert(sizeof(QhConfigOut) == 12, "QhConfigOut layout");
+static_assert(sizeof(QhConfigOut) == 13, "QhConfigOut layout");
 
 struct __attribute__((packed)) QhSetConfigIn {
   uint16_t failsafe_ms;
@@ -321,8 +369,9 @@ struct __attribute__((packed)) QhSetConfigIn {
   uint16_t motor_idle_us;
   uint16_t motor_max_us;
   uint16_t hover_us;
+  uint8_t setpoint_source;
 };
-static_assert(sizeof(QhSetConfigIn) == 12, "QhSetConfigIn layout");
+static_assert(sizeof(QhSetConfigIn) == 13, "QhSetConfigIn layout");
 
 struct __attribute__((packed)) QhBoardInfoOut {
   uint8_t reset_cause;
@@ -332,5 +381,46 @@ struct __attribute__((packed)) QhBoardInfoOut {
   uint16_t tick_hz;
 };
 static_assert(sizeof(QhBoardInfoOut) == 7, "QhBoardInfoOut layout");
+
+struct __attribute__((packed)) QhTrajSetPointIn {
+  uint8_t index;
+  uint16_t t;  // time
+  int16_t x;  // pos
+  int16_t y;  // pos
+  int16_t z;  // pos
+  int16_t yaw;  // angle
+  uint8_t interp;
+};
+static_assert(sizeof(QhTrajSetPointIn) == 12, "QhTrajSetPointIn layout");
+
+struct __attribute__((packed)) QhTrajPointIn {
+  uint8_t index;
+};
+static_assert(sizeof(QhTrajPointIn) == 1, "QhTrajPointIn layout");
+
+struct __attribute__((packed)) QhTrajPointOut {
+  uint8_t index;
+  uint8_t count;
+  uint16_t t;  // time
+  int16_t x;  // pos
+  int16_t y;  // pos
+  int16_t z;  // pos
+  int16_t yaw;  // angle
+  uint8_t interp;
+};
+static_assert(sizeof(QhTrajPointOut) == 13, "QhTrajPointOut layout");
+
+struct __attribute__((packed)) QhTrajCmdIn {
+  uint8_t cmd;
+};
+static_assert(sizeof(QhTrajCmdIn) == 1, "QhTrajCmdIn layout");
+
+struct __attribute__((packed)) QhTrajCmdOut {
+  uint8_t state;
+  uint8_t count;
+  uint8_t segment;
+  uint16_t elapsed;  // time
+};
+static_assert(sizeof(QhTrajCmdOut) == 5, "QhTrajCmdOut layout");
 
 }  // namespace proto

@@ -19,10 +19,14 @@ struct State {
   int16_t vx, vy, vz;
 };
 
-// What the host asks for. Attitude mode uses roll, pitch, yaw, z; position mode x, y, z, yaw.
+// What the vehicle is asked to do (by the host, the RC sticks or the trajectory table).
+// Attitude mode uses roll, pitch, yaw, z; position mode x, y, z, yaw. collective_us != 0
+// replaces the altitude loop by that collective pulse: the source has no altitude measurement
+// (source onboard), so z cannot be held.
 struct Setpoint {
   proto::Mode mode;
   int16_t x, y, z, yaw, roll, pitch;
+  uint16_t collective_us;
 };
 
 // The attitude and altitude the inner loops track (from the setpoint or the position loops).
@@ -49,6 +53,7 @@ struct Gains {
 // Link and timing counters reported in QH_TELEMETRY and DEBUG.
 struct Counters {
   uint16_t hil_frames, rx_bad_crc, rx_bad_size, rx_bad_value, failsafe_count, tx_dropped;
+  uint16_t rc_frames, rc_bad_frames;  // PPM frames accepted / rejected (ppm_decoder.h)
   uint16_t cycle_us, cycle_max_us;
   uint8_t last_seq;
 };

@@ -16,7 +16,12 @@ Config defaults() {
   return c;
 }
 
-bool same(const Config& a, const Config& b) { return memcmp(&a, &b, sizeof a) == 0; }
+// Section by section: Config itself may have padding on the host.
+bool same(const Config& a, const Config& b) {
+  return memcmp(&a.sys, &b.sys, sizeof a.sys) == 0 &&
+         memcmp(a.gains, b.gains, sizeof a.gains) == 0 &&
+         memcmp(&a.trajectory, &b.trajectory, sizeof a.trajectory) == 0;
+}
 
 }  // namespace
 

@@ -90,7 +90,7 @@ TEST_CASE("mocap: the frame supplies yaw, position, velocity; the IMU the rest")
   fc::Stabilizer fc = stabilizer(proto::Source::mocap);
   State imu = {};
   imu.roll = 11, imu.pitch = 12, imu.yaw = 13, imu.p = 14, imu.q = 15, imu.r = 16;
-  fc.onboard_state(imu);
+  fc.onboard_state(imu, 10);
   CHECK(fc.due());
   fc.run();
   CHECK(fc.hil_state(frame(), 10));
@@ -107,7 +107,7 @@ TEST_CASE("onboard: frames are counted, not used; the IMU supplies the attitude"
   CHECK_FALSE(fc.due());
   State imu = {};
   imu.yaw = 99;
-  fc.onboard_state(imu);
+  fc.onboard_state(imu, 10);
   CHECK(fc.state().yaw == 99);
   CHECK(fc.due());
 }

@@ -287,13 +287,15 @@ TEST_CASE("STATUS: cycle time, i2c errors, sensors, ARM and HIL boxes") {
   CHECK(as<StatusOut>(b.send(kMspStatus)).sensors == 1);
 }
 
-TEST_CASE("RAW_IMU comes from the board; ANALOG and BOX are zeros") {
+TEST_CASE("RAW_IMU comes from the board; ANALOG is zeros; BOX: ARM on AUX1 high") {
   Bench b;
   const RawImuOut r = as<RawImuOut>(b.send(kMspRawImu));
   CHECK(+r.acc[2] == 512);
   CHECK(+r.gyro[0] == 4);
   CHECK(as<AnalogOut>(b.send(kMspAnalog)).vbat == 0);
-  CHECK(as<BoxOut>(b.send(kMspBox)).box[0] == 0);
+  const BoxOut box = as<BoxOut>(b.send(kMspBox));
+  CHECK(+box.box[0] == 1 << 2);  // MultiWii: bits 0-2 = AUX1 low, mid, high
+  CHECK(+box.box[1] == 0);
 }
 
 TEST_CASE("ATTITUDE in 0.1 deg and deg; ALTITUDE in cm with altitude = -z") {
@@ -316,7 +318,8 @@ TEST_CASE("PID: the u8 view with each loop's slot and scale; PIDNAMES and BOXNAM
   CHECK(+p.pid[1] == 20);   // ki 20 / 1
   CHECK(+p.pid[2] == 90);   // kd 9 / 0.1
   CHECK(+p.pid[6] == 68);   // yaw kp 270 / 4, rounded
-  CHECK(+p.pid[12] == 74);  // pos kp 0.147 / 0.002, rounded
+  const LoopDefaults& pos = kLoopDefaults[kLoopPosX];
+  CHECK(+p.pid[12] == static_cast<int>(pos.kp / pos.msp_scale[0] + 0.5f));  // rounded
   CHECK(+p.pid[15] == 0);   // PosR: no loop
   const Reply names = b.send(kMspPidnames);
   CHECK(std::string(names.payload.begin(), names.payload.end()) == kPidnamesText);
