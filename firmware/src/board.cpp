@@ -11,8 +11,11 @@ constexpr uint8_t kPaint = 0xC5;
 constexpr int kConfigAddress = 0;
 static_assert(fc::kConfigImageSize <= E2END + 1, "the config image fits the EEPROM");
 
-// Survives the .bss clearing that runs after early_init().
+// Survive the .bss clearing that runs after early_init().
 uint8_t mcusr_at_boot __attribute__((section(".noinit")));
+const uint8_t* painted_top __attribute__((section(".noinit")));  // SP when the paint ran
+
+constexpr uint8_t kScanPerTick = 4;
 
 }  // namespace
 
@@ -26,13 +29,26 @@ extern "C" void early_init() {
   mcusr_at_boot = MCUSR;
   MCUSR = 0;
   wdt_disable();
-  for (uint8_t* p = &_end; p < reinterpret_cast<uint8_t*>(SP); ++p) *p = kPaint;
+  painted_top = reinterpret_cast<uint8_t*>(SP);
+  for (uint8_t* p = &_end; p < painted_top; ++p) *p = kPaint;
+}
+
+// Scanning the whole painted region at once takes ~2 ms, longer than the HIL latency budget:
+// a few bytes per tick keep the high-water mark current (a sweep of 6 KB every ~1.5 s) and
+// never stall a control cycle.
+void AvrBoard::watch_stack() {
+  if (!deepest_) deepest_ = cursor_ = painted_top;
+  if (cursor_ >= deepest_) cursor_ = &_end;
+  for (uint8_t i = 0; i < kScanPerTick && cursor_ < deepest_; ++i, ++cursor_) {
+    if (*cursor_ != kPaint) {
+      deepest_ = cursor_;
+      break;
+    }
+  }
 }
 
 uint16_t AvrBoard::stack_free() {
-  const uint8_t* p = &_end;
-  while (p < reinterpret_cast<const uint8_t*>(SP) && *p == kPaint) ++p;
-  return static_cast<uint16_t>(p - &_end);
+  return static_cast<uint16_t>((deepest_ ? deepest_ : painted_top) - &_end);
 }
 
 uint8_t AvrBoard::reset_cause() { return mcusr_at_boot; }

@@ -13,7 +13,8 @@ class AvrBoard : public fc::Board {
 
   void raw_imu(proto::RawImuOut& out) override;
   uint16_t i2c_errors() override { return imu_.errors(); }
-  uint16_t stack_free() override;
+  uint16_t stack_free() override;  // as of the last completed watch_stack() sweep
+  void watch_stack();               // once per tick
   uint8_t reset_cause() override;
   void save_config(const fc::Config& c) override;
 
@@ -21,4 +22,6 @@ class AvrBoard : public fc::Board {
 
  private:
   const Mpu6050& imu_;
+  const uint8_t* deepest_ = nullptr;  // lowest painted byte found overwritten (stack reach)
+  const uint8_t* cursor_ = nullptr;
 };

@@ -109,6 +109,7 @@ void on_tick(uint32_t tick) {
     stabilizer.record_cycle(static_cast<uint16_t>(took > UINT16_MAX ? UINT16_MAX : took));
   } else {
     esc.write(stabilizer.motors());  // a disarm (MSP or failsafe) between runs
+    board.watch_stack();
   }
 }
 
