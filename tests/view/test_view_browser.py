@@ -106,7 +106,12 @@ def test_page_shows_the_board_and_the_frame_sent(browser, live):
     assert js(browser, "document.getElementById('tele').innerText").count("hil_frames")
     frame = js(browser, "document.getElementById('frame').innerText")
     assert "pitch" in frame and "–" not in frame
-    assert 20 <= until(browser, "window.__view.samplesPerS", 3) <= 40   # counted each second
+    # The server samples at 30 Hz; averaged over 3 s, so bunched arrivals on a loaded machine
+    # do not count as a rate.
+    n0, t0 = js(browser, "window.__view.samples"), time.monotonic()
+    time.sleep(3.0)
+    rate = (js(browser, "window.__view.samples") - n0) / (time.monotonic() - t0)
+    assert 20 <= rate <= 40, rate
 
 
 def test_plate_attitude_follows_a_pitch_step(browser, live):
@@ -122,8 +127,15 @@ def test_plate_attitude_follows_a_pitch_step(browser, live):
     # The attribute the page exposes is the 3D object's own attitude, not the sample's.
     shown = float(browser.find_element("id", "scene").get_attribute("data-pitch-deg"))
     assert math.isclose(shown, rendered()["pitch"], abs_tol=0.5)
-    browser.find_element("id", "step-hold").click()     # fly back before x leaves the range
-    until(browser, "Math.abs(window.__view.rendered.pitch) < 14", 3)
+    # Level in attitude mode (the form's zeros), then hold at the origin so x stays in range.
+    Select(browser.find_element("css selector", "#setpoint select[name=mode]")) \
+        .select_by_value("attitude")
+    pitch = browser.find_element("css selector", "#setpoint input[name=pitch]")
+    pitch.clear()
+    pitch.send_keys("0")
+    browser.find_element("css selector", "#setpoint button[type=submit]").click()
+    until(browser, "Math.abs(window.__view.rendered.pitch) < 2", 5)
+    browser.find_element("id", "step-hold").click()
 
 
 def test_record_switch_writes_a_log(browser, live):
