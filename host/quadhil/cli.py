@@ -83,6 +83,12 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--latency", type=float, default=0.0, help="telemetry latency, s")
     g.add_argument("--jitter", type=float, default=0.0, help="telemetry jitter, +- s")
     g.add_argument("--drop", type=float, default=0.0, help="HIL frame drop probability")
+    p.add_argument("--source", help="state source set on the board before arming: hil, mocap "
+                                    "or onboard (default: the board's config); a comma list, "
+                                    "e.g. hil,mocap, flies the run in each and compares them")
+    p.add_argument("--imu-noise", metavar="GYRO,ACC",
+                   help="emulated MPU-6050 white noise std, rad/s and m/s^2 (seeded by --seed); "
+                        "attaches the IMU with any source")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG")
 
 
@@ -111,7 +117,29 @@ def scenario_from_args(args):
     return s.with_(name=args.name) if args.name else s
 
 
-def run_lockstep(args, scenario):
+def parse_sources(args) -> list[str | None]:
+    from . import protocol
+    if not getattr(args, "source", None):
+        return [None]
+    names = protocol.load().enum("source")
+    sources = [x.strip() for x in args.source.split(",")]
+    bad = [x for x in sources if x not in names]
+    if bad or len(set(sources)) != len(sources):
+        raise CliError(f"--source: distinct names from {', '.join(names)}, got {args.source!r}")
+    return sources
+
+
+def imu_from_args(args):
+    if not getattr(args, "imu_noise", None):
+        return None
+    from .sensors import ImuModel
+    gyro, acc = parse_vector(args.imu_noise, 2, "--imu-noise")
+    if gyro < 0 or acc < 0:
+        raise CliError("--imu-noise: standard deviations must be >= 0")
+    return ImuModel(noise_gyro=gyro, noise_acc=acc, seed=args.seed)
+
+
+def run_lockstep(args, scenario, source: str | None = None):
     from .lockstep import LockstepRun
     from .pio import firmware_elf_path
     elf = Path(args.elf) if args.elf else firmware_elf_path()
@@ -127,7 +155,8 @@ def run_lockstep(args, scenario):
     if pace is not None and pace <= 0:
         raise CliError("--speed must be > 0")
     run = LockstepRun(elf, scenario, log, plant_params=parse_assignments(args.param, "--param"),
-                      progress=progress_printer(scenario.name), live=channel, pace=pace)
+                      progress=progress_printer(scenario.name), live=channel, pace=pace,
+                      source=source, imu=imu_from_args(args))
     view = cli_view.attach(args, channel) if channel else None
     try:
         return run.run()
@@ -143,6 +172,10 @@ def summarize(result, scenario) -> dict:
                "realtime_factor": round(result.realtime_factor, 2),
                "wall_share": {k: round(v / result.wall_s, 3) for k, v in result.breakdown.items()},
                "uart0": result.emulator["uart"][0]}
+    if "source" in result.telemetry:
+        from . import protocol
+        names = {v: k for k, v in protocol.load().enum("source").items()}
+        summary["source"] = names.get(result.telemetry["source"], result.telemetry["source"])
     if scenario.step_axis:
         col, sp_col = runlog.AXIS_COLUMNS[scenario.step_axis]
         t, y = metrics.load_trace(result.log, value_col=col)
@@ -167,7 +200,10 @@ def metrics_tolerance(axis: str) -> float:
 
 def cmd_sim(args) -> int:
     scenario = scenario_from_args(args)
-    result = run_lockstep(args, scenario)
+    sources = parse_sources(args)
+    if len(sources) > 1:
+        return compare_sources(args, scenario, sources)
+    result = run_lockstep(args, scenario, sources[0])
     summary = summarize(result, scenario)
     reference = getattr(args, "reference", None)
     if reference and scenario.step_axis:
@@ -185,8 +221,53 @@ def cmd_sim(args) -> int:
     return 0
 
 
+def compare_sources(args, scenario, sources: list[str]) -> int:
+    """The same scenario flown in each state source; the first is the reference (trace B of
+    metrics.compare), every other is compared with it: RMSE and Pearson R, overlay plot."""
+    if getattr(args, "view", False):
+        raise CliError("--view flies one run: give a single --source")
+    if not scenario.step_axis:
+        raise CliError("--source with several sources compares step responses: give an axis")
+    from . import metrics
+    runs = {}
+    for src in sources:
+        sc = scenario.with_(name=f"{scenario.name}-{src}")
+        result = run_lockstep(args, sc, src)
+        runs[src] = summarize(result, sc)
+    ref = sources[0]
+    ref_trace = metrics.load_trace(runs[ref]["log"], axis=scenario.step_axis)
+    comparison = {}
+    for src in sources[1:]:
+        trace = metrics.load_trace(runs[src]["log"], axis=scenario.step_axis)
+        c = metrics.compare(trace, ref_trace, scenario.step_axis, target=runs[ref]["target"])
+        comparison[f"{src}_vs_{ref}"] = c.to_row()
+    summary = {"axis": scenario.step_axis, "sources": sources, "runs": runs,
+               "comparison": comparison}
+    if not args.no_plot:
+        from .plot import overlay_plot
+        png = Path(args.out) / f"{scenario.name}-{'-'.join(sources)}.png"
+        summary["plot"] = str(overlay_plot([(s, runs[s]["log"]) for s in sources],
+                                           scenario.step_axis, png,
+                                           title=f"{scenario.step_axis} step: "
+                                                 f"{' vs '.join(sources)}"))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        lines = []
+        for src in sources:
+            lines += [f"== source {src}", format_summary(runs[src])]
+        for name, row in comparison.items():
+            lines += [f"== {name}"] + [f"{k:18s} {v}" for k, v in row.items()]
+        if "plot" in summary:
+            lines.append(f"overlay plot:   {summary['plot']}")
+        print("\n".join(lines))
+    return 0
+
+
 def format_summary(s: dict) -> str:
     lines = [f"log:            {s['log']}"]
+    if "source" in s:
+        lines.append(f"source:         {s['source']}")
     if "plot" in s:
         lines.append(f"plot:           {s['plot']}")
     if "axis" in s:

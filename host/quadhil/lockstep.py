@@ -28,6 +28,8 @@ BOOT_READY_S = 0.1      # the firmware answers MSP from here on
 SPOOL_S = 0.5           # after arming the vehicle stays clamped while the rotors spin up
 GAIN_KEYS = ("kp", "ki", "kd", "i_limit", "out_limit")
 ARM_TIMEOUT_S = 0.5     # emulated time allowed for the arm acknowledgement
+REPLY_TIMEOUT_S = 0.2   # emulated time allowed for a set-up reply (QH_SET_CONFIG acks in ~17 ms)
+ARM_MODES = ("host", "none")    # QH_ARM from the runner, or none (the pilot arms by RC)
 
 
 class RunError(RuntimeError):
@@ -95,13 +97,30 @@ class LockstepRun:
                  dt: float = 0.008, telemetry_hz: float = 25.0, plant_params: dict | None = None,
                  eeprom_path: str | Path | None = None, gains: dict[str, dict] | None = None,
                  progress=None, live=None, pace: float | None = None,
-                 on_step=None, imu: ImuModel | None = None, rc_schedule=None) -> None:
+                 on_step=None, imu: ImuModel | None = None, rc_schedule=None,
+                 source: str | None = None, setpoint_source: str | None = None,
+                 arm: str = "host") -> None:
+        """source / setpoint_source (protocol enums; None: leave the board's config alone): set
+        with QH_SET_CONFIG during boot and verified by a QH_CONFIG read-back; source mocap or
+        onboard needs the MPU-6050 (imu, default ImuModel()). arm "host": the runner arms with
+        QH_ARM after boot; "none": it does not (the rc_schedule's sticks or AUX1 arm)."""
         self.elf = Path(elf)
         if not self.elf.exists():
             raise RunError(f"firmware ELF {self.elf} not found: build it with `quadhil build`")
         self.sc = scenario
         self.dt = dt
         self.proto = protocol.load()
+        if source is not None and source not in self.proto.enum("source"):
+            raise ValueError(f"source must be one of {sorted(self.proto.enum('source'))}, "
+                             f"got {source!r}")
+        if setpoint_source is not None and setpoint_source not in self.proto.enum("setpoint_source"):
+            raise ValueError("setpoint_source must be one of "
+                             f"{sorted(self.proto.enum('setpoint_source'))}, got {setpoint_source!r}")
+        if arm not in ARM_MODES:
+            raise ValueError(f"arm must be one of {ARM_MODES}, got {arm!r}")
+        if source in ("mocap", "onboard") and imu is None:
+            imu = ImuModel()
+        self.source, self.setpoint_source, self.arm = source, setpoint_source, arm
         self.emu = Emulator(str(self.elf), eeprom_path=str(eeprom_path) if eeprom_path else None,
                             mpu6050=imu is not None)
         self.imu = imu                  # the board's MPU-6050, fed from the plant every step
@@ -137,6 +156,7 @@ class LockstepRun:
                 "firmware_sha256": file_sha256(self.elf), "plant": plant_meta(self.plant),
                 "gain_overrides": self.gains, "imu": self.imu.meta() if self.imu else None,
                 "rc_schedule": self.rc_schedule is not None,
+                "source": self.source, "setpoint_source": self.setpoint_source, "arm": self.arm,
                 "quadhil_version": __version__, "numpy_version": np.__version__}
 
     def _request(self, name: str, values: dict | None = None) -> bytes:
@@ -178,8 +198,12 @@ class LockstepRun:
                            "gain requests during set-up")
         self.log.meta["gains"] = {self.proto.loops[g["loop"]]["name"]:
                                   {k: g[k] for k in GAIN_KEYS} for g in flown}
-        self.log.write_sidecar()
         self.tele.replies.clear()
+        if self.source is not None or self.setpoint_source is not None:
+            self._configure(state)
+        self.log.write_sidecar()
+        if self.arm == "none":
+            return
         sp0 = self.sc.schedule[0][1]
         setup = self._request("QH_SETPOINT", sp0.msp()) + self._request("QH_ARM", {"arm": 1})
         arm_id = self.proto["QH_ARM"].id
@@ -196,6 +220,41 @@ class LockstepRun:
                     return
         raise RunError(f"no arm acknowledgement from the firmware within {ARM_TIMEOUT_S} s "
                        f"(emulated); UART0 stats: {self.emu.stats()['uart'][0]}")
+
+    def _ask(self, name: str, values: dict | None, state: np.ndarray) -> dict:
+        """One set-up request and its reply, the resting state streaming meanwhile."""
+        m = self.proto[name]
+        req = self._request(name, values)
+        for i in range(round(REPLY_TIMEOUT_S / self.dt)):
+            self._onboard_inputs(0.0)
+            self.emu.step_with_input(self.cycles, 0, (req if i == 0 else b"")
+                                     + self.encoder.encode(state))
+            self.tele.feed(self.emu.uart_read(0))
+            for direction, cmd, payload in self.tele.replies:
+                if cmd == m.id:
+                    self.tele.replies.clear()
+                    if direction == "!":
+                        raise RunError(f"the firmware refused {name} {values or ''}")
+                    return m.out.unpack(payload) if m.out else {}
+        raise RunError(f"no reply to {name} from the firmware within {REPLY_TIMEOUT_S} s "
+                       "(emulated)")
+
+    def _configure(self, state: np.ndarray) -> None:
+        """QH_CONFIG, QH_SET_CONFIG with the chosen source / setpoint_source, QH_CONFIG again
+        to verify; both reads go into the sidecar (config_before, config)."""
+        before = self._ask("QH_CONFIG", None, state)
+        want = dict(before)
+        if self.source is not None:
+            want["source"] = self.proto.enum("source")[self.source]
+        if self.setpoint_source is not None:
+            want["setpoint_source"] = self.proto.enum("setpoint_source")[self.setpoint_source]
+        if want != before:
+            self._ask("QH_SET_CONFIG", want, state)
+        after = self._ask("QH_CONFIG", None, state)
+        self.log.meta["config_before"] = before
+        self.log.meta["config"] = after
+        if after != want:
+            raise RunError(f"the board reports config {after} after QH_SET_CONFIG {want}")
 
     def _spool_up(self, state: np.ndarray) -> None:
         """Armed on the stand: the rotors follow the firmware's commands while the body is held

@@ -177,33 +177,23 @@ def test_lockstep_feeds_the_chip_and_the_receiver_every_step(elf, tmp_path):
     assert np.max(np.abs(result.final_state[:3])) <= 0.05
 
 
-@pytest.fixture(scope="module")
-def mocap_eeprom(elf, tmp_path_factory):
-    """The EEPROM of a board configured for source mocap: LockstepRun boots it so."""
-    ee = tmp_path_factory.mktemp("mocap") / "eeprom.bin"
-    b = Bench(elf, "mocap", eeprom_path=ee)
-    assert b.ask("EEPROM_WRITE") == {}
-    b.emu.close()
-    return ee
-
-
-def test_mocap_source_hovers_on_the_onboard_attitude(elf, tmp_path, mocap_eeprom):
+def test_mocap_source_hovers_on_the_onboard_attitude(elf, tmp_path):
     """Roll, pitch and the body rates from the emulated MPU-6050 through the firmware's filter,
     position and yaw from the host: the vehicle still holds its hover."""
     imu = ImuModel(noise_gyro=0.005, noise_acc=0.05, seed=1)
-    result = LockstepRun(elf, scenario.hover(5.0), tmp_path / "mocap.csv",
-                         eeprom_path=mocap_eeprom, imu=imu).run()
+    result = LockstepRun(elf, scenario.hover(5.0), tmp_path / "mocap.csv", source="mocap",
+                         imu=imu).run()
     assert result.telemetry["source"] == SOURCES["mocap"]
     assert result.emulator["mpu6050_reads"] >= 250 * 5
     assert np.max(np.abs(result.final_state[:3])) <= 0.10
 
 
-def test_onboard_sensing_runs_are_byte_identical(elf, tmp_path, mocap_eeprom):
+def test_onboard_sensing_runs_are_byte_identical(elf, tmp_path):
     logs = []
     for name in ("a", "b"):
         imu = ImuModel(noise_gyro=0.01, noise_acc=0.1, bias_gyro=(0.002, 0, 0), seed=9)
         LockstepRun(elf, scenario.step("pitch", window=1.0), tmp_path / f"{name}.csv",
-                    eeprom_path=mocap_eeprom, imu=imu,
+                    source="mocap", imu=imu,
                     rc_schedule=lambda t: [1500 + round(100 * t)] * 8 if t < 1.5 else None).run()
         logs.append((tmp_path / f"{name}.csv").read_bytes())
     assert logs[0] == logs[1] and len(logs[0]) > 10_000
