@@ -5,7 +5,6 @@ AUX1 high arms; the throttle maps 1000..2000 us to altitude 0..2.5 m; losing RC 
 the setpoint source is a failsafe."""
 
 import numpy as np
-import pytest
 
 from quadhil import metrics, protocol, scenario
 from quadhil.lockstep import LockstepRun
