@@ -204,28 +204,16 @@ class LockstepRun:
         self.log.write_sidecar()
         if self.arm == "none":
             return
-        sp0 = self.sc.schedule[0][1]
-        setup = self._request("QH_SETPOINT", sp0.msp()) + self._request("QH_ARM", {"arm": 1})
-        arm_id = self.proto["QH_ARM"].id
-        for i in range(round(ARM_TIMEOUT_S / self.dt)):
-            self._onboard_inputs(0.0)
-            self.emu.step_with_input(self.cycles, 0, (setup if i == 0 else b"")
-                                     + self.encoder.encode(state))
-            self.tele.feed(self.emu.uart_read(0))
-            for direction, cmd, payload in self.tele.replies:
-                if cmd == arm_id:
-                    if direction == "!" or payload != b"\x01":
-                        raise RunError("the firmware refused to arm")
-                    self.tele.replies.clear()
-                    return
-        raise RunError(f"no arm acknowledgement from the firmware within {ARM_TIMEOUT_S} s "
-                       f"(emulated); UART0 stats: {self.emu.stats()['uart'][0]}")
+        self._ask("QH_SETPOINT", self.sc.schedule[0][1].msp(), state)
+        if self._ask("QH_ARM", {"arm": 1}, state, ARM_TIMEOUT_S)["armed"] != 1:
+            raise RunError("the firmware refused to arm")
 
-    def _ask(self, name: str, values: dict | None, state: np.ndarray) -> dict:
+    def _ask(self, name: str, values: dict | None, state: np.ndarray,
+             timeout: float = REPLY_TIMEOUT_S) -> dict:
         """One set-up request and its reply, the resting state streaming meanwhile."""
         m = self.proto[name]
         req = self._request(name, values)
-        for i in range(round(REPLY_TIMEOUT_S / self.dt)):
+        for i in range(round(timeout / self.dt)):
             self._onboard_inputs(0.0)
             self.emu.step_with_input(self.cycles, 0, (req if i == 0 else b"")
                                      + self.encoder.encode(state))
@@ -236,8 +224,8 @@ class LockstepRun:
                     if direction == "!":
                         raise RunError(f"the firmware refused {name} {values or ''}")
                     return m.out.unpack(payload) if m.out else {}
-        raise RunError(f"no reply to {name} from the firmware within {REPLY_TIMEOUT_S} s "
-                       "(emulated)")
+        raise RunError(f"no reply to {name} from the firmware within {timeout} s (emulated); "
+                       f"UART0 stats: {self.emu.stats()['uart'][0]}")
 
     def _configure(self, state: np.ndarray) -> None:
         """QH_CONFIG, QH_SET_CONFIG with the chosen source / setpoint_source, QH_CONFIG again

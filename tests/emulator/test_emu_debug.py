@@ -1,11 +1,9 @@
 """Debug aids: a VCD trace of the motor pins and UART TX, and avr-gdb on simavr's GDB server."""
 
-import shutil
 import socket
 import subprocess
 import threading
 
-import pytest
 
 from emu_helpers import MS, exchange, run_ms
 from quadhil.emulator import Emulator
@@ -31,7 +29,6 @@ def test_vcd_port_pins(fw, tmp_path):
     assert " PE5 $end" in path.read_text()
 
 
-@pytest.mark.skipif(not shutil.which("avr-gdb"), reason="avr-gdb is not installed")
 def test_gdb_breakpoint(fw):
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))

@@ -42,8 +42,7 @@ def firmware(tmp_path_factory):
     """A private copy of the built ELF: a rebuild during the session cannot make a serial run
     and its parallel twin fly different firmware."""
     why = firmware_status()
-    if why:
-        pytest.skip(why)
+    assert not why, why
     import shutil
     from quadhil.pio import firmware_elf_path
     copy = tmp_path_factory.mktemp("fw") / "firmware.elf"

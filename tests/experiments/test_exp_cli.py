@@ -92,7 +92,6 @@ def test_cli_sweep_failed_run_exit_code(tmp_path, monkeypatch, capsys):
 
 
 def test_cli_unreachable_dask_is_a_target_error(capsys, monkeypatch, tmp_path):
-    pytest.importorskip("distributed", reason="dask.distributed is not installed")
     monkeypatch.setattr(ce, "RUNNER", fakeloop.fake_runner)
     from quadhil import experiments as ex
     orig = ex.DaskExecutor.__init__

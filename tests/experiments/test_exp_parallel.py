@@ -36,8 +36,7 @@ def test_pool_equals_serial(tmp_path):
 
 @pytest.fixture(scope="module")
 def dask_address():
-    distributed = pytest.importorskip("distributed", reason="dask.distributed is not installed "
-                                      "(pip install 'dask[distributed]')")
+    import distributed
     import cloudpickle
     # The model of the loop lives in this test folder, which the workers cannot import.
     cloudpickle.register_pickle_by_value(fakeloop)

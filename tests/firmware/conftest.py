@@ -8,7 +8,6 @@ from quadhil.pio import firmware_elf_path, run_pio
 
 @pytest.fixture(scope="session")
 def elf():
-    if not emulator.library_path().exists():
-        pytest.skip(f"{emulator.library_path()} is not built")
+    assert emulator.library_path().exists(), f"{emulator.library_path()} is not built"
     run_pio(["run", "-e", "megaatmega2560"], capture_output=True, text=True)
     return firmware_elf_path()

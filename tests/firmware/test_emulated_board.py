@@ -5,21 +5,12 @@ that sets the emulation speed. The portable logic has its own host tests (test_n
 import pytest
 
 from quadhil import emulator, msp, protocol
-from quadhil.pio import firmware_elf_path, run_pio
 
 P = protocol.load()
 F_CPU = P.raw["board"]["f_cpu"]
 STEP = F_CPU // P.raw["link"]["hil_rate_hz"]  # one 8 ms HIL period, in cycles
 MOTOR_MIN = P.raw["board"]["motor_min_us"]
 HOVER = P.raw["controller"]["hover_us"]
-
-
-@pytest.fixture(scope="module")
-def elf():
-    if not emulator.library_path().exists():
-        pytest.skip(f"{emulator.library_path()} is not built")
-    run_pio(["run", "-e", "megaatmega2560"], capture_output=True, text=True)
-    return firmware_elf_path()
 
 
 def request(name, **values):

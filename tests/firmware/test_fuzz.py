@@ -66,8 +66,7 @@ def seeds():
 @pytest.fixture(scope="module")
 def fuzzer():
     clang = shutil.which("clang++")
-    if not clang:
-        pytest.skip("clang++ (with libclang-rt for -fsanitize=fuzzer) is not installed")
+    assert clang, "clang++ (with libclang-rt for -fsanitize=fuzzer) is not installed"
     BUILD.mkdir(parents=True, exist_ok=True)
     exe = BUILD / "msp_fuzz"
     sources = sorted(FC.glob("*.cpp")) + [TARGET]

@@ -13,7 +13,7 @@ def test_native_unit_tests_pass():
         result = run_pio(["test", "-e", "native"], check=False, capture_output=True, text=True,
                          timeout=900)
     except PioError as e:
-        pytest.skip(str(e))
+        pytest.fail(str(e))
     except subprocess.TimeoutExpired:
         pytest.fail("pio test -e native did not finish in 15 minutes")
     tail = "\n".join((result.stdout + result.stderr).splitlines()[-40:])

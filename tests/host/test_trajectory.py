@@ -59,8 +59,7 @@ def test_the_playback_model_steps_ramps_and_holds():
 
 @pytest.fixture
 def board(tmp_path):
-    if not emulator.library_path().exists():
-        pytest.skip(f"{emulator.library_path()} is not built")
+    assert emulator.library_path().exists(), f"{emulator.library_path()} is not built"
     from quadhil.pio import firmware_elf_path, run_pio
     from quadhil.targets import EmulatorTransport
 

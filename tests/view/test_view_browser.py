@@ -22,7 +22,7 @@ from quadhil.lockstep import LockstepRun
 from quadhil.pio import repo_root
 from quadhil.view import start_view
 
-webdriver = pytest.importorskip("selenium.webdriver")
+from selenium import webdriver  # noqa: E402
 from selenium.webdriver.chrome.service import Service  # noqa: E402
 from selenium.webdriver.support.ui import Select, WebDriverWait  # noqa: E402
 
@@ -69,8 +69,8 @@ class LiveRun:
 
 @pytest.fixture(scope="module")
 def browser():
-    if not (os.path.exists(CHROMIUM) and os.path.exists(CHROMEDRIVER)):
-        pytest.skip("needs Debian's browser: apt-get install chromium chromium-driver")
+    assert os.path.exists(CHROMIUM) and os.path.exists(CHROMEDRIVER), \
+        "needs Debian's browser: apt-get install chromium chromium-driver (scripts/setup.sh)"
     profile = tempfile.mkdtemp(prefix="quadhil-chromium-")
     opts = webdriver.ChromeOptions()
     opts.binary_location = CHROMIUM
