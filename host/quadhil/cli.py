@@ -454,6 +454,84 @@ def cmd_pid(args) -> int:
     return 0
 
 
+# --- board config and trajectory table ----------------------------------------------------
+
+def cmd_config(args) -> int:
+    from . import protocol
+    proto = protocol.load()
+    enums = {"source": proto.enum("source"), "setpoint_source": proto.enum("setpoint_source")}
+    names = {k: {v: n for n, v in e.items()} for k, e in enums.items()}
+    with open_client(args) as c:
+        cfg = c.request("QH_CONFIG")
+        if args.action == "set":
+            fields = [f.name for f in proto["QH_SET_CONFIG"].inp.fields]
+            for item in args.values:
+                key, sep, value = item.partition("=")
+                if not sep or key not in fields:
+                    raise CliError(f"config set: expected NAME=VALUE with NAME one of "
+                                   f"{', '.join(fields)}, got {item!r}")
+                if key in enums:
+                    if value not in enums[key]:
+                        raise CliError(f"config set: {key} must be one of "
+                                       f"{', '.join(enums[key])}, not {value!r}")
+                    cfg[key] = enums[key][value]
+                elif not value.isdigit():
+                    raise CliError(f"config set: {key} needs a whole number, got {value!r}")
+                else:
+                    cfg[key] = int(value)
+            c.request("QH_SET_CONFIG", cfg)
+            cfg = c.request("QH_CONFIG")
+            if args.save:
+                c.request("EEPROM_WRITE")
+        shown = {k: names[k].get(v, v) if k in names else v for k, v in cfg.items()}
+        print(json.dumps(shown, indent=2) if args.json else
+              "\n".join(f"{k:16s} {v}" for k, v in shown.items()))
+    return 0
+
+
+def read_waypoints(path: str):
+    """CSV rows t_s, x_m, y_m, z_m, yaw_deg[, interp]; a header line is allowed."""
+    import csv
+    from .trajectory import Waypoint
+    points = []
+    try:
+        with open(path, newline="") as f:
+            for n, row in enumerate(csv.reader(f), 1):
+                if not row or row[0].strip().startswith("#"):
+                    continue
+                try:
+                    t, x, y, z, yaw = (float(v) for v in row[:5])
+                except ValueError:
+                    if n == 1:
+                        continue            # header
+                    raise CliError(f"{path}: line {n}: expected t_s,x_m,y_m,z_m,yaw_deg"
+                                   f"[,interp], got {','.join(row)}") from None
+                interp = row[5].strip() if len(row) > 5 else "step"
+                points.append(Waypoint(t, x, y, z, math.radians(yaw), interp))
+    except OSError as e:
+        raise CliError(f"cannot read {path}: {e}") from None
+    return points
+
+
+def cmd_traj(args) -> int:
+    from . import trajectory as tr
+    with open_client(args) as c:
+        if args.action == "upload":
+            if not args.file:
+                raise CliError("traj upload: give the waypoint CSV")
+            print(f"uploaded {tr.upload(c, read_waypoints(args.file))} points")
+            if args.save:
+                tr.save(c)
+                print("saved to EEPROM")
+        elif args.action == "download":
+            print("t_s,x_m,y_m,z_m,yaw_deg,interp")
+            for p in tr.download(c):
+                print(f"{p.t:g},{p.x:g},{p.y:g},{p.z:g},{math.degrees(p.yaw):.2f},{p.interp}")
+        else:
+            print(json.dumps(getattr(tr, args.action)(c)))
+    return 0
+
+
 # --- plots and comparisons -------------------------------------------------------------------
 
 def cmd_plot(args) -> int:
@@ -565,6 +643,25 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--timeout", type=float, default=0.5, help="reply timeout per request, s")
     d.add_argument("--eeprom", help="emu target: EEPROM file (default .quadhil/emu-eeprom.bin)")
 
+    cf = sub.add_parser("config", help="read or set the board's config (state source, setpoint "
+                                       "source, failsafe, telemetry port, motor limits)")
+    cf.add_argument("action", choices=["get", "set"])
+    cf.add_argument("values", nargs="*", help="set: NAME=VALUE, e.g. source=mocap "
+                                              "setpoint_source=rc failsafe_ms=150")
+    cf.add_argument("--save", action="store_true", help="set: also write to EEPROM")
+    tj = sub.add_parser("traj", help="the board's preprogrammed trajectory table")
+    tj.add_argument("action", choices=["upload", "download", "start", "stop", "clear", "save",
+                                       "status"])
+    tj.add_argument("file", nargs="?", help="upload: CSV of t_s,x_m,y_m,z_m,yaw_deg[,interp "
+                                            "step|linear]")
+    tj.add_argument("--save", action="store_true", help="upload: also write to EEPROM")
+    for q in (cf, tj):
+        q.add_argument("--target", default="emu",
+                       help="/dev/ttyUSB0, socket://host:port or emu (default)")
+        q.add_argument("--timeout", type=float, default=0.5)
+        q.add_argument("--eeprom", help="emu target: EEPROM file")
+        q.add_argument("--json", action="store_true")
+
     pl = sub.add_parser("plot", help="plot a run log")
     pl.add_argument("log")
     pl.add_argument("--axis", default="pitch", choices=["roll", "pitch", "yaw", "x", "y", "z"])
@@ -586,7 +683,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 COMMANDS = {"build": cmd_build, "flash": cmd_flash, "sim": cmd_sim, "step": cmd_sim, "emu": cmd_emu, "hil": cmd_hil,
-            "pid": cmd_pid, "plot": cmd_plot, "compare": cmd_compare}
+            "pid": cmd_pid, "config": cmd_config, "traj": cmd_traj, "plot": cmd_plot,
+            "compare": cmd_compare}
 
 
 def main(argv: list[str] | None = None) -> int:

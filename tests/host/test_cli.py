@@ -63,3 +63,38 @@ def test_bad_input_is_named(argv, needle, tmp_path, capsys):
 
 def test_firmware_is_built():
     assert firmware_elf_path().exists()
+
+
+def test_config_set_save_and_read_back_on_the_emulated_board(tmp_path, capsys):
+    ee = str(tmp_path / "ee.bin")
+    assert main(["config", "set", "source=mocap", "failsafe_ms=150", "--save", "--eeprom", ee]) == 0
+    capsys.readouterr()
+    assert main(["config", "get", "--json", "--eeprom", ee]) == 0
+    cfg = json.loads(capsys.readouterr().out)
+    assert cfg["source"] == "mocap" and cfg["failsafe_ms"] == 150
+
+
+@pytest.mark.parametrize("item, needle", [("source=bogus", "must be one of"),
+                                          ("colour=red", "NAME one of"),
+                                          ("failsafe_ms=fast", "whole number")])
+def test_config_bad_values_are_named(item, needle, tmp_path, capsys):
+    assert main(["config", "set", item, "--eeprom", str(tmp_path / "e.bin")]) == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_trajectory_upload_save_download_round_trip(tmp_path, capsys):
+    wp = tmp_path / "wp.csv"
+    wp.write_text("t_s,x_m,y_m,z_m,yaw_deg,interp\n0,0,0,-0.5,0,linear\n2.5,1,0.5,-1,45,step\n")
+    ee = str(tmp_path / "ee.bin")
+    assert main(["traj", "upload", str(wp), "--save", "--eeprom", ee]) == 0
+    capsys.readouterr()
+    assert main(["traj", "download", "--eeprom", ee]) == 0
+    rows = capsys.readouterr().out.strip().splitlines()
+    assert rows[1:] == ["0,0,0,-0.5,0.00,linear", "2.5,1,0.5,-1,45.00,step"]
+
+
+def test_trajectory_bad_csv_names_the_line(tmp_path, capsys):
+    wp = tmp_path / "wp.csv"
+    wp.write_text("t_s,x_m,y_m,z_m,yaw_deg\n0,0,0,-0.5,0\n1,zero,0,0,0\n")
+    assert main(["traj", "upload", str(wp), "--eeprom", str(tmp_path / "e.bin")]) == 2
+    assert "line 3" in capsys.readouterr().err
