@@ -107,7 +107,9 @@ def scenario_from_args(args):
         if not set(args.dof) <= set("xyzrpy"):
             raise CliError(f"--dof: letters from xyzrpy only, got {args.dof!r}")
         kw["free_dof"] = args.dof
-    if getattr(args, "axis", None) == "hover":
+    if getattr(args, "schedule", None):
+        s = sc.from_csv(args.schedule, **kw)
+    elif getattr(args, "axis", None) == "hover":
         s = sc.hover(args.window or 10.0, **kw)
     else:
         size = None
@@ -581,6 +583,9 @@ def build_parser() -> argparse.ArgumentParser:
                                               "(default: the paper's)")
     s.add_argument("--window", type=float, help="s flown after the step (default: the paper's)")
     s.add_argument("--json", action="store_true", help="print the summary as JSON")
+    s.add_argument("--schedule", metavar="CSV",
+                   help="fly a setpoint schedule instead of a step: rows t_s,mode,x_m,y_m,z_m,"
+                        "roll_deg,pitch_deg,yaw_deg")
     s.add_argument("--speed", type=float, help="pace at this x real time (default: as fast as "
                                                "possible; 1 with --view)")
     add_run_options(s)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 from . import protocol
 
@@ -110,3 +111,40 @@ def step(axis: str, size: float | None = None, window: float | None = None,
 def hover(duration: float = 10.0, **kw) -> Scenario:
     return Scenario(name="hover", duration=duration,
                     schedule=((0.0, Setpoint(mode="position")),), **kw)
+
+
+def from_csv(path: str, **kw) -> Scenario:
+    """A waypoint list: CSV rows t_s, mode (attitude|position), x_m, y_m, z_m, roll_deg,
+    pitch_deg, yaw_deg (a header line allowed); each row's setpoint holds until the next row's
+    time; the run lasts until the last row's time plus 5 s. Bad rows name the line."""
+    import csv
+    rows = []
+    with open(path, newline="") as f:
+        for n, row in enumerate(csv.reader(f), 1):
+            if not row or row[0].strip().startswith("#"):
+                continue
+            try:
+                t = float(row[0])
+            except ValueError:
+                if n == 1:
+                    continue
+                raise ValueError(f"{path}: line {n}: time {row[0]!r} is not a number") from None
+            try:
+                if len(row) < 8:
+                    raise IndexError
+                x, y, z, roll, pitch, yaw = (float(v) for v in row[2:8])
+                sp = Setpoint(mode=row[1].strip(), x=x, y=y, z=z, roll=math.radians(roll),
+                              pitch=math.radians(pitch), yaw=math.radians(yaw))
+                sp.msp()
+            except (ValueError, IndexError) as e:
+                why = str(e) if isinstance(e, ValueError) else f"too few columns ({len(row)} of 8)"
+                raise ValueError(f"{path}: line {n}: {why} (rows are t_s,mode,x_m,y_m,z_m,"
+                                 "roll_deg,pitch_deg,yaw_deg)") from None
+            if rows and t <= rows[-1][0]:
+                raise ValueError(f"{path}: line {n}: time {t} does not increase")
+            rows.append((t, sp))
+    if not rows:
+        raise ValueError(f"{path}: no waypoints")
+    if rows[0][0] != 0.0:
+        rows.insert(0, (0.0, Setpoint(mode=rows[0][1].mode)))
+    return Scenario(name=Path(path).stem, duration=rows[-1][0] + 5.0, schedule=tuple(rows), **kw)
