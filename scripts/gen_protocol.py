@@ -79,13 +79,19 @@ def header(proto) -> str:
     out += ["};", "", "// MSP message ids", "enum MspId : uint8_t {"]
     out += [f"  kMsp{camel(m.name)} = {m.id}," for m in proto.messages.values()]
     out += ["};", ""]
+    seen: dict = {}     # a layout already emitted -> its struct name (set/get pairs share one)
     for m in proto.messages.values():
         if m.text is not None:
             out += [f"constexpr const char k{camel(m.name)}Text[] = \"{m.text}\";", ""]
-        if m.inp is not None:
-            out += c_struct(f"{camel(m.name)}In", m.inp)
-        if m.out is not None:
-            out += c_struct(f"{camel(m.name)}Out", m.out)
+        for lay, suffix in ((m.inp, "In"), (m.out, "Out")):
+            if lay is None:
+                continue
+            name = f"{camel(m.name)}{suffix}"
+            if lay.fields in seen:
+                out += [f"using {name} = {seen[lay.fields]};", ""]
+            else:
+                seen[lay.fields] = name
+                out += c_struct(name, lay)
     out += ["}  // namespace proto", ""]
     return "\n".join(out)
 

@@ -241,15 +241,9 @@ constexpr const char kBoxnamesText[] = "ARM;HIL;";
 
 constexpr const char kPidnamesText[] = "ROLL;PITCH;YAW;ALT;Pos;PosR;NavR;LEVEL;MAG;VEL;";
 
-struct __attribute__((packed)) SetRawRcIn {
-  uint16_t channel[8];  // us
-};
-static_assert(sizeof(SetRawRcIn) == 16, "SetRawRcIn layout");
+using SetRawRcIn = RcOut;
 
-struct __attribute__((packed)) SetPidIn {
-  uint8_t pid[30];
-};
-static_assert(sizeof(SetPidIn) == 30, "SetPidIn layout");
+using SetPidIn = PidOut;
 
 struct __attribute__((packed)) DebugOut {
   int16_t debug[4];
@@ -309,15 +303,7 @@ struct __attribute__((packed)) QhGainsOut {
 };
 static_assert(sizeof(QhGainsOut) == 21, "QhGainsOut layout");
 
-struct __attribute__((packed)) QhSetGainsIn {
-  uint8_t loop;
-  float kp;
-  float ki;
-  float kd;
-  float i_limit;
-  float out_limit;
-};
-static_assert(sizeof(QhSetGainsIn) == 21, "QhSetGainsIn layout");
+using QhSetGainsIn = QhGainsOut;
 
 struct __attribute__((packed)) QhTelemetryOut {
   uint8_t flags;
@@ -361,17 +347,7 @@ struct __attribute__((packed)) QhConfigOut {
 };
 static_assert(sizeof(QhConfigOut) == 13, "QhConfigOut layout");
 
-struct __attribute__((packed)) QhSetConfigIn {
-  uint16_t failsafe_ms;
-  uint8_t source;
-  uint8_t telemetry_uart;
-  uint16_t motor_min_us;
-  uint16_t motor_idle_us;
-  uint16_t motor_max_us;
-  uint16_t hover_us;
-  uint8_t setpoint_source;
-};
-static_assert(sizeof(QhSetConfigIn) == 13, "QhSetConfigIn layout");
+using QhSetConfigIn = QhConfigOut;
 
 struct __attribute__((packed)) QhBoardInfoOut {
   uint8_t reset_cause;
