@@ -184,9 +184,14 @@ def summarize(result, scenario) -> dict:
         _, target = metrics.load_trace(result.log, value_col=sp_col)
         start, goal = target[0], target[-1]
         err = y - goal
-        within = abs(err) > (metrics_tolerance(scenario.step_axis))
-        settled = t[within.nonzero()[0][-1] + 1] if within.any() and within.nonzero()[0][-1] + 1 < len(t) \
-            else (t[0] if not within.any() else None)
+        outside = (abs(err) > metrics_tolerance(scenario.step_axis)).nonzero()[0]
+        # Settled from the sample after the last one outside the band (None: never settled).
+        if not outside.size:
+            settled = t[0]
+        elif outside[-1] + 1 < len(t):
+            settled = t[outside[-1] + 1]
+        else:
+            settled = None
         step_t = next(t0 for t0, _ in scenario.schedule if t0 > 0)
         summary.update(axis=scenario.step_axis, target=float(goal),
                        final_error=float(err[-1]),
@@ -395,7 +400,7 @@ def read_gains(client) -> dict[str, dict]:
     gains = {}
     for i, lp in enumerate(proto.loops):
         g = client.request("QH_GAINS", {"loop": i})
-        gains[lp["name"]] = {k: g[k] for k in ("kp", "ki", "kd", "i_limit", "out_limit")}
+        gains[lp["name"]] = {k: g[k] for k in proto.gain_keys}
     return gains
 
 
@@ -411,10 +416,11 @@ def write_gains(client, name: str, g: dict) -> None:
 
 
 def print_gains(gains: dict) -> None:
-    print(f"{'loop':8s} {'kp':>10s} {'ki':>10s} {'kd':>10s} {'i_limit':>10s} {'out_limit':>10s}")
+    from . import protocol
+    keys = protocol.load().gain_keys
+    print(f"{'loop':8s} " + " ".join(f"{k:>10s}" for k in keys))
     for name, g in gains.items():
-        print(f"{name:8s} " + " ".join(f"{g[k]:10.4g}" for k in
-                                       ("kp", "ki", "kd", "i_limit", "out_limit")))
+        print(f"{name:8s} " + " ".join(f"{g[k]:10.4g}" for k in keys))
 
 
 def cmd_pid(args) -> int:

@@ -34,11 +34,12 @@ from pathlib import Path
 
 import numpy as np
 
+from . import protocol
 from .plant import PARAM_PATHS
 from .runlog import AXIS_COLUMNS
 from .scenario import Scenario
 
-GAIN_KEYS = ("kp", "ki", "kd", "i_limit", "out_limit")
+GAIN_KEYS = protocol.load().gain_keys
 ANGLE_AXES = ("roll", "pitch", "yaw")
 # The paper pairs each drag coefficient with the step that exposes it (Tables 2-5); inertias and
 # mass follow the same axes.
@@ -852,7 +853,6 @@ def sweep_rows_equal_key(res: SweepResult) -> list[dict]:
 # --- gain tuning ---------------------------------------------------------------------------------
 
 def default_gains() -> dict[str, dict[str, float]]:
-    from . import protocol
     return {lp["name"]: {k: float(lp[k]) for k in GAIN_KEYS} for lp in protocol.load().loops}
 
 

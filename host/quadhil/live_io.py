@@ -12,7 +12,7 @@ from pathlib import Path
 from . import msp, protocol, runlog
 from .live import Command, LiveChannel
 
-GAIN_KEYS = ("kp", "ki", "kd", "i_limit", "out_limit")
+GAIN_KEYS = protocol.load().gain_keys
 
 
 class LiveIO:
@@ -24,9 +24,6 @@ class LiveIO:
         self.last_frame: dict | None = None
         self.gain_reads: collections.deque = collections.deque()  # (command, collector, loops)
 
-    def _req(self, name: str, values: dict | None = None) -> bytes:
-        m = self.proto[name]
-        return msp.encode(m.id, m.inp.pack(values) if m.inp else b"")
 
     def _expect(self, name: str, cmd: Command, collector: list | None = None) -> None:
         self.waiting.append((self.proto[name].id, cmd, collector))
@@ -44,7 +41,7 @@ class LiveIO:
         if self.gain_reads and not any(w[0] == gains_id for w in self.waiting):
             cmd, collector, loops = self.gain_reads[0]
             self._expect("QH_GAINS", cmd, collector)
-            data += self._req("QH_GAINS", {"loop": loops.pop(0)})
+            data += msp.request_frame("QH_GAINS", {"loop": loops.pop(0)})
             if not loops:
                 self.gain_reads.popleft()
         return data
@@ -53,7 +50,7 @@ class LiveIO:
         a = cmd.args
         if cmd.kind in ("arm", "disarm"):
             self._expect("QH_ARM", cmd)
-            return self._req("QH_ARM", {"arm": int(cmd.kind == "arm")})
+            return msp.request_frame("QH_ARM", {"arm": int(cmd.kind == "arm")})
         if cmd.kind == "setpoint":
             base = run.override or run.sc.setpoint_at(0.0)
             sp = replace(base, **{k: (v if k == "mode" else float(v)) for k, v in a.items()})
@@ -68,13 +65,13 @@ class LiveIO:
             i = self.proto.loop_index(a["loop"])
             g = {k: float(a[k]) for k in GAIN_KEYS}
             self._expect("QH_SET_GAINS", cmd)
-            out = self._req("QH_SET_GAINS", {"loop": i, **g})
+            out = msp.request_frame("QH_SET_GAINS", {"loop": i, **g})
             if a.get("save"):
-                out += self._req("EEPROM_WRITE")
+                out += msp.request_frame("EEPROM_WRITE")
             return out
         if cmd.kind == "save_gains":
             self._expect("EEPROM_WRITE", cmd)
-            return self._req("EEPROM_WRITE")
+            return msp.request_frame("EEPROM_WRITE")
         if cmd.kind == "record_start":
             if self.record is not None:
                 raise ValueError(f"already recording to {self.record.path}")

@@ -26,7 +26,7 @@ from .sensors import ImuModel
 BOOT_S = 0.3            # firmware start-up (Arduino init, serial, config load) before arming
 BOOT_READY_S = 0.1      # the firmware answers MSP from here on
 SPOOL_S = 0.5           # after arming the vehicle stays clamped while the rotors spin up
-GAIN_KEYS = ("kp", "ki", "kd", "i_limit", "out_limit")
+GAIN_KEYS = protocol.load().gain_keys
 ARM_TIMEOUT_S = 0.5     # emulated time allowed for the arm acknowledgement
 REPLY_TIMEOUT_S = 0.2   # emulated time allowed for a set-up reply (QH_SET_CONFIG acks in ~17 ms)
 ARM_MODES = ("host", "none")    # QH_ARM from the runner, or none (the pilot arms by RC)
@@ -159,9 +159,6 @@ class LockstepRun:
                 "source": self.source, "setpoint_source": self.setpoint_source, "arm": self.arm,
                 "quadhil_version": __version__, "numpy_version": np.__version__}
 
-    def _request(self, name: str, values: dict | None = None) -> bytes:
-        m = self.proto[name]
-        return msp.encode(m.id, m.inp.pack(values) if m.inp else b"")
 
     def _onboard_inputs(self, t: float, at_rest: bool = True) -> None:
         """The board's own sensors for the coming step: the MPU-6050 sample from the plant state
@@ -179,9 +176,9 @@ class LockstepRun:
         """Stream the resting state while the firmware boots, apply the gain overrides and read
         every loop's gains back (one request per step: the board's TX ring holds 128 bytes),
         then set the first setpoint and arm. The vehicle sits clamped on the stand meanwhile."""
-        requests = [b"".join(self._request("QH_SET_GAINS", {"loop": self.proto.loop_index(n), **g})
+        requests = [b"".join(msp.request_frame("QH_SET_GAINS", {"loop": self.proto.loop_index(n), **g})
                              for n, g in self.gains.items())]
-        requests += [self._request("QH_GAINS", {"loop": i}) for i in range(len(self.proto.loops))]
+        requests += [msp.request_frame("QH_GAINS", {"loop": i}) for i in range(len(self.proto.loops))]
         first = round(BOOT_READY_S / self.dt)
         for k in range(round(BOOT_S / self.dt)):
             extra = requests[k - first] if 0 <= k - first < len(requests) else b""
@@ -212,7 +209,7 @@ class LockstepRun:
              timeout: float = REPLY_TIMEOUT_S) -> dict:
         """One set-up request and its reply, the resting state streaming meanwhile."""
         m = self.proto[name]
-        req = self._request(name, values)
+        req = msp.request_frame(name, values)
         for i in range(round(timeout / self.dt)):
             self._onboard_inputs(0.0)
             self.emu.step_with_input(self.cycles, 0, (req if i == 0 else b"")
@@ -247,11 +244,10 @@ class LockstepRun:
     def _spool_up(self, state: np.ndarray) -> None:
         """Armed on the stand: the rotors follow the firmware's commands while the body is held
         at rest, then released at t = 0 (the paper's runs start when the vehicle is let go)."""
-        frame = None
         for _ in range(round(SPOOL_S / self.dt)):
-            frame = self.encoder.encode(state)
             self._onboard_inputs(0.0)
-            self.plant.step(self.emu.step_with_input(self.cycles, 0, frame), self.dt)
+            motors = self.emu.step_with_input(self.cycles, 0, self.encoder.encode(state))
+            self.plant.step(motors, self.dt)
             self.plant.plant.body.reset()
         self.tele.feed(self.emu.uart_read(0))
 
@@ -276,7 +272,7 @@ class LockstepRun:
                 sp = self.override or self.sc.setpoint_at(t)
                 data = self.live_io.outgoing(self, t) if self.live_io else b""
                 if sp != sp_prev:
-                    data += self._request("QH_SETPOINT", sp.msp())
+                    data += msp.request_frame("QH_SETPOINT", sp.msp())
                     sp_prev = sp
                 pending.append(state)
                 sent = None
@@ -290,7 +286,7 @@ class LockstepRun:
                         data += self.encoder.encode(sent)
                 poll = k % self.tele_every == 0
                 if poll:
-                    data += self._request("QH_TELEMETRY")
+                    data += msp.request_frame("QH_TELEMETRY")
                 self._onboard_inputs(t, resting)
                 a = time.perf_counter()
                 if jitter_cycles:

@@ -38,6 +38,12 @@ def encode(cmd: int, payload: bytes = b"", direction: bytes = b"<") -> bytes:
     return b"$M" + direction + bytes((len(payload), cmd)) + payload + bytes((crc,))
 
 
+def request_frame(name: str, values: dict | None = None) -> bytes:
+    """The complete `$M<` frame of a request, by message name, laid out per protocol.toml."""
+    m = protocol.load()[name]
+    return encode(m.id, m.inp.pack(values or {}) if m.inp else b"")
+
+
 class FrameParser:
     """Incremental parser for `$M>` / `$M!` (and `$M<`) frames. feed() returns complete frames
     as (direction, cmd, payload); bad checksums are counted and reported as ("bad", cmd, b"")."""
@@ -140,14 +146,13 @@ class MspClient:
 
     def send(self, name: str, values: dict | None = None) -> None:
         """Send without waiting for a reply (HIL state, SET_RAW_RC)."""
-        m = self.proto[name]
-        self.t.write(encode(m.id, m.inp.pack(values or {}) if m.inp else b""))
+        self.t.write(request_frame(name, values))
 
     def request(self, name: str, values: dict | None = None) -> dict | str | None:
         m = self.proto[name]
         if m.reply == "none":
             raise ValueError(f"{name} has no reply; use send()")
-        frame = encode(m.id, m.inp.pack(values or {}) if m.inp else b"")
+        frame = request_frame(name, values)
         last = None
         for _ in range(self.retries + 1):
             self.t.write(frame)

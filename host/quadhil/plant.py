@@ -19,6 +19,11 @@ PARAM_PATHS = {"kx": ("drag_force", 0), "ky": ("drag_force", 1), "kz": ("drag_fo
                "mass": ("mass", None)}
 
 
+def state_vector(s: dict) -> np.ndarray:
+    """A _dynamics state dict -> [x y z vx vy vz roll pitch yaw p q r], the HIL encoder's order."""
+    return np.concatenate((s["pos"], s["vel"], s["ypr"][::-1], s["rates"]))
+
+
 class SimPlant:
     """One call per lockstep step; the state comes back as the HIL encoder's vector."""
 
@@ -42,8 +47,7 @@ class SimPlant:
         self.plant.step(motors_us, dt)
 
     def state_vector(self) -> np.ndarray:
-        s = self.plant.state
-        return np.concatenate((s["pos"], s["vel"], s["ypr"][::-1], s["rates"]))
+        return state_vector(self.plant.state)
 
     def wrench_measured(self) -> np.ndarray:
         return self.plant.wrench_measured

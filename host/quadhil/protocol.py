@@ -113,6 +113,11 @@ class Protocol:
     def enum(self, name: str) -> dict[str, int]:
         return self.raw["enum"][name]
 
+    @property
+    def gain_keys(self) -> tuple[str, ...]:
+        """A loop's full-precision gains, in QH_SET_GAINS order: kp, ki, kd, i_limit, out_limit."""
+        return tuple(f.name for f in self["QH_SET_GAINS"].inp.fields if f.name != "loop")
+
 
 def _layout(specs) -> Layout | None:
     return Layout(tuple(Field.parse(s) for s in specs)) if specs is not None else None

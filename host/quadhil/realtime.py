@@ -17,7 +17,7 @@ from . import _dynamics, loadcell, msp, protocol, runlog
 from .hil_frame import HilFrameEncoder
 from .live_io import LiveIO
 from .lockstep import SPOOL_S, TelemetryReader, telemetry_row
-from .plant import DOF_LETTERS
+from .plant import DOF_LETTERS, state_vector
 from .scenario import Scenario
 
 STALE_S = 0.05          # a load-cell reading older than this means the stream is lost
@@ -58,13 +58,9 @@ class RealtimeRun:
         self.override = None            # a setpoint from a live viewer replaces the schedule
         self.live_io = LiveIO(live) if live is not None else None
 
-    def _frame(self, name: str, values: dict | None = None) -> bytes:
-        m = self.proto[name]
-        return msp.encode(m.id, m.inp.pack(values) if m.inp else b"")
 
     def _state(self) -> np.ndarray:
-        s = self.body.state
-        return np.concatenate((s["pos"], s["vel"], s["ypr"][::-1], s["rates"]))
+        return state_vector(self.body.state)
 
     def _check_target(self) -> dict:
         ident = self.c.request("IDENT")
@@ -99,7 +95,7 @@ class RealtimeRun:
             for _ in range(round(0.2 / self.period)):      # a fresh state before arming
                 self.c.t.write(self.encoder.encode(state))
                 time.sleep(self.period)
-            self.c.t.write(self._frame("QH_SETPOINT", self.sc.schedule[0][1].msp()))
+            self.c.t.write(msp.request_frame("QH_SETPOINT", self.sc.schedule[0][1].msp()))
             self.c.t.write(self.encoder.encode(state))
             if self.c.request("QH_ARM", {"arm": 1})["armed"] != 1:
                 raise HilError("the board refused to arm")
@@ -126,10 +122,10 @@ class RealtimeRun:
                 if self.live_io:
                     data += self.live_io.outgoing(self, t)
                 if sp != sp_prev:
-                    data += self._frame("QH_SETPOINT", sp.msp())
+                    data += msp.request_frame("QH_SETPOINT", sp.msp())
                     sp_prev = sp
                 if k % self.tele_every == 0:
-                    data += self._frame("QH_TELEMETRY")
+                    data += msp.request_frame("QH_TELEMETRY")
                 self.c.t.write(data)
                 self.tele.feed(self.c.t.read_nowait())
                 row = [t + self.period, *state, *sp.row(), *wrench, *([None] * 4),
@@ -158,7 +154,7 @@ class RealtimeRun:
         """Best effort, several times: the link may be what failed."""
         for _ in range(3):
             try:
-                self.c.t.write(self._frame("QH_ARM", {"arm": 0}))
+                self.c.t.write(msp.request_frame("QH_ARM", {"arm": 0}))
             except Exception:
                 pass
             time.sleep(0.01)

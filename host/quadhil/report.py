@@ -17,6 +17,7 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from . import protocol
 from .experiments import ANGLE_AXES, ExperimentError, fmt_value, step_cost
 from .runlog import AXIS_COLUMNS
 
@@ -250,7 +251,7 @@ def tune_section(doc: Doc, d: Path, assets: _Assets) -> None:
           f"{m['evaluations']} of {m['budget']} closed-loop runs, seed {m['seed']}, "
           f"{num(m['wall_s'], '.1f')} s on {m.get('executor', '-')}. Cost "
           f"{num(m['start_cost'], '.4f')} -> {num(m['best_cost'], '.4f')}.")
-    keys = ("kp", "ki", "kd", "i_limit", "out_limit")
+    keys = protocol.load().gain_keys
     rows = [[k, num(m["start"][k], ".5g"), num(m["best"][k], ".5g"),
              (f"{num(m['bounds'][k][0], '.4g')} .. {num(m['bounds'][k][1], '.4g')}"
               if k in m["bounds"] else "fixed")] for k in keys]
