@@ -10,6 +10,7 @@
 #include "ppm_signal.h"
 #include "rc_commands.h"
 #include "rc_input.h"
+#include "stabilizer_fixture.h"
 #include "rc_setpoint.h"
 #include "stabilizer.h"
 
@@ -27,16 +28,6 @@ struct Sticks {  // MultiWii order: roll, pitch, yaw, throttle, aux1..aux4
 
 Sticks arm_sticks() { return Sticks().set(kRcYaw, 2000); }
 Sticks disarm_sticks() { return Sticks().set(kRcYaw, 1000); }
-
-fc::Stabilizer stabilizer(SetpointSource sp, Source src = Source::hil) {
-  fc::Config c;
-  fc::config_defaults(c);
-  c.sys.setpoint_source = static_cast<uint8_t>(sp);
-  c.sys.source = static_cast<uint8_t>(src);
-  fc::Stabilizer s;
-  s.begin(c, ConfigStatus::loaded, true);
-  return s;
-}
 
 QhHilStateIn hil_frame(int16_t yaw = 0, int16_t x = 0, int16_t y = 0, int16_t z = 0) {
   QhHilStateIn f = {1, 0, 0, yaw, 0, 0, 0, x, y, z, 0, 0, 0};
@@ -278,7 +269,7 @@ TEST_CASE("RC position mode (AUX2 high): offsets from where it engaged, along th
 }
 
 TEST_CASE("stabilizer: PPM edges -> RC channels, stick arming, RC flies the setpoint") {
-  fc::Stabilizer st = stabilizer(SetpointSource::rc);
+  fc::Stabilizer st = make_stabilizer(Source::hil, SetpointSource::rc);
   PpmSignal sig;
   sig.now_ms = 1000;
   st.hil_state(hil_frame(2000), sig.now_ms);
@@ -328,7 +319,7 @@ TEST_CASE("stabilizer: PPM edges -> RC channels, stick arming, RC flies the setp
 }
 
 TEST_CASE("RC loss with RC flying: motors to minimum, disarm, failsafe; explicit re-arm") {
-  fc::Stabilizer st = stabilizer(SetpointSource::rc);
+  fc::Stabilizer st = make_stabilizer(Source::hil, SetpointSource::rc);
   PpmSignal sig;
   sig.now_ms = 500;
   for (int i = 0; i < 3; ++i) ppm(st, sig, Sticks());
@@ -370,7 +361,7 @@ TEST_CASE("RC loss with RC flying: motors to minimum, disarm, failsafe; explicit
 }
 
 TEST_CASE("RC loss without RC flying: no failsafe (the host or the table fly)") {
-  fc::Stabilizer st = stabilizer(SetpointSource::host);
+  fc::Stabilizer st = make_stabilizer(Source::hil, SetpointSource::host);
   PpmSignal sig;
   for (int i = 0; i < 3; ++i) ppm(st, sig, Sticks());
   st.hil_state(hil_frame(), sig.now_ms);
@@ -384,7 +375,7 @@ TEST_CASE("RC loss without RC flying: no failsafe (the host or the table fly)") 
 }
 
 TEST_CASE("SET_RAW_RC sticks arm like the receiver's; RC flying needs live RC to arm") {
-  fc::Stabilizer st = stabilizer(SetpointSource::rc);
+  fc::Stabilizer st = make_stabilizer(Source::hil, SetpointSource::rc);
   st.hil_state(hil_frame(), 0);
   CHECK_FALSE(st.arm(0));  // no RC at all
   uint32_t t = 0;
@@ -404,7 +395,7 @@ TEST_CASE("SET_RAW_RC sticks arm like the receiver's; RC flying needs live RC to
 }
 
 TEST_CASE("source onboard + RC: position mode flies level attitude mode, throttle = collective") {
-  fc::Stabilizer st = stabilizer(SetpointSource::rc, Source::onboard);
+  fc::Stabilizer st = make_stabilizer(Source::onboard, SetpointSource::rc);
   fc::State est = {};
   st.onboard_state(est, 0);
   const Sticks s = Sticks().set(kRcAux2, 2000).set(kRcThrottle, 1500).set(kRcPitch, 2000);
@@ -420,7 +411,7 @@ TEST_CASE("source onboard + RC: position mode flies level attitude mode, throttl
 }
 
 TEST_CASE("a receiver appearing or vanishing under a SET_RAW_RC stream moves no switch") {
-  fc::Stabilizer st = stabilizer(SetpointSource::host);
+  fc::Stabilizer st = make_stabilizer(Source::hil, SetpointSource::host);
   PpmSignal sig;
   sig.now_ms = 1000;
   const SetRawRcIn sticks_only = {{1500, 1500, 1500, 1000, 0, 0, 0, 0}};  // AUX: the receiver's

@@ -6,21 +6,12 @@
 #include "config.h"
 #include "msp_handler.h"
 #include "stabilizer.h"
+#include "stabilizer_fixture.h"
 
 using namespace proto;
 using fc::State;
 
 namespace {
-
-fc::Stabilizer make(Source src, SetpointSource sp = SetpointSource::host, bool imu = true) {
-  fc::Config c;
-  fc::config_defaults(c);
-  c.sys.source = static_cast<uint8_t>(src);
-  c.sys.setpoint_source = static_cast<uint8_t>(sp);
-  fc::Stabilizer s;
-  s.begin(c, ConfigStatus::loaded, imu);
-  return s;
-}
 
 QhHilStateIn hil(int16_t roll, int16_t yaw, int16_t x, int16_t z) {
   QhHilStateIn f = {1, roll, 0, yaw, 100, 200, 300, x, 0, z, 10, 20, 30};
@@ -44,7 +35,7 @@ struct NoBoard : fc::Board {
 }  // namespace
 
 TEST_CASE("hil: every state from the HIL frame; the IMU estimate is ignored") {
-  fc::Stabilizer st = make(Source::hil);
+  fc::Stabilizer st = make_stabilizer(Source::hil);
   st.onboard_state(imu(555, 666), 0);
   CHECK_FALSE(st.due());
   CHECK(st.hil_state(hil(100, 200, 300, -400), 0));
@@ -57,7 +48,7 @@ TEST_CASE("hil: every state from the HIL frame; the IMU estimate is ignored") {
 }
 
 TEST_CASE("mocap: roll, pitch, rates from the IMU; yaw, position, velocity from the frame") {
-  fc::Stabilizer st = make(Source::mocap);
+  fc::Stabilizer st = make_stabilizer(Source::mocap);
   st.hil_state(hil(100, 200, 300, -400), 0);
   CHECK_FALSE(st.due());  // the control law runs on IMU samples
   CHECK_FALSE(st.arm(0));  // no IMU sample yet
@@ -74,7 +65,7 @@ TEST_CASE("mocap: roll, pitch, rates from the IMU; yaw, position, velocity from 
 
 TEST_CASE("mocap: both inputs are watched; either silent trips the failsafe") {
   for (int which = 0; which < 2; ++which) {
-    fc::Stabilizer st = make(Source::mocap);
+    fc::Stabilizer st = make_stabilizer(Source::mocap);
     uint32_t t = 0;
     st.hil_state(hil(0, 0, 0, 0), t);
     st.onboard_state(imu(0, 0), t);
@@ -93,7 +84,7 @@ TEST_CASE("mocap: both inputs are watched; either silent trips the failsafe") {
 }
 
 TEST_CASE("onboard: all of the attitude from the IMU; frames counted, not used; IMU failsafe") {
-  fc::Stabilizer st = make(Source::onboard);
+  fc::Stabilizer st = make_stabilizer(Source::onboard);
   CHECK_FALSE(st.arm(0));
   st.hil_state(hil(100, 200, 300, -400), 0);
   CHECK(st.counters.hil_frames == 1);
@@ -106,13 +97,13 @@ TEST_CASE("onboard: all of the attitude from the IMU; frames counted, not used; 
   CHECK_FALSE(st.armed());                         // ...but the IMU went silent
   CHECK(st.counters.failsafe_count == 1);
   // Without an IMU at all nothing arms.
-  fc::Stabilizer blind = make(Source::onboard, SetpointSource::host, false);
+  fc::Stabilizer blind = make_stabilizer(Source::onboard, SetpointSource::host, false);
   blind.onboard_state(imu(0, 0), 0);
   CHECK_FALSE(blind.arm(0));
 }
 
 TEST_CASE("onboard: position setpoints fly level in attitude mode on hover_us (no altitude)") {
-  fc::Stabilizer st = make(Source::onboard);
+  fc::Stabilizer st = make_stabilizer(Source::onboard);
   const QhSetpointIn sp = {1, 2000, 0, -1500, 0, 0, 0};
   REQUIRE(st.set_setpoint(sp));
   CHECK(st.mode() == Mode::attitude);
@@ -129,7 +120,7 @@ TEST_CASE("onboard: position setpoints fly level in attitude mode on hover_us (n
 }
 
 TEST_CASE("switching the source drops what the old one measured") {
-  fc::Stabilizer st = make(Source::hil);
+  fc::Stabilizer st = make_stabilizer(Source::hil);
   st.hil_state(hil(100, 200, 300, -400), 0);
   CHECK(st.arm(0));
   st.disarm();
@@ -149,7 +140,7 @@ TEST_CASE("switching the source drops what the old one measured") {
 }
 
 TEST_CASE("QH_CONFIG / QH_SET_CONFIG carry setpoint_source; QH_TELEMETRY reports both sources") {
-  fc::Stabilizer st = make(Source::hil);
+  fc::Stabilizer st = make_stabilizer(Source::hil);
   NoBoard board;
   fc::MspHandler msp(st, board);
   uint8_t out[fc::kMspFrameMax];
