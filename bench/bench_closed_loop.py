@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 
 from quadhil import scenario
-from quadhil.lockstep import LockstepRun
+from quadhil.loop.lockstep import LockstepRun
 from quadhil.pio import firmware_elf_path
 
 

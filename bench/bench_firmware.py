@@ -16,8 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
-from quadhil import msp, protocol, scenario
-from quadhil.lockstep import LockstepRun
+from quadhil.board import msp
+from quadhil import protocol, scenario
+from quadhil.loop.lockstep import LockstepRun
 from quadhil.pio import firmware_elf_path
 
 F_CPU = 16e6

@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from . import protocol
+from quadhil import protocol
 
 MODES = protocol.load().enum("mode")
 

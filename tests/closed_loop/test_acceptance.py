@@ -8,9 +8,10 @@ import time
 import numpy as np
 import pytest
 
-from quadhil import metrics, scenario
+from quadhil.analysis import metrics
+from quadhil import scenario
 from quadhil.cli import main as cli_main
-from quadhil.lockstep import LockstepRun
+from quadhil.loop.lockstep import LockstepRun
 
 
 def fly(elf, tmp_path, sc):

@@ -8,10 +8,11 @@ import json
 import numpy as np
 import pytest
 
-from quadhil import metrics, protocol, scenario
+from quadhil.analysis import metrics
+from quadhil import protocol, scenario
 from quadhil.cli import main as cli_main
-from quadhil.lockstep import LockstepRun
-from quadhil.sensors import ImuModel
+from quadhil.loop.lockstep import LockstepRun
+from quadhil.vehicle.sensors import ImuModel
 
 P = protocol.load()
 SOURCES = P.enum("source")

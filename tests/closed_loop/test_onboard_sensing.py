@@ -8,12 +8,13 @@ import math
 import numpy as np
 import pytest
 
-from quadhil import msp, protocol, scenario
+from quadhil.board import msp
+from quadhil import protocol, scenario
 from quadhil.emulator import Emulator
-from quadhil.hil_frame import HilFrameEncoder
-from quadhil.lockstep import LockstepRun
-from quadhil.plant import make_plant
-from quadhil.sensors import ImuModel
+from quadhil.loop.hil_frame import HilFrameEncoder
+from quadhil.loop.lockstep import LockstepRun
+from quadhil.vehicle.plant import make_plant
+from quadhil.vehicle.sensors import ImuModel
 
 P = protocol.load()
 DT = 1.0 / P.raw["link"]["hil_rate_hz"]

@@ -6,8 +6,9 @@ the setpoint source is a failsafe."""
 
 import numpy as np
 
-from quadhil import metrics, protocol, scenario
-from quadhil.lockstep import LockstepRun
+from quadhil.analysis import metrics
+from quadhil import protocol, scenario
+from quadhil.loop.lockstep import LockstepRun
 
 P = protocol.load()
 RC = P.raw["rc"]

@@ -7,9 +7,10 @@ import time
 import numpy as np
 import pytest
 
-from quadhil import msp, scenario
+from quadhil.board import msp
+from quadhil import scenario
 from quadhil.emulator import Emulator
-from quadhil.realtime import HilError, RealtimeRun
+from quadhil.loop.realtime import HilError, RealtimeRun
 
 
 class FakeCell:

@@ -4,9 +4,10 @@ import math
 
 import pytest
 
-from quadhil import metrics, scenario
+from quadhil.analysis import metrics
+from quadhil import scenario
 from quadhil.cli import main
-from quadhil.lockstep import LockstepRun
+from quadhil.loop.lockstep import LockstepRun
 
 
 def test_waypoint_list_is_flown(elf, tmp_path):

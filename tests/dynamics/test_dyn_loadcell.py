@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from quadhil import _dynamics as dyn
-from quadhil import loadcell
+from quadhil.vehicle import loadcell
 
 CAL = np.diag([10.0, 10.0, -20.0, 1.0, 1.0, 0.5])  # volts -> wrench, with a sign flip on z
 CAL[0, 1] = 0.3  # a cross-axis term

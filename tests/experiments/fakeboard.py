@@ -9,7 +9,8 @@ import socket
 import threading
 from pathlib import Path
 
-from quadhil import msp, protocol
+from quadhil.board import msp
+from quadhil import protocol
 from quadhil.experiments import default_gains
 
 

@@ -9,7 +9,7 @@ import math
 
 from quadhil import protocol
 from quadhil.experiments import AXIS_LOOP, PARAM_AXIS, plant_defaults
-from quadhil.runlog import AXIS_COLUMNS, COLUMNS, RunLog
+from quadhil.loop.runlog import AXIS_COLUMNS, COLUMNS, RunLog
 
 # Natural frequency of the loop at the default kp (rad/s): attitude loops fast, position slow.
 WN0 = {"roll": 6.0, "pitch": 6.0, "yaw": 4.0, "z": 1.6, "x": 1.2, "y": 1.2}

@@ -6,7 +6,7 @@ import argparse
 import pytest
 
 import fakeloop
-from quadhil import cli_experiments as ce
+from quadhil.cli import experiments as ce
 from quadhil.cli import main as cli_main
 
 

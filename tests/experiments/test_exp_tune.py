@@ -7,7 +7,7 @@ import pytest
 
 import fakeboard
 import fakeloop
-from quadhil import cli_experiments as ce
+from quadhil.cli import experiments as ce
 from quadhil.cli import main as cli_main
 from quadhil import experiments as ex
 

@@ -4,7 +4,8 @@ that sets the emulation speed. The portable logic has its own host tests (test_n
 
 import pytest
 
-from quadhil import emulator, msp, protocol
+from quadhil import emulator, protocol
+from quadhil.board import msp
 
 P = protocol.load()
 F_CPU = P.raw["board"]["f_cpu"]

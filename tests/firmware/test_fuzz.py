@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from quadhil import msp, protocol
+from quadhil.board import msp
+from quadhil import protocol
 
 ROOT = Path(__file__).resolve().parents[2]
 FC = ROOT / "firmware" / "lib" / "fc"

@@ -7,9 +7,9 @@ import math
 
 import pytest
 
-from quadhil import cli_view
+from quadhil.cli import view as cli_view
 from quadhil.cli import CliError
-from quadhil.live import LiveChannel
+from quadhil.loop.live import LiveChannel
 from quadhil.view import commands
 
 GAINS = {"pitch": {"kp": 190.0, "ki": 20.0, "kd": 9.0, "i_limit": 60.0, "out_limit": 250.0}}

@@ -16,9 +16,10 @@ import urllib.request
 import aiohttp
 import pytest
 
-from quadhil import runlog, scenario
-from quadhil.live import LiveChannel
-from quadhil.lockstep import LockstepRun
+from quadhil.loop import runlog
+from quadhil import scenario
+from quadhil.loop.live import LiveChannel
+from quadhil.loop.lockstep import LockstepRun
 from quadhil.view import ViewError, start_view
 
 NO_PROXY = urllib.request.build_opener(urllib.request.ProxyHandler({}))

@@ -16,9 +16,10 @@ from pathlib import Path
 
 import pytest
 
-from quadhil import runlog, scenario
-from quadhil.live import LiveChannel
-from quadhil.lockstep import LockstepRun
+from quadhil.loop import runlog
+from quadhil import scenario
+from quadhil.loop.live import LiveChannel
+from quadhil.loop.lockstep import LockstepRun
 from quadhil.pio import repo_root
 from quadhil.view import start_view
 

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import math
 
-from .. import live, protocol
-from ..live_io import GAIN_KEYS
-from ..scenario import Setpoint
+from quadhil.loop import live
+from quadhil import protocol
+from quadhil.loop.live_io import GAIN_KEYS
+from quadhil.scenario import Setpoint
 
 SETPOINT_KEYS = ("mode", "x", "y", "z", "roll", "pitch", "yaw")
 

@@ -23,11 +23,12 @@ from urllib.parse import quote
 
 from aiohttp import WSMsgType, web
 
-from .. import protocol, runlog
-from ..live import LiveChannel
-from ..live_io import GAIN_KEYS
-from ..scenario import STEP_DEFAULTS
-from . import commands
+from quadhil import protocol
+from quadhil.loop import runlog
+from quadhil.loop.live import LiveChannel
+from quadhil.loop.live_io import GAIN_KEYS
+from quadhil.scenario import STEP_DEFAULTS
+from quadhil.view import commands
 
 STATIC = Path(__file__).with_name("static")
 VENDOR_FILES = ("three.js", "uPlot.esm.js", "uPlot.min.css")   # made by scripts/setup_web.sh

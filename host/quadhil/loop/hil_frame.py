@@ -6,7 +6,8 @@ import struct
 
 import numpy as np
 
-from . import msp, protocol
+from quadhil.board import msp
+from quadhil import protocol
 
 
 class StateOutOfRange(ValueError):

@@ -9,8 +9,10 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from . import msp, protocol, runlog
-from .live import Command, LiveChannel
+from quadhil.board import msp
+from quadhil import protocol
+from quadhil.loop import runlog
+from quadhil.loop.live import Command, LiveChannel
 
 GAIN_KEYS = protocol.load().gain_keys
 

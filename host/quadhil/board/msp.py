@@ -6,7 +6,7 @@ from __future__ import annotations
 import time
 from typing import Protocol as TypingProtocol
 
-from . import protocol
+from quadhil import protocol
 
 
 class MspError(Exception):

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from . import msp
-from .pio import firmware_elf_path, repo_root
+from quadhil.board import msp
+from quadhil.pio import firmware_elf_path, repo_root
 
 DEFAULT_EMU_EEPROM = Path(".quadhil") / "emu-eeprom.bin"
 
@@ -18,7 +18,7 @@ class EmulatorTransport:
     SLICE_S = 0.001
 
     def __init__(self, elf: Path, eeprom: Path, boot_s: float = 0.3) -> None:
-        from .emulator import Emulator
+        from quadhil.emulator import Emulator
 
         if not elf.exists():
             raise msp.NoSuchPort(f"emu: firmware ELF {elf} not found (run `quadhil build`)")

@@ -2,7 +2,8 @@
 
 import pytest
 
-from quadhil import msp, protocol
+from quadhil.board import msp
+from quadhil import protocol
 
 
 def test_encode_matches_multiwii_checksum():

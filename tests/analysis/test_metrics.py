@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from quadhil import metrics
-from quadhil.metrics import Comparison
+from quadhil.analysis import metrics
+from quadhil.analysis.metrics import Comparison
 
 
 def second_order_step(t, zeta=0.5, wn=2 * math.pi):

@@ -14,7 +14,7 @@ from typing import Sequence
 
 import numpy as np
 
-from . import _dynamics
+from quadhil import _dynamics
 
 STANDARD_G = 9.80665
 G_N = np.array([0.0, 0.0, STANDARD_G])

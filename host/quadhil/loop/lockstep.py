@@ -15,13 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
-from . import msp, protocol, runlog
-from .emulator import Emulator
-from .hil_frame import HilFrameEncoder
-from .live_io import LiveIO
-from .plant import make_plant, plant_meta
-from .scenario import Scenario
-from .sensors import ImuModel
+from quadhil.board import msp
+from quadhil import protocol
+from quadhil.loop import runlog
+from quadhil.emulator import Emulator
+from quadhil.loop.hil_frame import HilFrameEncoder
+from quadhil.loop.live_io import LiveIO
+from quadhil.vehicle.plant import make_plant, plant_meta
+from quadhil.scenario import Scenario
+from quadhil.vehicle.sensors import ImuModel
 
 BOOT_S = 0.3            # firmware start-up (Arduino init, serial, config load) before arming
 BOOT_READY_S = 0.1      # the firmware answers MSP from here on
@@ -147,7 +149,7 @@ class LockstepRun:
         self.log = runlog.RunLog(log_path, self._meta(plant_params or {}))
 
     def _meta(self, plant_params: dict) -> dict:
-        from . import __version__
+        from quadhil import __version__
         return {"kind": "lockstep", "scenario": self.sc.name, "step_axis": self.sc.step_axis,
                 "step_size": self.sc.step_size, "duration_s": self.sc.duration,
                 "schedule": [[t, vars(sp)] for t, sp in self.sc.schedule],

@@ -49,8 +49,8 @@ def attach(args, channel):
     """Start the view of `channel` as the options ask; None when --view was not given."""
     if not getattr(args, "view", True):
         return None
-    from .cli import CliError
-    from .view import ViewError, start_view
+    from quadhil.cli import CliError
+    from quadhil.view import ViewError, start_view
     try:
         view = start_view(channel, bind=args.view_bind, port=args.view_port,
                           token=args.view_token, open_browser=not args.no_browser,
@@ -80,7 +80,7 @@ def _deg_to_rad(args: dict) -> dict:
 
 def parse_console(line: str, known_gains: dict) -> tuple[str, dict]:
     """A console line -> (command kind, arguments in SI), for view.commands.check."""
-    from .scenario import STEP_DEFAULTS, Setpoint
+    from quadhil.scenario import STEP_DEFAULTS, Setpoint
     cmd, *rest = line.split()
     simple = {"arm": "arm", "disarm": "disarm", "save": "save_gains", "help": "help"}
     if cmd in simple and not rest:
@@ -131,7 +131,7 @@ def console(view, lines) -> None:
 
 
 def print_reply(reply: dict) -> None:
-    from .cli import print_gains
+    from quadhil.cli import print_gains
     what = f"{reply['kind']} #{reply['id']}: " + ("ok" if reply["ok"] else "failed")
     detail = {k: v for k, v in reply.items() if k not in ("id", "kind", "ok", "gains")}
     print(what, *(f"{k}={v}" for k, v in detail.items()), flush=True)
@@ -160,10 +160,10 @@ def register(subparsers) -> None:
 
 
 def cmd_view(args) -> int:
-    from .cli import EXIT_FAIL, CliError, scenario_from_args
-    from .live import LiveChannel
-    from .lockstep import LockstepRun, RunError
-    from .pio import firmware_elf_path
+    from quadhil.cli import EXIT_FAIL, CliError, scenario_from_args
+    from quadhil.loop.live import LiveChannel
+    from quadhil.loop.lockstep import LockstepRun, RunError
+    from quadhil.pio import firmware_elf_path
     if args.speed <= 0:
         raise CliError("--speed must be > 0")
     lead = 0.0 if args.axis == "hover" else STEP_LEAD_S

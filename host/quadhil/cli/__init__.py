@@ -13,8 +13,9 @@ import sys
 import time
 from pathlib import Path
 
-from . import cli_experiments, cli_view
-from .errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError, parse_assignments
+from quadhil.cli import experiments as cli_experiments
+from quadhil.cli import view as cli_view
+from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError, parse_assignments
 
 
 def progress_printer(label: str):
@@ -46,13 +47,13 @@ def parse_vector(text: str, n: int, what: str) -> tuple[float, ...]:
 # --- build / flash -------------------------------------------------------------------------
 
 def cmd_build(args) -> int:
-    from .pio import run_pio
+    from quadhil.pio import run_pio
     run_pio(["run", "-e", "megaatmega2560"])
     return 0
 
 
 def cmd_flash(args) -> int:
-    from .pio import run_pio
+    from quadhil.pio import run_pio
     port = Path(args.port)
     if not port.exists():
         raise CliError(f"no such port: {args.port} (is the board plugged in?)", EXIT_TARGET)
@@ -93,7 +94,7 @@ def add_run_options(p: argparse.ArgumentParser) -> None:
 
 
 def scenario_from_args(args):
-    from . import scenario as sc
+    from quadhil import scenario as sc
     dist = sc.Disturbances(wind=parse_vector(args.wind, 3, "--wind"), gust_std=args.gust,
                            loadcell_noise=args.lc_noise,
                            loadcell_bias=parse_vector(args.lc_bias, 6, "--lc-bias"),
@@ -120,7 +121,7 @@ def scenario_from_args(args):
 
 
 def parse_sources(args) -> list[str | None]:
-    from . import protocol
+    from quadhil import protocol
     if not getattr(args, "source", None):
         return [None]
     names = protocol.load().enum("source")
@@ -134,7 +135,7 @@ def parse_sources(args) -> list[str | None]:
 def imu_from_args(args):
     if not getattr(args, "imu_noise", None):
         return None
-    from .sensors import ImuModel
+    from quadhil.vehicle.sensors import ImuModel
     gyro, acc = parse_vector(args.imu_noise, 2, "--imu-noise")
     if gyro < 0 or acc < 0:
         raise CliError("--imu-noise: standard deviations must be >= 0")
@@ -142,15 +143,15 @@ def imu_from_args(args):
 
 
 def run_lockstep(args, scenario, source: str | None = None):
-    from .lockstep import LockstepRun
-    from .pio import firmware_elf_path
+    from quadhil.loop.lockstep import LockstepRun
+    from quadhil.pio import firmware_elf_path
     elf = Path(args.elf) if args.elf else firmware_elf_path()
     out = Path(args.out)
     log = out / f"{scenario.name}.csv"
     channel = None
     pace = getattr(args, "speed", None)
     if getattr(args, "view", False):
-        from .live import LiveChannel
+        from quadhil.loop.live import LiveChannel
         channel = LiveChannel()
         channel.meta = {"scenario": scenario.name}
         pace = pace or 1.0
@@ -168,14 +169,15 @@ def run_lockstep(args, scenario, source: str | None = None):
 
 
 def summarize(result, scenario) -> dict:
-    from . import metrics, runlog
+    from quadhil.analysis import metrics
+    from quadhil.loop import runlog
     summary = {"log": str(result.log), "sim_s": round(result.sim_s, 3),
                "wall_s": round(result.wall_s, 3),
                "realtime_factor": round(result.realtime_factor, 2),
                "wall_share": {k: round(v / result.wall_s, 3) for k, v in result.breakdown.items()},
                "uart0": result.emulator["uart"][0]}
     if "source" in result.telemetry:
-        from . import protocol
+        from quadhil import protocol
         names = {v: k for k, v in protocol.load().enum("source").items()}
         summary["source"] = names.get(result.telemetry["source"], result.telemetry["source"])
     if scenario.step_axis:
@@ -214,13 +216,13 @@ def cmd_sim(args) -> int:
     summary = summarize(result, scenario)
     reference = getattr(args, "reference", None)
     if reference and scenario.step_axis:
-        from . import metrics
+        from quadhil.analysis import metrics
         ref = metrics.load_trace(reference, axis=scenario.step_axis)
         run = metrics.load_trace(result.log, axis=scenario.step_axis)
         summary["vs_reference"] = metrics.compare(run, ref, scenario.step_axis,
                                                   target=summary["target"]).to_row()
     if scenario.step_axis and not args.no_plot:
-        from .plot import step_plot
+        from quadhil.analysis.plot import step_plot
         png = step_plot(result.log, scenario.step_axis, result.log.with_suffix(".png"),
                         reference=reference)
         summary["plot"] = str(png)
@@ -235,7 +237,7 @@ def compare_sources(args, scenario, sources: list[str]) -> int:
         raise CliError("--view flies one run: give a single --source")
     if not scenario.step_axis:
         raise CliError("--source with several sources compares step responses: give an axis")
-    from . import metrics
+    from quadhil.analysis import metrics
     runs = {}
     for src in sources:
         sc = scenario.with_(name=f"{scenario.name}-{src}")
@@ -251,7 +253,7 @@ def compare_sources(args, scenario, sources: list[str]) -> int:
     summary = {"axis": scenario.step_axis, "sources": sources, "runs": runs,
                "comparison": comparison}
     if not args.no_plot:
-        from .plot import overlay_plot
+        from quadhil.analysis.plot import overlay_plot
         png = Path(args.out) / f"{scenario.name}-{'-'.join(sources)}.png"
         summary["plot"] = str(overlay_plot([(s, runs[s]["log"]) for s in sources],
                                            scenario.step_axis, png,
@@ -304,9 +306,9 @@ def parse_hostport(text: str, what: str) -> tuple[str, int]:
 
 
 def cmd_emu(args) -> int:
-    from .emulator import serve_cli
-    from .pio import firmware_elf_path, repo_root
-    from .targets import DEFAULT_EMU_EEPROM
+    from quadhil.emulator import serve_cli
+    from quadhil.pio import firmware_elf_path, repo_root
+    from quadhil.board.transport import DEFAULT_EMU_EEPROM
     if args.bind not in ("127.0.0.1", "localhost") and not args.allow_remote:
         raise CliError("MSP has no authentication and can arm motors and change gains: "
                        f"binding {args.bind} needs --allow-remote")
@@ -318,7 +320,7 @@ def cmd_emu(args) -> int:
     rig = None
     kw = {}
     if args.loadcell_udp:
-        from .loadcell import ClampedRigStream
+        from quadhil.vehicle.loadcell import ClampedRigStream
         rig = ClampedRigStream(parse_hostport(args.loadcell_udp, "--loadcell-udp"))
         kw = {"on_slice": rig.on_slice, "slice_s": 0.002}
         print(f"load cell: udp://{rig.address[0]}:{rig.address[1]}", flush=True)
@@ -335,7 +337,7 @@ def cmd_emu(args) -> int:
 
 def open_loadcell(spec: str, calibration: str | None):
     """udp://HOST:PORT or a serial URL: lines of six values; replay:FILE; nidaq:CHANNELS."""
-    from . import loadcell
+    from quadhil.vehicle import loadcell
     import numpy as np
     cal = None
     if calibration:
@@ -357,13 +359,13 @@ def open_loadcell(spec: str, calibration: str | None):
 
 
 def cmd_hil(args) -> int:
-    from .realtime import HilError, RealtimeRun
-    from .targets import open_target
+    from quadhil.loop.realtime import HilError, RealtimeRun
+    from quadhil.board.transport import open_target
     scenario = scenario_from_args(args)
     source = open_loadcell(args.loadcell, args.calibration)
     channel = view = None
     if args.view:
-        from .live import LiveChannel
+        from quadhil.loop.live import LiveChannel
         channel = LiveChannel()
         channel.meta = {"scenario": scenario.name, "target": args.port}
     try:
@@ -389,13 +391,13 @@ def cmd_hil(args) -> int:
 # --- PID gains on any target -----------------------------------------------------------------
 
 def open_client(args):
-    from .targets import open_target
+    from quadhil.board.transport import open_target
     return open_target(args.target, timeout=args.timeout,
                        eeprom=Path(args.eeprom) if args.eeprom else None)
 
 
 def read_gains(client) -> dict[str, dict]:
-    from . import protocol
+    from quadhil import protocol
     proto = protocol.load()
     gains = {}
     for i, lp in enumerate(proto.loops):
@@ -405,7 +407,7 @@ def read_gains(client) -> dict[str, dict]:
 
 
 def write_gains(client, name: str, g: dict) -> None:
-    from . import protocol
+    from quadhil import protocol
     i = protocol.load().loop_index(name)
     client.request("QH_SET_GAINS", {"loop": i, **g})
     back = client.request("QH_GAINS", {"loop": i})
@@ -416,7 +418,7 @@ def write_gains(client, name: str, g: dict) -> None:
 
 
 def print_gains(gains: dict) -> None:
-    from . import protocol
+    from quadhil import protocol
     keys = protocol.load().gain_keys
     print(f"{'loop':8s} " + " ".join(f"{k:>10s}" for k in keys))
     for name, g in gains.items():
@@ -431,7 +433,7 @@ def cmd_pid(args) -> int:
             if not args.json:
                 print_gains(gains)
         elif args.action == "set":
-            from . import protocol
+            from quadhil import protocol
             protocol.load().loop_index(args.loop)
             changes = parse_assignments(args.values, "pid set")
             bad = set(changes) - {"kp", "ki", "kd", "i_limit", "out_limit"}
@@ -465,7 +467,7 @@ def cmd_pid(args) -> int:
 # --- board config and trajectory table ----------------------------------------------------
 
 def cmd_config(args) -> int:
-    from . import protocol
+    from quadhil import protocol
     proto = protocol.load()
     enums = {"source": proto.enum("source"), "setpoint_source": proto.enum("setpoint_source")}
     names = {k: {v: n for n, v in e.items()} for k, e in enums.items()}
@@ -500,7 +502,7 @@ def cmd_config(args) -> int:
 def read_waypoints(path: str):
     """CSV rows t_s, x_m, y_m, z_m, yaw_deg[, interp]; a header line is allowed."""
     import csv
-    from .trajectory import Waypoint
+    from quadhil.board.trajectory import Waypoint
     points = []
     try:
         with open(path, newline="") as f:
@@ -522,7 +524,7 @@ def read_waypoints(path: str):
 
 
 def cmd_traj(args) -> int:
-    from . import trajectory as tr
+    from quadhil.board import trajectory as tr
     with open_client(args) as c:
         if args.action == "upload":
             if not args.file:
@@ -543,7 +545,7 @@ def cmd_traj(args) -> int:
 # --- plots and comparisons -------------------------------------------------------------------
 
 def cmd_plot(args) -> int:
-    from . import plot
+    from quadhil.analysis import plot
     out = Path(args.output) if args.output else Path(args.log).with_suffix(".png")
     if args.columns:
         plot.plot_log(args.log, args.columns.split(","), out)
@@ -554,7 +556,8 @@ def cmd_plot(args) -> int:
 
 
 def cmd_compare(args) -> int:
-    from . import metrics, runlog
+    from quadhil.analysis import metrics
+    from quadhil.loop import runlog
     ta = metrics.load_trace(args.a, value_col=args.column, axis=args.axis)
     tb = metrics.load_trace(args.b, value_col=args.column_b or args.column, axis=args.axis)
     target = args.target
@@ -705,10 +708,10 @@ def main(argv: list[str] | None = None) -> int:
             raise SystemExit("quadhil pid set: give a loop and NAME=VALUE pairs")
         if args.action == "load" and not args.file:
             raise SystemExit("quadhil pid load: give --file")
-    from .hil_frame import StateOutOfRange
-    from .lockstep import RunError
-    from .msp import MspError
-    from .pio import PioError
+    from quadhil.loop.hil_frame import StateOutOfRange
+    from quadhil.loop.lockstep import RunError
+    from quadhil.board.msp import MspError
+    from quadhil.pio import PioError
     codes = ((CliError, None), (MspError, EXIT_TARGET), (PioError, EXIT_FAIL),
              (RunError, EXIT_FAIL), (StateOutOfRange, EXIT_FAIL), ((ValueError, FileNotFoundError), EXIT_USAGE))
     try:

@@ -354,7 +354,7 @@ class ClampedRigStream:
     between the emulator's real-time slices."""
 
     def __init__(self, address: tuple[str, int], params=None):
-        from . import _dynamics
+        from quadhil import _dynamics
 
         self.plant = _dynamics.Plant(params or _dynamics.PlantParams())
         self.plant.body.free_dof = [False] * 6

@@ -17,9 +17,9 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import protocol
-from .experiments import ANGLE_AXES, ExperimentError, fmt_value, step_cost
-from .runlog import AXIS_COLUMNS
+from quadhil import protocol
+from quadhil.experiments import ANGLE_AXES, ExperimentError, fmt_value, step_cost
+from quadhil.loop.runlog import AXIS_COLUMNS
 
 # Settling bands (the acceptance tolerances of `quadhil sim`).
 SETTLE_TOL = {"roll": math.radians(1), "pitch": math.radians(1), "yaw": math.radians(2)}
@@ -274,7 +274,7 @@ def tune_section(doc: Doc, d: Path, assets: _Assets) -> None:
 
 
 def _cost_plot(hist, out: Path) -> Path:
-    from .plot import new_axes, save
+    from quadhil.analysis.plot import new_axes, save
     fig, ax = new_axes("cost", "tuning progress")
     ax.set_xlabel("closed-loop run")
     ev = [h["eval"] for h in hist]
@@ -311,7 +311,7 @@ def _firmware_rows(meta: dict) -> list[list[str]]:
 
 def run_metrics(log: Path, axis: str) -> dict:
     """Overshoot, settling time, final error and the normalized costs of one step run."""
-    from .experiments import axis_trace, setpoint_trace
+    from quadhil.experiments import axis_trace, setpoint_trace
     import numpy as np
     t, y = axis_trace(log, axis)
     _, sp = setpoint_trace(log, axis)
@@ -361,7 +361,7 @@ def runs_section(doc: Doc, logs: list[Path], assets: _Assets) -> None:
         rows.append(row)
     doc.table(["run", "step", "plant overrides", "gain overrides", "seed", "O (%)",
                "settling (s)", "final error", "ITAE"], rows)
-    from .plot import overlay_plot, step_plot
+    from quadhil.analysis.plot import overlay_plot, step_plot
     for axis, group in by_axis.items():
         try:
             if len(group) == 1:

@@ -13,12 +13,15 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _dynamics, loadcell, msp, protocol, runlog
-from .hil_frame import HilFrameEncoder
-from .live_io import LiveIO
-from .lockstep import SPOOL_S, TelemetryReader, telemetry_row
-from .plant import DOF_LETTERS, state_vector
-from .scenario import Scenario
+from quadhil import _dynamics, protocol
+from quadhil.vehicle import loadcell
+from quadhil.board import msp
+from quadhil.loop import runlog
+from quadhil.loop.hil_frame import HilFrameEncoder
+from quadhil.loop.live_io import LiveIO
+from quadhil.loop.lockstep import SPOOL_S, TelemetryReader, telemetry_row
+from quadhil.vehicle.plant import DOF_LETTERS, state_vector
+from quadhil.scenario import Scenario
 
 STALE_S = 0.05          # a load-cell reading older than this means the stream is lost
 

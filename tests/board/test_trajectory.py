@@ -5,9 +5,10 @@ import math
 
 import pytest
 
-from quadhil import emulator, msp, protocol
-from quadhil import trajectory as tr
-from quadhil.trajectory import TrajectoryError, Waypoint
+from quadhil import emulator, protocol
+from quadhil.board import msp
+from quadhil.board import trajectory as tr
+from quadhil.board.trajectory import TrajectoryError, Waypoint
 
 P = protocol.load()
 SQUARE = [Waypoint(0.0, 0.0, 0.0, -1.0, 0.0, "linear"),
@@ -61,7 +62,7 @@ def test_the_playback_model_steps_ramps_and_holds():
 def board(tmp_path):
     assert emulator.library_path().exists(), f"{emulator.library_path()} is not built"
     from quadhil.pio import firmware_elf_path, run_pio
-    from quadhil.targets import EmulatorTransport
+    from quadhil.board.transport import EmulatorTransport
 
     run_pio(["run", "-e", "megaatmega2560"], capture_output=True, text=True)
     client = msp.MspClient(EmulatorTransport(firmware_elf_path(), tmp_path / "ee.bin"))

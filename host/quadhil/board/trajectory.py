@@ -15,7 +15,8 @@ import math
 from dataclasses import dataclass
 from typing import Iterable, Sequence
 
-from . import msp, protocol
+from quadhil.board import msp
+from quadhil import protocol
 
 _P = protocol.load()
 MAX_POINTS = _P.raw["controller"]["trajectory_points"]

@@ -11,7 +11,7 @@ import json
 import math
 from pathlib import Path
 
-from .errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError, parse_assignments
+from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError, parse_assignments
 
 AXES = ["roll", "pitch", "yaw", "x", "y", "z"]
 # Tests point this at a model of the loop; None flies the firmware ELF under the emulator.
@@ -161,7 +161,7 @@ def register(subparsers) -> None:
 # --- helpers -------------------------------------------------------------------------------------
 
 def _executor(args):
-    from .experiments import ExperimentError, make_executor
+    from quadhil.experiments import ExperimentError, make_executor
     try:
         return make_executor(args.jobs, args.dask)
     except ExperimentError as e:
@@ -178,7 +178,7 @@ def _size(args):
 
 
 def _fixed(args) -> dict:
-    from .experiments import ExperimentError, parse_param_overrides
+    from quadhil.experiments import ExperimentError, parse_param_overrides
     try:
         return parse_param_overrides(parse_assignments(args.param, "--param"))
     except ExperimentError as e:
@@ -186,8 +186,8 @@ def _fixed(args) -> dict:
 
 
 def _disturbances(args):
-    from .cli import parse_vector
-    from .scenario import Disturbances
+    from quadhil.cli import parse_vector
+    from quadhil.scenario import Disturbances
     if not 0.0 <= args.drop < 1.0:
         raise CliError("--drop must be in [0, 1)")
     if args.latency < 0 or not 0 <= args.jitter < 0.008:
@@ -208,7 +208,7 @@ def _csv_assignments(text: str | None, what: str) -> dict[str, float]:
 # --- sweep ---------------------------------------------------------------------------------------
 
 def cmd_sweep(args) -> int:
-    from . import experiments as ex
+    from quadhil import experiments as ex
     try:
         spec = ex.parse_sweep_spec(args.spec)
     except ex.ExperimentError as e:
@@ -262,12 +262,12 @@ def cmd_sweep(args) -> int:
 
 def open_target(spec: str, timeout: float, elf=None, eeprom=None):
     """An MSP client for --target; `emu` honours --elf and --eeprom."""
-    from . import msp
-    from .targets import DEFAULT_EMU_EEPROM, EmulatorTransport
-    from .targets import open_target as _open
+    from quadhil.board import msp
+    from quadhil.board.transport import DEFAULT_EMU_EEPROM, EmulatorTransport
+    from quadhil.board.transport import open_target as _open
     try:
         if spec == "emu" and (elf or eeprom):
-            from .pio import firmware_elf_path, repo_root
+            from quadhil.pio import firmware_elf_path, repo_root
             transport = EmulatorTransport(Path(elf) if elf else firmware_elf_path(),
                                           Path(eeprom) if eeprom
                                           else repo_root() / DEFAULT_EMU_EEPROM)
@@ -280,9 +280,9 @@ def open_target(spec: str, timeout: float, elf=None, eeprom=None):
 
 
 def cmd_tune(args) -> int:
-    from . import experiments as ex
-    from . import msp
-    from .cli import print_gains, read_gains, write_gains
+    from quadhil import experiments as ex
+    from quadhil.board import msp
+    from quadhil.cli import print_gains, read_gains, write_gains
     keys = tuple(k.strip() for k in args.gains.split(",") if k.strip())
     bad = [k for k in keys if k not in ex.GAIN_KEYS]
     if bad or not keys:
@@ -311,7 +311,7 @@ def cmd_tune(args) -> int:
         raise CliError(f"--window must be > 0 s, got {args.window}")
     if args.save and args.no_write:
         raise CliError("--save and --no-write exclude each other")
-    from . import protocol
+    from quadhil import protocol
     loops = [lp["name"] for lp in protocol.load().loops]
     loop = args.loop or ex.AXIS_LOOP[args.axis]
     if loop not in loops:
@@ -368,8 +368,8 @@ def cmd_tune(args) -> int:
 # --- report --------------------------------------------------------------------------------------
 
 def cmd_report(args) -> int:
-    from .experiments import ExperimentError
-    from .report import build_report
+    from quadhil.experiments import ExperimentError
+    from quadhil.analysis.report import build_report
     out = Path(args.output)
     if args.html and out.suffix.lower() == ".md":
         out = out.with_suffix(".html")

@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from . import _dynamics
-from .scenario import Scenario
+from quadhil import _dynamics
+from quadhil.scenario import Scenario
 
 DOF_LETTERS = "xyzrpy"      # x, y, z, roll, pitch, yaw: the order of _dynamics free_dof
 

@@ -34,10 +34,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import protocol
-from .plant import PARAM_PATHS
-from .runlog import AXIS_COLUMNS
-from .scenario import Scenario
+from quadhil import protocol
+from quadhil.vehicle.plant import PARAM_PATHS
+from quadhil.loop.runlog import AXIS_COLUMNS
+from quadhil.scenario import Scenario
 
 GAIN_KEYS = protocol.load().gain_keys
 ANGLE_AXES = ("roll", "pitch", "yaw")
@@ -68,7 +68,7 @@ class ExperimentError(Exception):
 
 def plant_defaults() -> dict[str, float]:
     """The dynamics core's default value of every PARAM_PATHS parameter."""
-    from . import _dynamics
+    from quadhil import _dynamics
     body = _dynamics.PlantParams().body
     out = {}
     for name, (attr, i) in PARAM_PATHS.items():
@@ -197,7 +197,7 @@ class RunOutcome:
 
 def lockstep_runner(task: RunTask, log_path: Path) -> dict:
     """The real thing: the firmware ELF under simavr, in lockstep with the plant."""
-    from .lockstep import LockstepRun
+    from quadhil.loop.lockstep import LockstepRun
     run = LockstepRun(task.elf, task.scenario, log_path, dt=task.dt,
                       telemetry_hz=task.telemetry_hz, plant_params=dict(task.plant_params),
                       gains={k: dict(v) for k, v in task.gains.items()} or None)
@@ -350,7 +350,7 @@ def _mp_context():
     where there is no forkserver."""
     if "forkserver" in multiprocessing.get_all_start_methods():
         ctx = multiprocessing.get_context("forkserver")
-        ctx.set_forkserver_preload(["quadhil.experiments", "quadhil.lockstep"])
+        ctx.set_forkserver_preload(["quadhil.experiments", "quadhil.loop.lockstep"])
         return ctx
     return multiprocessing.get_context("spawn")
 
@@ -487,7 +487,7 @@ def run_tasks(executor, tasks: list[RunTask], runner=None, progress: Progress | 
 
 
 def check_elf(elf) -> str:
-    from .pio import firmware_elf_path
+    from quadhil.pio import firmware_elf_path
     path = Path(elf).resolve() if elf else firmware_elf_path()
     if not path.exists():
         raise ExperimentError(f"firmware ELF {path} not found: build it with `quadhil build`")
@@ -497,12 +497,12 @@ def check_elf(elf) -> str:
 # --- traces and step costs ----------------------------------------------------------------------
 
 def axis_trace(log, axis: str):
-    from .metrics import load_trace
+    from quadhil.analysis.metrics import load_trace
     return load_trace(log, value_col=AXIS_COLUMNS[axis][0])
 
 
 def setpoint_trace(log, axis: str):
-    from .metrics import load_trace
+    from quadhil.analysis.metrics import load_trace
     return load_trace(log, value_col=AXIS_COLUMNS[axis][1])
 
 
@@ -511,7 +511,7 @@ def step_cost(log, axis: str, objective: str = "itae", overshoot_weight: float =
     command on: errors are normalized by the step size, so 1.0 means "never moved".
     itae = 2 / W^2 * integral of t |e| dt over the window W (1.0 for a vehicle that never moves);
     rmse = sqrt(mean(e^2)). cost = that + overshoot_weight * O / 100."""
-    from .metrics import overshoot
+    from quadhil.analysis.metrics import overshoot
     if objective not in OBJECTIVES:
         raise ExperimentError(f"unknown objective {objective!r}; use one of "
                               f"{', '.join(OBJECTIVES)}")
@@ -542,8 +542,8 @@ def step_cost(log, axis: str, objective: str = "itae", overshoot_weight: float =
 def step_scenario(axis: str, size: float | None, window: float | None, seed: int,
                   tail: float = TAIL_S, disturbances=None) -> Scenario:
     """The paper's step for the axis (size and window overridable), flown `tail` s longer."""
-    from .metrics import WINDOW_S
-    from .scenario import Disturbances, step
+    from quadhil.analysis.metrics import WINDOW_S
+    from quadhil.scenario import Disturbances, step
     w = (WINDOW_S[axis] if window is None else window)
     if w <= 0:
         raise ExperimentError(f"--window must be > 0 s, got {w:g}")
@@ -616,7 +616,7 @@ def run_sweep(spec: SweepSpec, axis: str | None = None, out_dir=None, reference=
 
     executor: an executor, or a callable making one once the inputs are checked (it is then
     closed at the end); default a local pool on all cores. report(line) gets a header line."""
-    from . import metrics
+    from quadhil.analysis import metrics
     t_start = time.perf_counter()
     axis = axis or PARAM_AXIS[spec.names[0]]
     if axis not in AXIS_COLUMNS:
@@ -754,7 +754,7 @@ def _open_executor(executor):
 
 
 def _preflight(scenario: Scenario, dt: float, fixed: dict, spec: SweepSpec) -> None:
-    from .plant import make_plant
+    from quadhil.vehicle.plant import make_plant
     try:
         make_plant(scenario, dt, dict(fixed))
     except ValueError as e:
@@ -776,7 +776,7 @@ def _sidecar(csv_path) -> dict:
 
 
 def _sweep_plot(spec, axis, out_dir, rows, tasks, default_index, trials, reference):
-    from .plot import overlay_plot
+    from quadhil.analysis.plot import overlay_plot
     runs = []
     if reference is None:
         runs.append((f"{spec.label}={fmt_value(tasks[default_index].meta['value'])} "
@@ -1135,7 +1135,7 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
     plot_path = None
     if start_log and best_log:
         try:
-            from .plot import overlay_plot
+            from quadhil.analysis.plot import overlay_plot
             plot_path = overlay_plot([(f"start (cost {first['cost']:.3f})", start_log),
                                       (f"tuned (cost {best['cost']:.3f})", best_log)], axis,
                                      out_dir / "tune.png", title=f"{axis} step: {loop} tuning")

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from quadhil import plot
-from quadhil.runlog import COLUMNS, RunLog
+from quadhil.analysis import plot
+from quadhil.loop.runlog import COLUMNS, RunLog
 
 STEP_AT_S = 1.0
 

@@ -11,8 +11,8 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from quadhil.metrics import ANGLE_AXES, check_axis, load_trace, motion_onset
-from quadhil.runlog import AXIS_COLUMNS
+from quadhil.analysis.metrics import ANGLE_AXES, check_axis, load_trace, motion_onset
+from quadhil.loop.runlog import AXIS_COLUMNS
 
 
 def display(axis: str, y) -> np.ndarray:

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from scipy.signal import periodogram
 
-from quadhil.runlog import AXIS_COLUMNS
+from quadhil.loop.runlog import AXIS_COLUMNS
 
 # Seconds after motion onset that capture the transient (paper: 5 s yaw and pitch, 14 s z,
 # 10 s x; roll and y follow pitch and x by symmetry).

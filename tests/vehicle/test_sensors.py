@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from quadhil import _dynamics
-from quadhil.sensors import G_N, R_MOUNT, STANDARD_G, ImuModel
+from quadhil.vehicle.sensors import G_N, R_MOUNT, STANDARD_G, ImuModel
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 

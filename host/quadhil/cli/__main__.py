@@ -1,0 +1,5 @@
+import sys
+
+from quadhil.cli import main
+
+sys.exit(main())
