@@ -110,6 +110,25 @@ class Protocol:
             raise ValueError(f"unknown loop {name!r}; loops are {', '.join(names)}")
         return names.index(name)
 
+    @property
+    def step_period_s(self) -> float:
+        """The HIL state period: one closed-loop step (1 / link.hil_rate_hz, 8 ms)."""
+        return 1.0 / self.raw["link"]["hil_rate_hz"]
+
+    @property
+    def board(self) -> dict:
+        return self.raw["board"]
+
+    @property
+    def boot_s(self) -> float:
+        """Reset to ready to arm (board.boot_ms)."""
+        return self.raw["board"]["boot_ms"] / 1000.0
+
+    @property
+    def msp_ready_s(self) -> float:
+        """Reset to the first MSP answer (board.msp_ready_ms)."""
+        return self.raw["board"]["msp_ready_ms"] / 1000.0
+
     def enum(self, name: str) -> dict[str, int]:
         return self.raw["enum"][name]
 

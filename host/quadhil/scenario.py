@@ -7,7 +7,7 @@ import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
-from quadhil import protocol
+from quadhil import axes, protocol
 
 MODES = protocol.load().enum("mode")
 
@@ -81,30 +81,19 @@ class Scenario:
         return replace(self, **kw)
 
 
-# The paper's step protocol (DESIGN.md): size, window, setpoint mode, and the rig each used.
-STEP_DEFAULTS = {
-    "roll": (math.radians(15.0), 5.0, "attitude", "xyzrpy"),
-    "pitch": (math.radians(15.0), 5.0, "attitude", "xyzrpy"),
-    "yaw": (math.radians(30.0), 5.0, "attitude", "xyzrpy"),
-    "z": (1.25, 14.0, "position", "zrpy"),
-    "x": (0.75, 10.0, "position", "xyzrpy"),
-    "y": (0.75, 10.0, "position", "xyzrpy"),
-}
-
-
 def step(axis: str, size: float | None = None, window: float | None = None,
          lead: float = 1.0, **kw) -> Scenario:
     """A step of `size` on `axis` (z: a climb of `size` metres, i.e. z decreases) after `lead`
     seconds of hover at the origin, flown for `window` seconds after the step."""
-    if axis not in STEP_DEFAULTS:
-        raise ValueError(f"step axis must be one of {', '.join(STEP_DEFAULTS)}, not {axis!r}")
-    d_size, d_window, mode, dof = STEP_DEFAULTS[axis]
-    size = d_size if size is None else size
-    window = d_window if window is None else window
-    hold = Setpoint(mode=mode)
+    if axis not in axes.AXES:
+        raise ValueError(f"step axis must be one of {', '.join(axes.NAMES)}, not {axis!r}")
+    a = axes.AXES[axis]
+    size = a.step_size if size is None else size
+    window = a.window_s if window is None else window
+    hold = Setpoint(mode=a.mode)
     target = {"z": replace(hold, z=-size)}.get(axis) or replace(hold, **{axis: size})
     return Scenario(name=f"step-{axis}", duration=lead + window,
-                    schedule=((0.0, hold), (lead, target)), free_dof=kw.pop("free_dof", dof),
+                    schedule=((0.0, hold), (lead, target)), free_dof=kw.pop("free_dof", a.rig),
                     step_axis=axis, step_size=size, **kw)
 
 

@@ -26,6 +26,10 @@ constexpr uint32_t kMotorMinUs = 1000UL;
 constexpr uint32_t kMotorIdleUs = 1080UL;
 constexpr uint32_t kMotorMaxUs = 2000UL;
 constexpr uint32_t kTelemetryUart = 1UL;
+constexpr uint32_t kMultitype = 2UL;
+constexpr uint32_t kMspReadyMs = 100UL;
+constexpr uint32_t kBootMs = 300UL;
+constexpr const char* kHeartbeatSymbol = "qh_tick_count";
 // motor n -> timer number and output channel ('A'..'C')
 constexpr uint8_t kMotorTimer[4] = {3, 3, 4, 3};
 constexpr char kMotorChannel[4] = {'C', 'A', 'A', 'B'};

@@ -15,12 +15,13 @@ from pathlib import Path
 import numpy as np
 from scipy.signal import periodogram
 
+from quadhil import axes
 from quadhil.loop.runlog import AXIS_COLUMNS
 
 # Seconds after motion onset that capture the transient (paper: 5 s yaw and pitch, 14 s z,
 # 10 s x; roll and y follow pitch and x by symmetry).
-WINDOW_S = {"yaw": 5.0, "pitch": 5.0, "roll": 5.0, "z": 14.0, "x": 10.0, "y": 10.0}
-ANGLE_AXES = ("roll", "pitch", "yaw")
+WINDOW_S = {n: a.window_s for n, a in axes.AXES.items()}
+ANGLE_AXES = axes.ANGLE_AXES
 TIME_NAMES = ("t_s", "t", "time")
 RESAMPLE_HZ = 100.0
 ONSET_FRACTION = 0.02
@@ -172,6 +173,19 @@ def overshoot(y, start: float, target: float) -> float:
         raise ValueError("overshoot needs target != start")
     beyond = np.max((np.asarray(y, dtype=float) - target) * np.sign(step))
     return float(max(beyond, 0.0) / abs(step) * 100.0)
+
+
+def settling_time(t, y, goal: float, band: float, t_step: float) -> float | None:
+    """Seconds after t_step from which |y - goal| <= band holds to the end of the trace: 0.0 if
+    no sample at or after t_step is outside the band, None if the last one is (never settled)."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    after = t >= t_step
+    outside = np.nonzero(after & (np.abs(y - goal) > band))[0]
+    if not len(outside):
+        return 0.0
+    if outside[-1] + 1 >= len(t):
+        return None
+    return float(t[outside[-1] + 1] - t_step)
 
 
 def median_power_frequency(y, hz: float) -> float:

@@ -17,13 +17,12 @@ import shutil
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from quadhil import protocol
+from quadhil import axes, protocol
+from quadhil.analysis.metrics import settling_time
 from quadhil.experiments import ANGLE_AXES, ExperimentError, fmt_value, step_cost
 from quadhil.loop.runlog import AXIS_COLUMNS
 
 # Settling bands (the acceptance tolerances of `quadhil sim`).
-SETTLE_TOL = {"roll": math.radians(1), "pitch": math.radians(1), "yaw": math.radians(2)}
-SETTLE_TOL_M = 0.05
 
 
 # --- a tiny document model, rendered to Markdown or HTML ----------------------------------------
@@ -318,13 +317,7 @@ def run_metrics(log: Path, axis: str) -> dict:
     goal = sp[-1]
     moved = np.nonzero(sp != sp[0])[0]
     t_step = t[moved[0]] if len(moved) else t[0]
-    tol = SETTLE_TOL.get(axis, SETTLE_TOL_M)
-    out = np.nonzero(np.abs(y - goal) > tol)[0]
-    settled = None
-    if not len(out):
-        settled = 0.0
-    elif out[-1] + 1 < len(t):
-        settled = float(t[out[-1] + 1] - t_step)
+    settled = settling_time(t, y, goal, axes.get(axis).settle_band, t_step)
     cost = step_cost(log, axis) if len(moved) else {}
     k = 180 / math.pi if axis in ANGLE_AXES else 1.0
     return {"overshoot_pct": cost.get("overshoot_pct"), "settling_s": settled,

@@ -13,6 +13,9 @@ import sys
 import time
 from pathlib import Path
 
+from quadhil import axes
+from quadhil.board.gains import read_gains, write_gains
+
 from quadhil.cli import experiments as cli_experiments
 from quadhil.cli import view as cli_view
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError, parse_assignments
@@ -186,25 +189,14 @@ def summarize(result, scenario) -> dict:
         _, target = metrics.load_trace(result.log, value_col=sp_col)
         start, goal = target[0], target[-1]
         err = y - goal
-        outside = (abs(err) > metrics_tolerance(scenario.step_axis)).nonzero()[0]
-        # Settled from the sample after the last one outside the band (None: never settled).
-        if not outside.size:
-            settled = t[0]
-        elif outside[-1] + 1 < len(t):
-            settled = t[outside[-1] + 1]
-        else:
-            settled = None
         step_t = next(t0 for t0, _ in scenario.schedule if t0 > 0)
+        settled = metrics.settling_time(t, y, goal, axes.get(scenario.step_axis).settle_band,
+                                        step_t)
         summary.update(axis=scenario.step_axis, target=float(goal),
                        final_error=float(err[-1]),
                        overshoot_pct=round(metrics.overshoot(y[t >= step_t], start, goal), 2),
-                       settling_time_s=None if settled is None else round(float(settled - step_t), 3))
+                       settling_time_s=None if settled is None else round(settled, 3))
     return summary
-
-
-def metrics_tolerance(axis: str) -> float:
-    """Settling bands: the acceptance tolerances (1 deg pitch/roll, 2 deg yaw, 5 cm x/y/z)."""
-    return {"roll": math.radians(1), "pitch": math.radians(1), "yaw": math.radians(2)}.get(axis, 0.05)
 
 
 def cmd_sim(args) -> int:
@@ -394,27 +386,6 @@ def open_client(args):
     from quadhil.board.transport import open_target
     return open_target(args.target, timeout=args.timeout,
                        eeprom=Path(args.eeprom) if args.eeprom else None)
-
-
-def read_gains(client) -> dict[str, dict]:
-    from quadhil import protocol
-    proto = protocol.load()
-    gains = {}
-    for i, lp in enumerate(proto.loops):
-        g = client.request("QH_GAINS", {"loop": i})
-        gains[lp["name"]] = {k: g[k] for k in proto.gain_keys}
-    return gains
-
-
-def write_gains(client, name: str, g: dict) -> None:
-    from quadhil import protocol
-    i = protocol.load().loop_index(name)
-    client.request("QH_SET_GAINS", {"loop": i, **g})
-    back = client.request("QH_GAINS", {"loop": i})
-    for k, v in g.items():
-        if not math.isclose(back[k], v, rel_tol=1e-6, abs_tol=1e-9):
-            raise CliError(f"the board reports {name}.{k} = {back[k]} after writing {v}",
-                           EXIT_TARGET)
 
 
 def print_gains(gains: dict) -> None:

@@ -282,7 +282,8 @@ def open_target(spec: str, timeout: float, elf=None, eeprom=None):
 def cmd_tune(args) -> int:
     from quadhil import experiments as ex
     from quadhil.board import msp
-    from quadhil.cli import print_gains, read_gains, write_gains
+    from quadhil.board.gains import read_gains, write_gains
+    from quadhil.cli import print_gains
     keys = tuple(k.strip() for k in args.gains.split(",") if k.strip())
     bad = [k for k in keys if k not in ex.GAIN_KEYS]
     if bad or not keys:

@@ -12,6 +12,8 @@ import threading
 from dataclasses import replace
 from pathlib import Path
 
+from quadhil import axes
+
 FOREVER_S = 24 * 3600.0     # "until Ctrl-C": a day of emulated flight
 STEP_LEAD_S = 1.0           # scenario.step's hover before the step
 
@@ -80,7 +82,7 @@ def _deg_to_rad(args: dict) -> dict:
 
 def parse_console(line: str, known_gains: dict) -> tuple[str, dict]:
     """A console line -> (command kind, arguments in SI), for view.commands.check."""
-    from quadhil.scenario import STEP_DEFAULTS, Setpoint
+    from quadhil.scenario import Setpoint
     cmd, *rest = line.split()
     simple = {"arm": "arm", "disarm": "disarm", "save": "save_gains", "help": "help"}
     if cmd in simple and not rest:
@@ -89,15 +91,12 @@ def parse_console(line: str, known_gains: dict) -> tuple[str, dict]:
         return "setpoint", _deg_to_rad(_assignments(rest))
     if cmd == "step" and rest == ["hold"]:
         return "setpoint", vars(Setpoint(mode="position"))
-    if cmd == "step" and 1 <= len(rest) <= 2 and rest[0] in STEP_DEFAULTS:
-        axis = rest[0]
-        size, _, mode, _ = STEP_DEFAULTS[axis]
-        if len(rest) == 2:
-            size = float(rest[1])
-            size = math.radians(size) if axis in ("roll", "pitch", "yaw") else size
+    if cmd == "step" and 1 <= len(rest) <= 2 and rest[0] in axes.AXES:
+        axis = axes.AXES[rest[0]]
+        size = axis.from_display(float(rest[1])) if len(rest) == 2 else axis.step_size
         # As the page and `quadhil sim --axis`: the hold setpoint with one axis moved.
-        return "setpoint", vars(replace(Setpoint(mode=mode), **{axis: -size if axis == "z"
-                                                                 else size}))
+        return "setpoint", vars(replace(Setpoint(mode=axis.mode),
+                                        **{axis.name: -size if axis.name == "z" else size}))
     if cmd == "gains" and not rest:
         return "get_gains", {}
     if cmd == "gains":

@@ -34,20 +34,20 @@ from pathlib import Path
 
 import numpy as np
 
-from quadhil import protocol
+from quadhil import axes, protocol
+from quadhil.board.gains import default_gains
 from quadhil.vehicle.plant import PARAM_PATHS
 from quadhil.loop.runlog import AXIS_COLUMNS
 from quadhil.scenario import Scenario
 
 GAIN_KEYS = protocol.load().gain_keys
-ANGLE_AXES = ("roll", "pitch", "yaw")
+ANGLE_AXES = axes.ANGLE_AXES
 # The paper pairs each drag coefficient with the step that exposes it (Tables 2-5); inertias and
 # mass follow the same axes.
 PARAM_AXIS = {"kx": "x", "ky": "y", "kz": "z", "cx": "roll", "cy": "pitch", "cz": "yaw",
               "ixx": "roll", "iyy": "pitch", "izz": "yaw", "mass": "z"}
 # The loop a step on each axis exercises most directly (protocol.toml [[loop]] names).
-AXIS_LOOP = {"roll": "roll", "pitch": "pitch", "yaw": "yaw", "z": "alt", "x": "pos_x",
-             "y": "pos_y"}
+AXIS_LOOP = {n: a.loop for n, a in axes.AXES.items()}
 # Each run flies this long past the metric window so the window after motion onset is complete.
 TAIL_S = 1.0
 # Tuning: default bounds as factors of the protocol.toml default gain, searched in log2 space.
@@ -851,10 +851,6 @@ def sweep_rows_equal_key(res: SweepResult) -> list[dict]:
 
 
 # --- gain tuning ---------------------------------------------------------------------------------
-
-def default_gains() -> dict[str, dict[str, float]]:
-    return {lp["name"]: {k: float(lp[k]) for k in GAIN_KEYS} for lp in protocol.load().loops}
-
 
 def f32(v: float) -> float:
     """What a gain becomes on the wire (QH_SET_GAINS carries f32)."""

@@ -7,7 +7,7 @@ import struct
 import numpy as np
 
 from quadhil.board import msp
-from quadhil import protocol
+from quadhil import protocol, state
 
 
 class StateOutOfRange(ValueError):
@@ -17,7 +17,7 @@ class StateOutOfRange(ValueError):
 class HilFrameEncoder:
     """state vector [x y z vx vy vz roll pitch yaw p q r] (SI) -> complete MSP frame bytes."""
 
-    ORDER = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "p", "q", "r")
+    ORDER = state.NAMES
 
     def __init__(self) -> None:
         proto = protocol.load()

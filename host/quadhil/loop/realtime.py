@@ -13,14 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
-from quadhil import _dynamics, protocol
+from quadhil import _dynamics, protocol, state
 from quadhil.vehicle import loadcell
 from quadhil.board import msp
 from quadhil.loop import runlog
 from quadhil.loop.hil_frame import HilFrameEncoder
 from quadhil.loop.live_io import LiveIO
 from quadhil.loop.lockstep import SPOOL_S, TelemetryReader, telemetry_row
-from quadhil.vehicle.plant import DOF_LETTERS, state_vector
+from quadhil.vehicle.plant import DOF_LETTERS
 from quadhil.scenario import Scenario
 
 STALE_S = 0.05          # a load-cell reading older than this means the stream is lost
@@ -63,7 +63,7 @@ class RealtimeRun:
 
 
     def _state(self) -> np.ndarray:
-        return state_vector(self.body.state)
+        return state.from_dynamics(self.body.state)
 
     def _check_target(self) -> dict:
         ident = self.c.request("IDENT")

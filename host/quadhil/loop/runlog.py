@@ -8,8 +8,9 @@ import json
 import time
 from pathlib import Path
 
-STATE_COLUMNS = ["x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps",
-                 "roll_rad", "pitch_rad", "yaw_rad", "p_radps", "q_radps", "r_radps"]
+from quadhil import axes, state
+
+STATE_COLUMNS = state.COLUMNS
 SETPOINT_COLUMNS = ["sp_mode", "sp_x_m", "sp_y_m", "sp_z_m", "sp_roll_rad", "sp_pitch_rad",
                     "sp_yaw_rad"]
 WRENCH_COLUMNS = ["fx_N", "fy_N", "fz_N", "mx_Nm", "my_Nm", "mz_Nm"]
@@ -22,9 +23,7 @@ COLUMNS = ["t_s"] + STATE_COLUMNS + SETPOINT_COLUMNS + WRENCH_COLUMNS + MOTOR_CO
     + FIRMWARE_COLUMNS
 
 # Which state column and setpoint column belong to each step axis.
-AXIS_COLUMNS = {"roll": ("roll_rad", "sp_roll_rad"), "pitch": ("pitch_rad", "sp_pitch_rad"),
-                "yaw": ("yaw_rad", "sp_yaw_rad"), "x": ("x_m", "sp_x_m"),
-                "y": ("y_m", "sp_y_m"), "z": ("z_m", "sp_z_m")}
+AXIS_COLUMNS = {n: (a.column, a.setpoint_column) for n, a in axes.AXES.items()}
 
 
 class RunLog:

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from quadhil import _dynamics
+from quadhil import _dynamics, state
 from quadhil.scenario import Scenario
 
 DOF_LETTERS = "xyzrpy"      # x, y, z, roll, pitch, yaw: the order of _dynamics free_dof
@@ -17,11 +17,6 @@ PARAM_PATHS = {"kx": ("drag_force", 0), "ky": ("drag_force", 1), "kz": ("drag_fo
                "cx": ("drag_moment", 0), "cy": ("drag_moment", 1), "cz": ("drag_moment", 2),
                "ixx": ("inertia", 0), "iyy": ("inertia", 1), "izz": ("inertia", 2),
                "mass": ("mass", None)}
-
-
-def state_vector(s: dict) -> np.ndarray:
-    """A _dynamics state dict -> [x y z vx vy vz roll pitch yaw p q r], the HIL encoder's order."""
-    return np.concatenate((s["pos"], s["vel"], s["ypr"][::-1], s["rates"]))
 
 
 class SimPlant:
@@ -47,7 +42,7 @@ class SimPlant:
         self.plant.step(motors_us, dt)
 
     def state_vector(self) -> np.ndarray:
-        return state_vector(self.plant.state)
+        return state.from_dynamics(self.plant.state)
 
     def wrench_measured(self) -> np.ndarray:
         return self.plant.wrench_measured

@@ -27,7 +27,7 @@ from quadhil import protocol
 from quadhil.loop import runlog
 from quadhil.loop.live import LiveChannel
 from quadhil.loop.live_io import GAIN_KEYS
-from quadhil.scenario import STEP_DEFAULTS
+from quadhil import axes
 from quadhil.view import commands
 
 STATIC = Path(__file__).with_name("static")
@@ -208,7 +208,7 @@ class ViewServer:
                                  if f.name != "seq"],
                 "scale": proto.scale, "enums": proto.raw["enum"],
                 "loops": [lp["name"] for lp in proto.loops], "gain_keys": GAIN_KEYS,
-                "steps": {a: {"size": s, "mode": m} for a, (s, _, m, _) in STEP_DEFAULTS.items()},
+                "steps": {n: {"size": a.step_size, "mode": a.mode} for n, a in axes.AXES.items()},
                 "motor_us": [board["motor_min_us"], board["motor_max_us"]],
                 "rate_hz": self.rate_hz, "meta": self.channel.meta, "state": self.state}
 

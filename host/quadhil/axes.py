@@ -1,0 +1,71 @@
+"""The step axes, in one table: what each is called, its display unit, its log columns, the
+controller loop it exercises, its settling band and the paper's step protocol for it.
+
+Every place that needs an axis property reads it here (the CLI's choices, metrics windows, plots,
+settling bands, tuning's loop choice, the live view's step buttons)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Axis:
+    name: str
+    unit: str               # display unit: "deg" for angles, "m" for positions
+    scale: float            # SI (rad, m) -> display unit
+    column: str             # the state column of the run log
+    setpoint_column: str    # the setpoint column of the run log
+    loop: str               # protocol.toml [[loop]] the step exercises most directly
+    settle_band: float      # SI: settled once the error stays within this (acceptance tolerances)
+    step_size: float        # SI: the paper's step (z: a climb of this many metres)
+    window_s: float         # s judged after the step (the paper's windows)
+    mode: str               # setpoint mode the step is flown in
+    rig: str                # free degrees of freedom of the paper's rig for this step (xyzrpy)
+
+    @property
+    def is_angle(self) -> bool:
+        return self.unit == "deg"
+
+    def display(self, si: float) -> float:
+        """An SI value (rad or m) in the display unit (deg or m)."""
+        return si * self.scale
+
+    def from_display(self, value: float) -> float:
+        """A value typed in the display unit (deg or m) -> SI."""
+        return math.radians(value) if self.is_angle else value
+
+
+_DEG = 180.0 / math.pi
+
+
+def _angle(name: str, loop: str, band_deg: float, step_deg: float) -> Axis:
+    return Axis(name, "deg", _DEG, f"{name}_rad", f"sp_{name}_rad", loop, math.radians(band_deg),
+                math.radians(step_deg), 5.0, "attitude", "xyzrpy")
+
+
+def _position(name: str, loop: str, window: float, rig: str) -> Axis:
+    size = 1.25 if name == "z" else 0.75
+    return Axis(name, "m", 1.0, f"{name}_m", f"sp_{name}_m", loop, 0.05, size, window,
+                "position", rig)
+
+
+AXES: dict[str, Axis] = {a.name: a for a in (
+    _angle("roll", "roll", 1.0, 15.0),
+    _angle("pitch", "pitch", 1.0, 15.0),
+    _angle("yaw", "yaw", 2.0, 30.0),
+    _position("x", "pos_x", 10.0, "xyzrpy"),
+    _position("y", "pos_y", 10.0, "xyzrpy"),
+    _position("z", "alt", 14.0, "zrpy"),        # the paper's Z runs held x and y at zero
+)}
+NAMES = tuple(AXES)
+ANGLE_AXES = tuple(n for n, a in AXES.items() if a.is_angle)
+
+
+def get(name: str) -> Axis:
+    """The axis called `name`; a ValueError names the valid ones."""
+    try:
+        return AXES[name]
+    except KeyError:
+        raise ValueError(f"unknown axis {name!r}; expected one of {', '.join(NAMES)}") from None
