@@ -55,7 +55,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         run = LockstepRun(a.elf, scenario.step(a.axis), Path(tmp) / "run.csv", on_step=sample)
         r = run.run()
-    payload = next(p for d, cmd, p in run.tele.replies if cmd == info_id and d == ">")
+    payload = next(p for d, cmd, p in run.link.matcher.unmatched if cmd == info_id and d == ">")
     info = protocol.load()["QH_BOARD_INFO"].out.unpack(payload)
     busy = np.array(busy[1:], dtype=float)
     period = 0.008 * F_CPU

@@ -1,8 +1,11 @@
 """MSP client against a scripted peer: framing, parsing across chunk boundaries, errors."""
 
+import time
+
 import pytest
 
 from quadhil.board import msp
+from quadhil.board.client import MspClient
 from quadhil import protocol
 
 
@@ -48,6 +51,9 @@ class ScriptedPeer:
         out, self.pending = self.pending, b""
         return out
 
+    def now(self):
+        return time.monotonic()
+
     def close(self):
         pass
 
@@ -55,19 +61,19 @@ class ScriptedPeer:
 def test_request_decodes_reply_with_layout():
     lay = protocol.load()["ATTITUDE"].out
     reply = msp.encode(108, lay.pack({"roll": -15, "pitch": 150, "heading": 30}), b">")
-    c = msp.MspClient(ScriptedPeer([reply]))
+    c = MspClient(ScriptedPeer([reply]))
     assert c.request("ATTITUDE") == {"roll": -15, "pitch": 150, "heading": 30}
 
 
 def test_error_frame_raises():
-    c = msp.MspClient(ScriptedPeer([msp.encode(52, b"", b"!")]))
+    c = MspClient(ScriptedPeer([msp.encode(52, b"", b"!")]))
     with pytest.raises(msp.ErrorFrame, match="QH_ARM"):
         c.request("QH_ARM", {"arm": 1})
 
 
 def test_no_reply_retries_then_raises():
     peer = ScriptedPeer([])
-    c = msp.MspClient(peer, timeout=0.05, retries=2)
+    c = MspClient(peer, timeout=0.05, retries=2)
     with pytest.raises(msp.NoReply, match="IDENT"):
         c.request("IDENT")
     assert len(peer.writes) == 3
@@ -78,17 +84,17 @@ def test_bad_checksum_then_good_reply_recovers():
         {"cycle_time": 800, "i2c_errors": 0, "sensors": 0, "flags": 1, "profile": 0}), b">")
     bad = bytearray(good)
     bad[-1] ^= 1
-    c = msp.MspClient(ScriptedPeer([bytes(bad), good]), timeout=0.05)
+    c = MspClient(ScriptedPeer([bytes(bad), good]), timeout=0.05)
     assert c.request("STATUS")["cycle_time"] == 800
 
 
 def test_no_such_port_is_clear():
     with pytest.raises(msp.NoSuchPort, match="/dev/ttyNOPE"):
-        msp.MspClient.open("/dev/ttyNOPE")
+        MspClient.open("/dev/ttyNOPE")
 
 
 def test_loop_url_echo_is_not_a_reply():
     # loop:// echoes our own request ($M<), which must not be taken for the reply.
-    with msp.MspClient.open("loop://", timeout=0.05, retries=0) as c:
+    with MspClient.open("loop://", timeout=0.05, retries=0) as c:
         with pytest.raises(msp.NoReply):
             c.request("IDENT")

@@ -7,6 +7,7 @@ import pytest
 
 from quadhil import emulator, protocol
 from quadhil.board import msp
+from quadhil.board.client import MspClient
 from quadhil.board import trajectory as tr
 from quadhil.board.trajectory import TrajectoryError, Waypoint
 
@@ -65,7 +66,7 @@ def board(tmp_path):
     from quadhil.board.transport import EmulatorTransport
 
     run_pio(["run", "-e", "megaatmega2560"], capture_output=True, text=True)
-    client = msp.MspClient(EmulatorTransport(firmware_elf_path(), tmp_path / "ee.bin"))
+    client = MspClient(EmulatorTransport(firmware_elf_path(), tmp_path / "ee.bin"))
     yield client
     client.close()
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from quadhil.board import msp
+from quadhil.board.client import MspClient
 from quadhil import scenario
 from quadhil.emulator import Emulator
 from quadhil.loop.realtime import HilError, RealtimeRun
@@ -47,7 +48,7 @@ def board(elf, tmp_path):
     th = threading.Thread(target=emu.serve, kwargs={"on_ready": on_ready, "duration": 30})
     th.start()
     assert ready.wait(5)
-    client = msp.MspClient.open(info["pty"], timeout=0.5)
+    client = MspClient.open(info["pty"], timeout=0.5)
     yield client
     client.close()
     emu.stop()

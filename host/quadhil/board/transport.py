@@ -1,32 +1,76 @@
-"""Opening an MSP target by name: a serial device path, any pyserial URL (socket://, loop://),
-or `emu` — the firmware ELF under the in-process emulator, with its EEPROM in a file."""
+"""Byte transports to a board: a serial device or any pyserial URL (socket://, loop://), or the
+firmware ELF under the in-process emulator with its EEPROM in a file."""
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
+from typing import Protocol as TypingProtocol
 
-from quadhil.board import msp
-from quadhil.pio import firmware_elf_path, repo_root
+from quadhil import protocol
+from quadhil.board.msp import NoSuchPort
 
-DEFAULT_EMU_EEPROM = Path(".quadhil") / "emu-eeprom.bin"
+
+class Transport(TypingProtocol):
+    name: str
+
+    def write(self, data: bytes) -> None: ...
+
+    def read(self, timeout: float) -> bytes: ...
+
+    def now(self) -> float: ...
+
+    def close(self) -> None: ...
+
+
+class SerialTransport:
+    """A pyserial URL: /dev/ttyUSB0, socket://127.0.0.1:5760, loop://. Time is wall time."""
+
+    def __init__(self, url: str, baud: int | None = None) -> None:
+        import serial       # pyserial's import costs ~50 ms; emulated targets never need it
+
+        self.name = url
+        baud = baud or protocol.load().raw["link"]["baud"]
+        try:
+            self.port = serial.serial_for_url(url, baudrate=baud, timeout=0.01)
+        except (serial.SerialException, ValueError, OSError) as e:
+            raise NoSuchPort(f"cannot open {url}: {e}") from None
+
+    def write(self, data: bytes) -> None:
+        self.port.write(data)
+
+    def read(self, timeout: float) -> bytes:
+        self.port.timeout = timeout
+        first = self.port.read(1)
+        return first + self.port.read(self.port.in_waiting) if first else b""
+
+    def read_nowait(self) -> bytes:
+        n = self.port.in_waiting
+        return self.port.read(n) if n else b""
+
+    def now(self) -> float:
+        return time.monotonic()
+
+    def close(self) -> None:
+        self.port.close()
 
 
 class EmulatorTransport:
-    """MSP over the emulated UART0: reading advances emulated time (1 ms slices), so a request
-    gets its reply in bounded emulated time; the timeout is emulated seconds."""
+    """MSP over the emulated UART0. Reading advances emulated time in 1 ms slices, and now() is
+    emulated time, so a request gets its reply within bounded emulated time."""
 
     SLICE_S = 0.001
 
-    def __init__(self, elf: Path, eeprom: Path, boot_s: float = 0.3) -> None:
-        from quadhil.emulator import Emulator
+    def __init__(self, elf: Path, eeprom: Path) -> None:
+        from quadhil.emulator import Emulator   # loads libquademu: only for emulated targets
 
         if not elf.exists():
-            raise msp.NoSuchPort(f"emu: firmware ELF {elf} not found (run `quadhil build`)")
+            raise NoSuchPort(f"emu: firmware ELF {elf} not found (run `quadhil build`)")
         eeprom.parent.mkdir(parents=True, exist_ok=True)
         self.name = f"emu:{elf.name}"
         self.emu = Emulator(str(elf), eeprom_path=str(eeprom))
         self.slice = round(self.SLICE_S * self.emu.frequency)
-        self.emu.step(round(boot_s * self.emu.frequency))
+        self.emu.step(round(protocol.load().boot_s * self.emu.frequency))
         self.emu.uart_read(0)
 
     def write(self, data: bytes) -> None:
@@ -41,17 +85,8 @@ class EmulatorTransport:
                 return out
         return out
 
+    def now(self) -> float:
+        return self.emu.time_s
+
     def close(self) -> None:
         self.emu.close()
-
-
-def open_target(spec: str, timeout: float = 0.5, retries: int = 2,
-                eeprom: Path | None = None) -> msp.MspClient:
-    if spec == "emu":
-        transport = EmulatorTransport(firmware_elf_path(),
-                                      eeprom or repo_root() / DEFAULT_EMU_EEPROM)
-        return msp.MspClient(transport, timeout=timeout, retries=retries)
-    if "://" not in spec and not Path(spec).exists():
-        raise msp.NoSuchPort(f"no such port: {spec} (give a device path, socket://host:port, "
-                             f"loop:// or emu)")
-    return msp.MspClient.open(spec, timeout=timeout, retries=retries)

@@ -300,7 +300,7 @@ def parse_hostport(text: str, what: str) -> tuple[str, int]:
 def cmd_emu(args) -> int:
     from quadhil.emulator import serve_cli
     from quadhil.pio import firmware_elf_path, repo_root
-    from quadhil.board.transport import DEFAULT_EMU_EEPROM
+    from quadhil.board.client import DEFAULT_EMU_EEPROM
     if args.bind not in ("127.0.0.1", "localhost") and not args.allow_remote:
         raise CliError("MSP has no authentication and can arm motors and change gains: "
                        f"binding {args.bind} needs --allow-remote")
@@ -352,7 +352,7 @@ def open_loadcell(spec: str, calibration: str | None):
 
 def cmd_hil(args) -> int:
     from quadhil.loop.realtime import HilError, RealtimeRun
-    from quadhil.board.transport import open_target
+    from quadhil.board.client import open_target
     scenario = scenario_from_args(args)
     source = open_loadcell(args.loadcell, args.calibration)
     channel = view = None
@@ -383,7 +383,7 @@ def cmd_hil(args) -> int:
 # --- PID gains on any target -----------------------------------------------------------------
 
 def open_client(args):
-    from quadhil.board.transport import open_target
+    from quadhil.board.client import open_target
     return open_target(args.target, timeout=args.timeout,
                        eeprom=Path(args.eeprom) if args.eeprom else None)
 

@@ -263,16 +263,10 @@ def cmd_sweep(args) -> int:
 def open_target(spec: str, timeout: float, elf=None, eeprom=None):
     """An MSP client for --target; `emu` honours --elf and --eeprom."""
     from quadhil.board import msp
-    from quadhil.board.transport import DEFAULT_EMU_EEPROM, EmulatorTransport
-    from quadhil.board.transport import open_target as _open
+    from quadhil.board.client import open_target as _open
     try:
-        if spec == "emu" and (elf or eeprom):
-            from quadhil.pio import firmware_elf_path, repo_root
-            transport = EmulatorTransport(Path(elf) if elf else firmware_elf_path(),
-                                          Path(eeprom) if eeprom
-                                          else repo_root() / DEFAULT_EMU_EEPROM)
-            return msp.MspClient(transport, timeout=timeout)
-        return _open(spec, timeout=timeout)
+        return _open(spec, timeout=timeout, eeprom=Path(eeprom) if eeprom else None,
+                     elf=Path(elf) if elf else None)
     except msp.MspError as e:
         raise CliError(str(e), EXIT_TARGET) from None
     except OSError as e:

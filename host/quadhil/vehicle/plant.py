@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 
-from quadhil import _dynamics, state
+from quadhil import _dynamics, protocol, state
 from quadhil.scenario import Scenario
 
 DOF_LETTERS = "xyzrpy"      # x, y, z, roll, pitch, yaw: the order of _dynamics free_dof
@@ -20,7 +20,9 @@ PARAM_PATHS = {"kx": ("drag_force", 0), "ky": ("drag_force", 1), "kz": ("drag_fo
 
 
 class SimPlant:
-    """One call per lockstep step; the state comes back as the HIL encoder's vector."""
+    """The simulated vehicle of a closed loop: after each exchange with the board it takes the
+    step with the motor pulses the board produced. Disarmed (all four at the minimum command)
+    it rests on the stand and its state holds."""
 
     def __init__(self, plant: _dynamics.Plant, wind: np.ndarray, gust_std: float,
                  gust_tau: float, rng: np.random.Generator) -> None:
@@ -30,7 +32,10 @@ class SimPlant:
         self.gust_std = gust_std
         self.gust_tau = gust_tau
         self.rng = rng
+        self.motor_min = protocol.load().board["motor_min_us"]
+        self.resting = True
         plant.set_wind(wind)
+        self.state = self.state_vector()
 
     def step(self, motors_us: np.ndarray, dt: float) -> None:
         if self.gust_std:
@@ -40,6 +45,20 @@ class SimPlant:
                 * self.rng.standard_normal(3)
             self.plant.set_wind(self.wind + self.gust)
         self.plant.step(motors_us, dt)
+
+    # --- the closed loop's vehicle interface ---
+    def before_exchange(self, t: float, dt: float) -> None:
+        pass
+
+    def after_exchange(self, motors_us: np.ndarray, dt: float) -> None:
+        self.resting = motors_us.max() <= self.motor_min
+        if not self.resting:
+            self.step(motors_us, dt)
+            self.state = self.state_vector()
+
+    @property
+    def wrench(self) -> np.ndarray:
+        return self.plant.wrench_measured
 
     def state_vector(self) -> np.ndarray:
         return state.from_dynamics(self.plant.state)

@@ -11,7 +11,7 @@ import math
 
 from quadhil.loop import live
 from quadhil import protocol
-from quadhil.loop.live_io import GAIN_KEYS
+from quadhil.board.gains import GAIN_KEYS
 from quadhil.scenario import Setpoint
 
 SETPOINT_KEYS = ("mode", "x", "y", "z", "roll", "pitch", "yaw")

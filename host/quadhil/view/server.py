@@ -26,7 +26,7 @@ from aiohttp import WSMsgType, web
 from quadhil import protocol
 from quadhil.loop import runlog
 from quadhil.loop.live import LiveChannel
-from quadhil.loop.live_io import GAIN_KEYS
+from quadhil.board.gains import GAIN_KEYS
 from quadhil import axes
 from quadhil.view import commands
 

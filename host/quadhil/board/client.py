@@ -1,0 +1,83 @@
+"""Requests to a board by message name, values as dicts laid out per protocol.toml, over any
+transport; and opening a target by name (a port, a pyserial URL, or `emu`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from quadhil import protocol
+from quadhil.board.msp import BadChecksum, ErrorFrame, MspError, NoReply, NoSuchPort, request_frame
+from quadhil.board.replies import ReplyMatcher
+from quadhil.board.transport import EmulatorTransport, SerialTransport, Transport
+from quadhil.pio import firmware_elf_path, repo_root
+
+DEFAULT_EMU_EEPROM = Path(".quadhil") / "emu-eeprom.bin"
+_POLL_S = 0.05
+
+
+class MspClient:
+    def __init__(self, transport: Transport, timeout: float = 0.5, retries: int = 2) -> None:
+        self.t = transport
+        self.timeout = timeout          # per attempt, in the transport's time (emulated or wall)
+        self.retries = retries
+        self.matcher = ReplyMatcher()
+        self.proto = protocol.load()
+
+    @classmethod
+    def open(cls, url: str, **kw) -> "MspClient":
+        return cls(SerialTransport(url), **kw)
+
+    def close(self) -> None:
+        self.t.close()
+
+    def __enter__(self) -> "MspClient":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def send(self, name: str, values: dict | None = None) -> None:
+        """Send without waiting for a reply (HIL state, SET_RAW_RC)."""
+        self.t.write(request_frame(name, values))
+
+    def request(self, name: str, values: dict | None = None) -> dict | str | None:
+        """Send and wait for the reply, retrying on silence or a garbled reply; a refusal
+        (`$M!`) raises ErrorFrame at once."""
+        m = self.proto[name]
+        if m.reply == "none":
+            raise ValueError(f"{name} has no reply; use send()")
+        frame = request_frame(name, values)
+        last: MspError | None = None
+        for _ in range(self.retries + 1):
+            reply = self.matcher.expect(name)
+            self.t.write(frame)
+            deadline = self.t.now() + self.timeout
+            while not reply.done and (left := deadline - self.t.now()) > 0:
+                self.matcher.feed(self.t.read(min(left, _POLL_S)))
+            if not reply.done:
+                self.matcher.cancel(reply)
+                last = NoReply(f"{self.t.name}: no reply to {name} (id {m.id}) within "
+                               f"{self.timeout} s")
+            elif reply.ok:
+                return reply.value
+            elif reply.failure == "checksum":
+                last = BadChecksum(f"{self.t.name}: {reply.error}")
+            elif reply.failure == "refused":
+                raise ErrorFrame(f"{self.t.name}: {reply.error}")
+            else:
+                raise MspError(f"{self.t.name}: {reply.error}")
+        raise last
+
+
+def open_target(spec: str, timeout: float = 0.5, retries: int = 2, eeprom: Path | None = None,
+                elf: Path | None = None) -> MspClient:
+    """An MSP client for a device path, a pyserial URL (socket://, loop://) or `emu` (the
+    firmware ELF under the emulator, its EEPROM in `eeprom`, default .quadhil/emu-eeprom.bin)."""
+    if spec == "emu":
+        transport = EmulatorTransport(elf or firmware_elf_path(),
+                                      eeprom or repo_root() / DEFAULT_EMU_EEPROM)
+        return MspClient(transport, timeout=timeout, retries=retries)
+    if "://" not in spec and not Path(spec).exists():
+        raise NoSuchPort(f"no such port: {spec} (give a device path, socket://host:port, "
+                         f"loop:// or emu)")
+    return MspClient.open(spec, timeout=timeout, retries=retries)

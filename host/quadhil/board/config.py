@@ -1,0 +1,64 @@
+"""The board's configuration (QH_CONFIG / QH_SET_CONFIG): field names, the enum fields given by
+name (state source, setpoint source), and parsing NAME=VALUE settings against them."""
+
+from __future__ import annotations
+
+from quadhil import protocol
+
+ENUM_FIELDS = ("source", "setpoint_source")
+
+
+def fields() -> list[str]:
+    return [f.name for f in protocol.load()["QH_SET_CONFIG"].inp.fields]
+
+
+def enum_values(field: str) -> dict[str, int]:
+    return protocol.load().enum(field)
+
+
+def check_choice(field: str, name: str | None) -> None:
+    """A ValueError naming the valid choices if `name` is not one of `field`'s enum names."""
+    if name is not None and name not in enum_values(field):
+        raise ValueError(f"{field} must be one of {sorted(enum_values(field))}, got {name!r}")
+
+
+def with_choices(config: dict, **choices: str | None) -> dict:
+    """config with the named enum fields (None: unchanged) set by name."""
+    out = dict(config)
+    for field, name in choices.items():
+        if name is not None:
+            check_choice(field, name)
+            out[field] = enum_values(field)[name]
+    return out
+
+
+def apply_settings(config: dict, items: list[str]) -> dict:
+    """config with NAME=VALUE settings applied (enum fields by name, the rest whole numbers);
+    a ValueError names the bad item."""
+    out = dict(config)
+    names = fields()
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or key not in names:
+            raise ValueError(f"expected NAME=VALUE with NAME one of {', '.join(names)}, "
+                             f"got {item!r}")
+        if key in ENUM_FIELDS:
+            if value not in enum_values(key):
+                raise ValueError(f"{key} must be one of {', '.join(enum_values(key))}, "
+                                 f"not {value!r}")
+            out[key] = enum_values(key)[value]
+        elif not value.isdigit():
+            raise ValueError(f"{key} needs a whole number, got {value!r}")
+        else:
+            out[key] = int(value)
+    return out
+
+
+def named(config: dict) -> dict:
+    """config with the enum fields shown by name."""
+    out = dict(config)
+    for field in ENUM_FIELDS:
+        if field in out:
+            names = {v: k for k, v in enum_values(field).items()}
+            out[field] = names.get(out[field], out[field])
+    return out
