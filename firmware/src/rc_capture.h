@@ -2,8 +2,8 @@
 // unplugged receiver leaves the line idle high). Timer5 runs free at clk/8 (0.5 us ticks) and
 // captures every falling edge, noise canceler on; the capture interrupt only queues ICR5, and
 // drain() hands the queue to fc::PpmDecoder (through the stabilizer) once per tick. Input capture
-// times an edge to the tick whatever the CPU is doing (notes/simavr-twi-ppm.md: +-0.5 us under
-// I2C load, where pin-change or INTn interrupts reading the timer are off by up to 10 us).
+// times an edge to the tick whatever the CPU is doing (measured under the emulator: +-0.5 us with
+// the I2C bus busy, where pin-change or INTn interrupts reading the timer are off by up to 10 us).
 #pragma once
 #include <stdint.h>
 

@@ -1,5 +1,5 @@
-"""What a run flies: a setpoint schedule in attitude or position mode (DESIGN.md, "Setpoint
-modes"), its duration, the free degrees of freedom, and the seeded disturbances."""
+"""What a run flies: a setpoint schedule in attitude or position mode (docs/design.md,
+"Setpoint modes"), its duration, the free degrees of freedom, and the seeded disturbances."""
 
 from __future__ import annotations
 

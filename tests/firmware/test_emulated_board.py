@@ -119,7 +119,8 @@ def test_bad_frames_are_counted_and_unknown_ids_refused(board):
 
 def test_duty_cycle_leaves_room_for_20x_real_time(board):
     """Streaming HIL states in position mode, the CPU must sleep >= 86 % of the time
-    (notes/avr-cycle-costs.md: 20x with a Python peer needs a duty of about 11-14 %)."""
+    (the emulator runs the idle firmware at ~150x real time; with the Python host's share of
+    each step, 20x real time needs a firmware duty of about 11-14 %)."""
     board.steps(10, lambda i: hil(i) + (request("QH_ARM", arm=1) if i == 5 else b""))
     board.steps(1, request("QH_SETPOINT", mode=1, x=500, y=-300, z=-1000, yaw=1000, roll=0,
                            pitch=0) + hil(11))

@@ -1,5 +1,5 @@
 // Integer helpers for the HIL control path. The ATmega2560 has no FPU: sinf/cosf cost ~1800
-// cycles and a division ~500 (notes/avr-cycle-costs.md), so the yaw rotation uses a Q15
+// cycles and a float division ~500 (avr-gcc's soft float), so the yaw rotation uses a Q15
 // quarter-wave table with linear interpolation (|error| < 4e-4).
 #pragma once
 #include <stdint.h>

@@ -1,4 +1,4 @@
-// The nested controller: sign chain of DESIGN.md, yaw rotation and wrap, altitude convention,
+// The nested controller: sign chain of docs/design.md ("Frames and signs"), yaw rotation and wrap, altitude convention,
 // setpoint modes; the Q15 sine table; the onboard complementary filter.
 #include <doctest.h>
 #include <math.h>

@@ -1,5 +1,5 @@
 // Paper Eq. 12 row by row, saturation that keeps attitude authority, and the sign chain from a
-// moment command to the motors that make it (DESIGN.md geometry).
+// moment command to the motors that make it (the geometry of docs/design.md, "Mixer").
 #include <doctest.h>
 
 #include <initializer_list>

@@ -1,4 +1,4 @@
-// Plus-configuration airframe (paper Fig. 6 and Eq. 12, DESIGN.md "Mixer").
+// Plus-configuration airframe (paper Fig. 6 and Eq. 12, docs/design.md "Mixer").
 //
 // Motor i (1..4, index i-1 in arrays) sits at arm_length from the vertical axis through C:
 // motor 1 rear (-x), motor 2 right (+y), motor 3 left (-y), motor 4 front (+x). Motors 2 and 3

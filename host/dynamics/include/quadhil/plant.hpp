@@ -5,8 +5,8 @@
 //
 // One step of dt with the pulse widths held: the rotors advance exactly; at each sample
 // instant of the load cell inside the step the sensor samples the rotors' wrench; then the
-// body is integrated over dt with the latest measured wrench held (DESIGN.md "Lockstep": read
-// the motor outputs, compute the load-cell wrench, integrate one step).
+// body is integrated over dt with the latest measured wrench held (docs/design.md, "One
+// step": read the motor outputs, compute the load-cell wrench, integrate one step).
 #pragma once
 
 #include <array>

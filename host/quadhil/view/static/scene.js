@@ -13,10 +13,10 @@ import { OrbitControls } from "three";
 
 export const toThree = (a, b, c, out = new THREE.Vector3()) => out.set(b, -c, -a);
 
-const ARM_M = 0.225;                       // DESIGN.md: arm length (0.45 m frame)
+const ARM_M = 0.225;                       // arm length (0.45 m frame), docs/design.md
 const BAR_M = 0.35;                        // thrust bar height at the maximum pulse
 const TRAIL_POINTS = 4000;
-// Paper numbering (DESIGN.md, Mixer): motor 1 rear, 2 right, 3 left, 4 front; body x, y.
+// Paper numbering (docs/design.md, Mixer): motor 1 rear, 2 right, 3 left, 4 front; body x, y.
 const MOTORS = [[-ARM_M, 0], [0, ARM_M], [0, -ARM_M], [ARM_M, 0]];
 const MOTOR_COLORS = [0x3d6fd1, 0xe08a1e, 0xe08a1e, 0x3d6fd1];  // CW pair blue, CCW pair orange
 
