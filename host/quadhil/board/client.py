@@ -9,9 +9,10 @@ from quadhil import protocol
 from quadhil.board.msp import BadChecksum, ErrorFrame, MspError, NoReply, NoSuchPort, request_frame
 from quadhil.board.replies import ReplyMatcher
 from quadhil.board.transport import EmulatorTransport, SerialTransport, Transport
-from quadhil.pio import firmware_elf_path, repo_root
+from quadhil.board.image import DEFAULT_EEPROM as DEFAULT_EMU_EEPROM
+from quadhil.board.image import default_eeprom_path
+from quadhil.pio import firmware_elf_path
 
-DEFAULT_EMU_EEPROM = Path(".quadhil") / "emu-eeprom.bin"
 _POLL_S = 0.05
 
 
@@ -75,7 +76,7 @@ def open_target(spec: str, timeout: float = 0.5, retries: int = 2, eeprom: Path 
     firmware ELF under the emulator, its EEPROM in `eeprom`, default .quadhil/emu-eeprom.bin)."""
     if spec == "emu":
         transport = EmulatorTransport(elf or firmware_elf_path(),
-                                      eeprom or repo_root() / DEFAULT_EMU_EEPROM)
+                                      eeprom or default_eeprom_path())
         return MspClient(transport, timeout=timeout, retries=retries)
     if "://" not in spec and not Path(spec).exists():
         raise NoSuchPort(f"no such port: {spec} (give a device path, socket://host:port, "

@@ -10,7 +10,8 @@ up with the body held on the stand; the flight starts when the vehicle is let go
 from __future__ import annotations
 
 import hashlib
-import time
+import shutil
+import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,6 +19,7 @@ import numpy as np
 
 from quadhil import __version__, protocol
 from quadhil.board import config, gains as board_gains
+from quadhil.board.image import BoardImage, factory
 from quadhil.emulator import Emulator
 from quadhil.loop import runlog
 from quadhil.loop.clocks import LockstepClock
@@ -59,12 +61,15 @@ def file_sha256(path: Path) -> str:
 class LockstepRun:
     def __init__(self, elf: str | Path, scenario: Scenario, log_path: str | Path,
                  dt: float | None = None, telemetry_hz: float = 25.0,
-                 plant_params: dict | None = None, eeprom_path: str | Path | None = None,
+                 plant_params: dict | None = None, board: BoardImage | None = None,
                  gains: dict[str, dict] | None = None, progress=None, live=None,
                  pace: float | None = None, on_step=None, imu: ImuModel | None = None,
                  rc_schedule=None, source: str | None = None,
                  setpoint_source: str | None = None, arm: str = "host") -> None:
-        """dt: the step (default the HIL period). source / setpoint_source (protocol enums;
+        """dt: the step (default the HIL period). board: the emulated board's EEPROM image and
+        gain file (default: factory); the run flies a copy, the image is never modified. gains:
+        loop -> gains written at boot on top of the board's (partial: the rest from the
+        firmware defaults). source / setpoint_source (protocol enums;
         None: leave the board's config alone): set with QH_SET_CONFIG during boot and verified
         by a QH_CONFIG read-back; source mocap or onboard needs the MPU-6050 (imu, default
         ImuModel()). arm "host": the runner arms with QH_ARM after boot; "none": it does not
@@ -83,8 +88,15 @@ class LockstepRun:
         if source in ("mocap", "onboard") and imu is None:
             imu = ImuModel()
         self.source, self.setpoint_source, self.arm = source, setpoint_source, arm
-        self.overrides = self._complete(gains or {})
-        self.emu = Emulator(str(self.elf), eeprom_path=str(eeprom_path) if eeprom_path else None,
+        self.board = board or factory()
+        self.overrides = self._complete({**self.board.gains, **(gains or {})})
+        self._eeprom_dir = None
+        eeprom = None
+        if self.board.eeprom is not None:
+            self._eeprom_dir = Path(tempfile.mkdtemp(prefix="quadhil-eeprom-"))
+            eeprom = self._eeprom_dir / "eeprom.bin"
+            eeprom.write_bytes(self.board.eeprom)
+        self.emu = Emulator(str(self.elf), eeprom_path=str(eeprom) if eeprom else None,
                             mpu6050=imu is not None)
         self.imu = imu                  # the board's MPU-6050, fed from the plant every step
         self.rc_schedule = rc_schedule
@@ -124,7 +136,8 @@ class LockstepRun:
                 "free_dof": self.sc.free_dof, "disturbances": vars(self.sc.disturbances),
                 "seed": self.sc.seed, "dt_s": self.dt, "firmware": str(self.elf),
                 "firmware_sha256": file_sha256(self.elf), "plant": plant_meta(self.plant),
-                "gain_overrides": self.overrides, "imu": self.imu.meta() if self.imu else None,
+                "gain_overrides": self.overrides, "gains_source": self.board.describe(),
+                "imu": self.imu.meta() if self.imu else None,
                 "rc_schedule": self.rc_schedule is not None,
                 "source": self.source, "setpoint_source": self.setpoint_source, "arm": self.arm,
                 "quadhil_version": __version__, "numpy_version": np.__version__}
@@ -173,6 +186,8 @@ class LockstepRun:
             if self.viewer:
                 self.viewer.close()
             self.emu.close()
+            if self._eeprom_dir:
+                shutil.rmtree(self._eeprom_dir, ignore_errors=True)
         loop = self.loop
         return RunResult(self.log.path, n, n * self.dt, wall,
                          {"emulator": loop.board_s, "dynamics": loop.vehicle_s,
