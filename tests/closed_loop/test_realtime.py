@@ -33,7 +33,7 @@ def test_realtime_hil_hover_against_free_running_emulator(elf, tmp_path):
                 break
             time.sleep(0.1)
         assert link.exists(), "emulator did not publish its pty"
-        hil = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "hil", "--port", str(link),
+        hil = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "hil", "--target", str(link),
                                 "--loadcell", f"udp://127.0.0.1:{udp}", "--window", "3",
                                 "--out", str(tmp_path), "--view", "--no-browser"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

@@ -14,24 +14,23 @@ def test_register_adds_the_subcommands():
     p = argparse.ArgumentParser(prog="quadhil")
     sub = p.add_subparsers(dest="command", required=True)
     ce.register(sub)
-    assert set(ce.COMMANDS) == {"sweep", "tune", "report"}
+    assert set(sub.choices) == {"sweep", "tune", "report"}
     args = p.parse_args(["sweep", "kx=1,2", "--axis", "x", "--jobs", "2"])
     assert args.command == "sweep" and args.spec == "kx=1,2" and args.jobs == 2
+    assert args.func is ce.cmd_sweep
     args = p.parse_args(["tune", "--axis", "pitch", "--save"])
     assert args.target == "emu" and args.budget == 40 and args.save
-    args = p.parse_args(["report", "runs/a", "b.csv", "-o", "r.html", "--html"])
-    assert args.inputs == ["runs/a", "b.csv"] and args.html
+    assert args.func is ce.cmd_tune
+    args = p.parse_args(["report", "runs/a", "b.csv", "--out", "r.html", "--html"])
+    assert args.inputs == ["runs/a", "b.csv"] and args.html and args.out == "r.html"
+    assert args.func is ce.cmd_report
 
 
 def test_plugs_into_quadhil_cli():
-    """What cli.py does with register() and COMMANDS."""
+    """quadhil's parser dispatches the subcommands to this module's handlers."""
     from quadhil import cli
-    p = cli.build_parser()
-    sub = next(a for a in p._actions if isinstance(a, argparse._SubParsersAction))
-    if "sweep" not in sub.choices:
-        ce.register(sub)
-    args = p.parse_args(["sweep", "kx=1,2"])
-    assert {**cli.COMMANDS, **ce.COMMANDS}[args.command] is ce.cmd_sweep
+    args = cli.build_parser().parse_args(["sweep", "kx=1,2"])
+    assert args.func is ce.cmd_sweep
 
 
 @pytest.mark.parametrize("cmd, words", [
@@ -109,3 +108,18 @@ def test_errors_are_quadhil_cli_errors():
         (cli.EXIT_FAIL, cli.EXIT_USAGE, cli.EXIT_TARGET)
     e = ce.CliError("bad", ce.EXIT_TARGET)
     assert isinstance(e, cli.CliError) and e.code == 3
+
+
+@pytest.mark.parametrize("argv", [["sweep", "kx=1,2"], ["tune", "--axis", "x", "--no-write",
+                                                        "--budget", "2"]])
+def test_cli_sweep_and_tune_take_the_load_cell_bias(argv, tmp_path, monkeypatch):
+    seen = []
+
+    def recording_runner(task, log_path):
+        seen.append(task.scenario.disturbances)
+        return fakeloop.fake_runner(task, log_path)
+    monkeypatch.setattr(ce, "RUNNER", recording_runner)
+    assert cli_main([*argv, "--lc-bias", "0.5,0,0,0,0,0.1", "--gust", "0.2", "--window", "1",
+                     "-j", "1", "-q", "--out", str(tmp_path)]) == 0
+    assert seen and all(d.loadcell_bias == (0.5, 0, 0, 0, 0, 0.1) and d.gust_std == 0.2
+                        for d in seen)

@@ -39,7 +39,7 @@ def test_markdown_report(runs, tmp_path):
 
 
 def test_html_report_is_self_contained(runs, tmp_path):
-    assert cli_main(["report", str(runs), "-o", str(tmp_path / "r.md"), "--html",
+    assert cli_main(["report", str(runs), "--out", str(tmp_path / "r.md"), "--html",
                     "--title", "Drag sweeps"]) == 0
     html = (tmp_path / "r.html").read_text()
     assert html.startswith("<!DOCTYPE html>") and "<h1>Drag sweeps</h1>" in html
@@ -55,5 +55,5 @@ def test_html_report_is_self_contained(runs, tmp_path):
 ])
 def test_report_errors(tmp_path, make, match, capsys):
     target = make(tmp_path)
-    assert cli_main(["report", str(target), "-o", str(tmp_path / "r.md")]) == 2
+    assert cli_main(["report", str(target), "--out", str(tmp_path / "r.md")]) == 2
     assert match in capsys.readouterr().err

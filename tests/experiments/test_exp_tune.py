@@ -7,8 +7,10 @@ import pytest
 
 import fakeboard
 import fakeloop
+from quadhil.board.gains import read_gains
 from quadhil.cli import experiments as ce
 from quadhil.cli import main as cli_main
+from quadhil.cli.options import open_target
 from quadhil import experiments as ex
 
 DETUNED = {"kp": 190 / 3, "kd": 9 * 3}
@@ -141,8 +143,7 @@ def test_firmware_tune_on_emu_persists(tmp_path, firmware, capsys):
     assert rc == 0, out
     res = json.loads((tmp_path / "t" / "tune.json").read_text())
     assert res["best_cost"] < res["start_cost"]
-    from quadhil.cli import read_gains
-    with ce.open_target("emu", 0.5, firmware, eeprom) as c:
+    with open_target("emu", 0.5, firmware, eeprom) as c:
         g = read_gains(c)["pitch"]
     for k in ("kp", "ki", "kd"):
         assert g[k] == pytest.approx(res["best"][k], rel=1e-6)

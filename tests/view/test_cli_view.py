@@ -7,8 +7,9 @@ import math
 
 import pytest
 
+from quadhil.cli import options
 from quadhil.cli import view as cli_view
-from quadhil.cli import CliError
+from quadhil.cli.errors import CliError
 from quadhil.loop.live import LiveChannel
 from quadhil.view import commands
 
@@ -20,7 +21,7 @@ def parser():
     sub = p.add_subparsers(dest="command", required=True)
     cli_view.register(sub)
     s = sub.add_parser("sim")
-    cli_view.add_view_options(s)
+    options.add_view_options(s)
     return p
 
 
@@ -57,9 +58,10 @@ def test_console_rejects_what_it_cannot_read(line):
 
 def test_view_options_on_another_command_are_prefixed_and_off_by_default():
     args = parser().parse_args(["sim"])
-    assert cli_view.attach(args, LiveChannel()) is None
+    assert options.live_channel(args) is None
+    assert options.attach_view(args, None) is None
     args = parser().parse_args(["sim", "--view", "--view-port", "0", "--no-browser"])
-    view = cli_view.attach(args, LiveChannel())
+    view = options.attach_view(args, options.live_channel(args))
     try:
         assert view.url.startswith("http://127.0.0.1:")
     finally:
@@ -67,9 +69,9 @@ def test_view_options_on_another_command_are_prefixed_and_off_by_default():
 
 
 def test_remote_bind_without_token_is_a_usage_error():
-    args = parser().parse_args(["view", "--bind", "0.0.0.0", "--no-browser"])
+    args = parser().parse_args(["view", "--view-bind", "0.0.0.0", "--no-browser"])
     with pytest.raises(CliError, match="token"):
-        cli_view.attach(args, LiveChannel())
+        options.attach_view(args, LiveChannel())
 
 
 def test_quadhil_view_flies_serves_and_takes_console_commands(elf, tmp_path, monkeypatch,
@@ -77,7 +79,7 @@ def test_quadhil_view_flies_serves_and_takes_console_commands(elf, tmp_path, mon
     monkeypatch.setattr("sys.stdin", io.StringIO(f"record {tmp_path / 'rec.csv'}\n"))
     args = parser().parse_args(["view", "--duration", "1.5", "--no-browser",
                                 "--out", str(tmp_path)])
-    assert cli_view.COMMANDS["view"](args) == 0
+    assert args.func(args) == 0
     out = capsys.readouterr().out
     assert "live view: http://127.0.0.1:" in out
     assert f"record_start #1: ok path={tmp_path / 'rec.csv'}" in out

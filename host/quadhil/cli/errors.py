@@ -9,17 +9,3 @@ class CliError(Exception):
     def __init__(self, message: str, code: int = EXIT_USAGE) -> None:
         super().__init__(message)
         self.code = code
-
-
-def parse_assignments(items: list[str], what: str) -> dict[str, float]:
-    """NAME=NUMBER items -> dict, naming the bad item."""
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        try:
-            if not sep:
-                raise ValueError
-            out[key.strip()] = float(value)
-        except ValueError:
-            raise CliError(f"{what}: expected NAME=NUMBER, got {item!r}") from None
-    return out

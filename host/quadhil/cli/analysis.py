@@ -1,0 +1,59 @@
+"""`quadhil plot` and `quadhil compare`: plots of a run log, the paper's metrics between two
+traces."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from quadhil import axes
+from quadhil.cli import options as opt
+from quadhil.cli.output import emit
+
+
+def register(sub) -> None:
+    pl = sub.add_parser("plot", help="plot a run log")
+    pl.add_argument("log")
+    pl.add_argument("--axis", default="pitch", choices=axes.NAMES,
+                    help="the step plot's axis (default pitch)")
+    pl.add_argument("--columns", help="comma-separated columns instead of a step plot")
+    pl.add_argument("--reference", help="reference trace CSV to overlay")
+    opt.add_out_option(pl, "PNG file (default: the log's name with .png)")
+    pl.set_defaults(func=cmd_plot)
+
+    c = sub.add_parser("compare", help="paper metrics between two traces: RMSE, R, O, f_med")
+    c.add_argument("a")
+    c.add_argument("b")
+    c.add_argument("--axis", required=True, choices=axes.NAMES)
+    c.add_argument("--column", help="value column (default: the axis's state column)")
+    c.add_argument("--column-b", help="value column in B if it differs")
+    c.add_argument("--setpoint", type=float,
+                   help="the step's final setpoint for overshoot, in the traces' units (rad, m) "
+                        "(default: A's last setpoint)")
+    opt.add_json_option(c)
+    c.set_defaults(func=cmd_compare)
+
+
+def cmd_plot(args) -> int:
+    from quadhil.analysis import plot
+    out = Path(args.out) if args.out else Path(args.log).with_suffix(".png")
+    if args.columns:
+        plot.plot_log(args.log, args.columns.split(","), out)
+    else:
+        plot.step_plot(args.log, args.axis, out, reference=args.reference)
+    print(out)
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from quadhil.analysis import metrics
+    ta = metrics.load_trace(args.a, value_col=args.column, axis=args.axis)
+    tb = metrics.load_trace(args.b, value_col=args.column_b or args.column, axis=args.axis)
+    setpoint = args.setpoint
+    if setpoint is None:
+        try:
+            setpoint = metrics.load_trace(args.a,
+                                          value_col=axes.get(args.axis).setpoint_column)[1][-1]
+        except ValueError:          # a measured trace has no setpoint column
+            setpoint = None
+    emit(metrics.compare(ta, tb, args.axis, target=setpoint).to_row(), args.json)
+    return 0

@@ -1,0 +1,70 @@
+"""What the commands print: the progress line, a run's summary, gain tables, name-value lists."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+from quadhil import axes
+from quadhil.board.gains import GAIN_KEYS
+
+
+def progress_printer(label: str):
+    """A one-line progress indicator on stderr (only when it is a terminal)."""
+    tty = sys.stderr.isatty()
+    t0 = time.monotonic()
+
+    def show(k: int, n: int) -> None:
+        if not tty:
+            return
+        pct = 100.0 * k / max(n, 1)
+        sys.stderr.write(f"\r{label}: {pct:5.1f}%  {time.monotonic() - t0:6.1f} s")
+        if k >= n:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+    return show
+
+
+def say(quiet: bool):
+    """print, flushed (progress lines of a long command), or nothing when quiet."""
+    return (lambda line: None) if quiet else (lambda line: print(line, flush=True))
+
+
+def format_pairs(values: dict, width: int = 18) -> str:
+    return "\n".join(f"{k:{width}s} {v}" for k, v in values.items())
+
+
+def emit(values: dict, as_json: bool, width: int = 18) -> None:
+    print(json.dumps(values, indent=2) if as_json else format_pairs(values, width))
+
+
+def print_gains(gains: dict) -> None:
+    """One row per loop: kp, ki, kd, i_limit, out_limit."""
+    print(f"{'loop':8s} " + " ".join(f"{k:>10s}" for k in GAIN_KEYS))
+    for name, g in gains.items():
+        print(f"{name:8s} " + " ".join(f"{g[k]:10.4g}" for k in GAIN_KEYS))
+
+
+def format_summary(s: dict) -> str:
+    """The text form of a lockstep run's summary (run.summarize), values in display units."""
+    lines = [f"log:            {s['log']}"]
+    if "source" in s:
+        lines.append(f"source:         {s['source']}")
+    if "plot" in s:
+        lines.append(f"plot:           {s['plot']}")
+    if "axis" in s:
+        axis = axes.get(s["axis"])
+        lines += [f"step:           {s['axis']} to {axis.display(s['target']):.3f} {axis.unit}",
+                  f"final error:    {axis.display(s['final_error']):+.3f} {axis.unit}",
+                  f"overshoot:      {s['overshoot_pct']:.1f} %",
+                  "settling time:  " + ("not settled" if s["settling_time_s"] is None
+                                        else f"{s['settling_time_s']:.2f} s")]
+    if "vs_reference" in s:
+        lines += [f"vs reference:   {k} = {v}" for k, v in s["vs_reference"].items()]
+    share = ", ".join(f"{k} {100 * v:.0f}%" for k, v in s["wall_share"].items())
+    lines += [f"emulated:       {s['sim_s']:.2f} s in {s['wall_s']:.2f} s wall "
+              f"= {s['realtime_factor']:.1f}x real time ({share})",
+              f"uart0:          {s['uart0']['in']} B in, {s['uart0']['out']} B out, "
+              f"{s['uart0']['dropped']} dropped"]
+    return "\n".join(lines)

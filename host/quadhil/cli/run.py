@@ -1,0 +1,198 @@
+"""`quadhil sim` and `quadhil step`: the emulated closed loop in lockstep, one run or the same run
+in each of several state sources compared with the first."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from quadhil import axes, protocol
+from quadhil.cli import options as opt
+from quadhil.cli.errors import CliError
+from quadhil.cli.output import format_pairs, format_summary, progress_printer
+from quadhil.loop.lockstep import LockstepRun
+from quadhil.vehicle.sensors import ImuModel
+
+SOURCES = protocol.load().enum("source")
+SOURCE_NAMES = {v: k for k, v in SOURCES.items()}
+PAPER_STEPS = ", ".join(f"{n} {a.display(a.step_size):g} {a.unit}" for n, a in axes.AXES.items())
+
+
+def register(sub) -> None:
+    s = sub.add_parser("sim", help="emulated closed loop (lockstep): a step response by default")
+    s.add_argument("--axis", default="pitch", choices=opt.RUN_AXES,
+                   help="the paper's step on this axis (default pitch), or a hover")
+    s.add_argument("--schedule", metavar="CSV",
+                   help="fly a setpoint schedule instead of a step: rows t_s,mode,x_m,y_m,z_m,"
+                        "roll_deg,pitch_deg,yaw_deg")
+    add_lockstep_options(s)
+    s.set_defaults(func=cmd_sim)
+
+    st = sub.add_parser("step", help=f"the paper's step response on one axis ({PAPER_STEPS}), "
+                                     "plotted against a reference trace if given; takes sim's "
+                                     "options")
+    st.add_argument("axis", choices=axes.NAMES)
+    add_lockstep_options(st)
+    st.set_defaults(func=cmd_sim, schedule=None)
+
+
+def add_lockstep_options(p) -> None:
+    opt.add_step_options(p)
+    p.add_argument("--reference", metavar="CSV",
+                   help="measured or reference trace of the step: overlaid and compared")
+    p.add_argument("--source", help="state source set on the board before arming: "
+                                    f"{', '.join(SOURCES)} (default: the board's config); a "
+                                    "comma list, e.g. hil,mocap, flies the run in each and "
+                                    "compares them with the first")
+    p.add_argument("--imu-noise", metavar="GYRO,ACC",
+                   help="emulated MPU-6050 white noise std, rad/s and m/s^2 (seeded by --seed); "
+                        "attaches the IMU with any source")
+    p.add_argument("--speed", type=float, help="pace at this x real time (default: as fast as "
+                                               "possible; 1 with --view)")
+    p.add_argument("--name", help="run name (default: from the scenario)")
+    opt.add_dof_option(p)
+    opt.add_plant_options(p)
+    opt.add_out_option(p, "folder for logs and plots (default: runs)", default="runs")
+    p.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    opt.add_json_option(p)
+    opt.add_view_options(p)
+
+
+def parse_sources(text: str | None) -> list[str | None]:
+    if not text:
+        return [None]
+    sources = [x.strip() for x in text.split(",")]
+    if any(x not in SOURCES for x in sources) or len(set(sources)) != len(sources):
+        raise CliError(f"--source: distinct names from {', '.join(SOURCES)}, got {text!r}")
+    return sources
+
+
+def parse_imu_noise(text: str | None) -> tuple[float, float] | None:
+    if not text:
+        return None
+    gyro, acc = opt.parse_vector(text, 2, "--imu-noise")
+    if gyro < 0 or acc < 0:
+        raise CliError("--imu-noise: standard deviations must be >= 0")
+    return gyro, acc
+
+
+def flight(args):
+    """fly(scenario, source) -> RunResult with the run options, all checked before any run."""
+    elf = opt.elf_path(args)
+    params = opt.plant_params(args)
+    noise = parse_imu_noise(args.imu_noise)
+    if args.speed is not None and not args.speed > 0:
+        raise CliError("--speed must be > 0")
+
+    def fly(scenario, source: str | None):
+        channel = opt.live_channel(args, scenario=scenario.name)
+        # Each run gets a fresh IMU: its noise generator starts from --seed every time.
+        imu = ImuModel(noise_gyro=noise[0], noise_acc=noise[1], seed=args.seed) if noise else None
+        run = LockstepRun(elf, scenario, Path(args.out) / f"{scenario.name}.csv",
+                          plant_params=params, progress=progress_printer(scenario.name),
+                          live=channel, pace=args.speed or (1.0 if channel else None),
+                          source=source, imu=imu)
+        view = opt.attach_view(args, channel)
+        try:
+            return run.run()
+        finally:
+            if view:
+                view.close()
+    return fly
+
+
+def summarize(result, scenario) -> dict:
+    from quadhil.analysis import metrics
+    summary = {"log": str(result.log), "sim_s": round(result.sim_s, 3),
+               "wall_s": round(result.wall_s, 3),
+               "realtime_factor": round(result.realtime_factor, 2),
+               "wall_share": {k: round(v / result.wall_s, 3) for k, v in result.breakdown.items()},
+               "uart0": result.emulator["uart"][0]}
+    if "source" in result.telemetry:
+        summary["source"] = SOURCE_NAMES.get(result.telemetry["source"],
+                                             result.telemetry["source"])
+    if scenario.step_axis:
+        axis = axes.get(scenario.step_axis)
+        t, y = metrics.load_trace(result.log, value_col=axis.column)
+        _, target = metrics.load_trace(result.log, value_col=axis.setpoint_column)
+        start, goal = target[0], target[-1]
+        step_t = next(t0 for t0, _ in scenario.schedule if t0 > 0)
+        settled = metrics.settling_time(t, y, goal, axis.settle_band, step_t)
+        summary.update(axis=axis.name, target=float(goal), final_error=float(y[-1] - goal),
+                       overshoot_pct=round(metrics.overshoot(y[t >= step_t], start, goal), 2),
+                       settling_time_s=None if settled is None else round(settled, 3))
+    return summary
+
+
+def cmd_sim(args) -> int:
+    from quadhil.analysis import metrics
+    scenario = opt.build_scenario(args.axis, size=args.size, window=args.window,
+                                  schedule=args.schedule, name=args.name, dof=args.dof,
+                                  seed=args.seed, disturbances=opt.disturbances(args))
+    sources = parse_sources(args.source)
+    fly = flight(args)
+    if len(sources) > 1:
+        return compare_sources(args, fly, scenario, sources)
+    reference = None
+    if args.reference:
+        if not scenario.step_axis:
+            raise CliError("--reference compares step responses: give a step axis")
+        reference = metrics.load_trace(args.reference, axis=scenario.step_axis)
+    result = fly(scenario, sources[0])
+    summary = summarize(result, scenario)
+    if reference is not None:
+        run = metrics.load_trace(result.log, axis=scenario.step_axis)
+        summary["vs_reference"] = metrics.compare(run, reference, scenario.step_axis,
+                                                  target=summary["target"]).to_row()
+    if scenario.step_axis and not args.no_plot:
+        from quadhil.analysis.plot import step_plot
+        png = step_plot(result.log, scenario.step_axis, result.log.with_suffix(".png"),
+                        reference=args.reference)
+        summary["plot"] = str(png)
+    print(json.dumps(summary, indent=2) if args.json else format_summary(summary))
+    return 0
+
+
+def compare_sources(args, fly, scenario, sources: list[str]) -> int:
+    """The same scenario flown in each state source; the first is the reference (trace B of
+    metrics.compare), every other is compared with it: RMSE and Pearson R, overlay plot."""
+    if args.view:
+        raise CliError("--view flies one run: give a single --source")
+    if args.reference:
+        raise CliError("--reference compares one run: with several sources the first is the "
+                       "reference")
+    if not scenario.step_axis:
+        raise CliError("--source with several sources compares step responses: give an axis")
+    from quadhil.analysis import metrics
+    runs = {}
+    for src in sources:
+        sc = scenario.with_(name=f"{scenario.name}-{src}")
+        runs[src] = summarize(fly(sc, src), sc)
+    ref = sources[0]
+    ref_trace = metrics.load_trace(runs[ref]["log"], axis=scenario.step_axis)
+    comparison = {}
+    for src in sources[1:]:
+        trace = metrics.load_trace(runs[src]["log"], axis=scenario.step_axis)
+        c = metrics.compare(trace, ref_trace, scenario.step_axis, target=runs[ref]["target"])
+        comparison[f"{src}_vs_{ref}"] = c.to_row()
+    summary = {"axis": scenario.step_axis, "sources": sources, "runs": runs,
+               "comparison": comparison}
+    if not args.no_plot:
+        from quadhil.analysis.plot import overlay_plot
+        png = Path(args.out) / f"{scenario.name}-{'-'.join(sources)}.png"
+        summary["plot"] = str(overlay_plot([(s, runs[s]["log"]) for s in sources],
+                                           scenario.step_axis, png,
+                                           title=f"{scenario.step_axis} step: "
+                                                 f"{' vs '.join(sources)}"))
+    if args.json:
+        print(json.dumps(summary, indent=2))
+        return 0
+    lines = []
+    for src in sources:
+        lines += [f"== source {src}", format_summary(runs[src])]
+    for name, row in comparison.items():
+        lines += [f"== {name}", format_pairs(row)]
+    if "plot" in summary:
+        lines.append(f"overlay plot:   {summary['plot']}")
+    print("\n".join(lines))
+    return 0
