@@ -9,7 +9,6 @@ from quadhil import protocol
 from quadhil.board.msp import BadChecksum, ErrorFrame, MspError, NoReply, NoSuchPort, request_frame
 from quadhil.board.replies import ReplyMatcher
 from quadhil.board.transport import EmulatorTransport, SerialTransport, Transport
-from quadhil.board.image import DEFAULT_EEPROM as DEFAULT_EMU_EEPROM
 from quadhil.board.image import default_eeprom_path
 from quadhil.pio import firmware_elf_path
 
