@@ -8,7 +8,7 @@ import pytest
 import fakeloop
 from quadhil.cli import main as cli_main
 from quadhil import experiments as ex
-from quadhil.analysis.report import build_report
+from quadhil.experiments.report import build_report
 
 
 @pytest.fixture(scope="module")

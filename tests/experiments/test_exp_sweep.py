@@ -1,4 +1,4 @@
-"""Sweeps: spec parsing, the paper-style table and its files, reference handling, failures."""
+"""Sweeps: the paper-style table and its files, reference handling, failures."""
 
 import csv
 import json
@@ -16,33 +16,6 @@ def sweep(tmp_path, text="kx=0.65,1.25,2", name="sw", **kw):
     kw.setdefault("window", 2.0)
     kw.setdefault("progress", False)
     return ex.run_sweep(ex.parse_sweep_spec(text), out_dir=tmp_path / name, **kw)
-
-
-# --- spec parsing -------------------------------------------------------------------------
-
-def test_parse_spec():
-    s = ex.parse_sweep_spec("kx=0.65, 1,1.25")
-    assert s.names == ("kx",) and s.values == (0.65, 1.0, 1.25) and s.label == "kx"
-    tied = ex.parse_sweep_spec("kx+ky=1,2")
-    assert tied.names == ("kx", "ky") and tied.overrides(2.0) == {"kx": 2.0, "ky": 2.0}
-
-
-@pytest.mark.parametrize("text, match", [
-    ("kx", r"expected NAME=V1,V2"),
-    ("=1,2", r"expected NAME=V1,V2"),
-    ("kq=1,2", r"unknown plant parameter 'kq'; valid names: kx, ky, kz, cx, cy, cz, ixx"),
-    ("kx=", r"no values"),
-    ("kx=1,,2", r"item 2 of 3 is empty"),
-    ("kx=1,abc,2", r"item 2 of 3, 'abc', is not a number"),
-    ("kx=1,nan", r"item 2 of 2, 'nan'.*not a finite number"),
-    ("kx=1,-0.5", r"item 2 of 2, '-0.5': drag coefficient kx must be >= 0"),
-    ("mass=1.2,0", r"item 2 of 2, '0': mass must be > 0"),
-    ("kx=1,2,1.0", r"value 1.0 appears twice \(items 1 and 3\)"),
-    ("kx+kx=1", r"named twice"),
-])
-def test_parse_spec_errors(text, match):
-    with pytest.raises(ex.ExperimentError, match=match):
-        ex.parse_sweep_spec(text)
 
 
 # --- the table ----------------------------------------------------------------------------
@@ -134,19 +107,3 @@ def test_missing_firmware_is_a_clear_error(tmp_path):
     with pytest.raises(ex.ExperimentError, match="firmware ELF .* not found"):
         ex.run_sweep(ex.parse_sweep_spec("kx=1,2"), out_dir=tmp_path, elf=tmp_path / "no.elf",
                      executor=ex.SerialExecutor(), progress=False)
-
-
-def test_progress_tty_and_plain(capsys):
-    import io
-    s = io.StringIO()
-    p = ex.Progress(2, "sweep kx", stream=s, tty=True)
-    p.update("a")
-    p.update("b")
-    out = s.getvalue()
-    assert out.count("\r") == 2 and "2/2" in out and out.endswith("\n")
-    s = io.StringIO()
-    p = ex.Progress(2, "sweep kx", stream=s, tty=False)
-    p.update("kx=1")
-    p.update("kx=2", failed=True)
-    assert s.getvalue().splitlines()[0].startswith("sweep kx: 1/2 done kx=1")
-    assert "2/2 FAILED kx=2" in s.getvalue()

@@ -370,7 +370,7 @@ def cmd_tune(args) -> int:
 
 def cmd_report(args) -> int:
     from quadhil.experiments import ExperimentError
-    from quadhil.analysis.report import build_report
+    from quadhil.experiments.report import build_report
     out = Path(args.output)
     if args.html and out.suffix.lower() == ".md":
         out = out.with_suffix(".html")

@@ -9,106 +9,20 @@ file (plots embedded). Inputs are run folders or run logs:
 
 from __future__ import annotations
 
-import base64
-import html
 import json
 import math
 import shutil
-from dataclasses import dataclass, field
 from pathlib import Path
 
-from quadhil import axes, protocol
+import numpy as np
+
+from quadhil import axes
 from quadhil.analysis.metrics import settling_time
-from quadhil.experiments import ANGLE_AXES, ExperimentError, fmt_value, step_cost
-from quadhil.loop.runlog import AXIS_COLUMNS
-
-# Settling bands (the acceptance tolerances of `quadhil sim`).
-
-
-# --- a tiny document model, rendered to Markdown or HTML ----------------------------------------
-
-@dataclass
-class Doc:
-    title: str
-    blocks: list = field(default_factory=list)
-
-    def h(self, level: int, text: str) -> None:
-        self.blocks.append(("h", level, text))
-
-    def p(self, text: str) -> None:
-        self.blocks.append(("p", text))
-
-    def table(self, header: list[str], rows: list[list[str]], bold: set[int] = frozenset(),
-              note: str | None = None) -> None:
-        self.blocks.append(("table", header, rows, set(bold), note))
-
-    def img(self, path: Path, caption: str) -> None:
-        self.blocks.append(("img", Path(path), caption))
-
-    def items(self, items: list[str]) -> None:
-        self.blocks.append(("list", items))
-
-    def markdown(self, out_dir: Path) -> str:
-        lines = [f"# {self.title}", ""]
-        for b in self.blocks:
-            kind = b[0]
-            if kind == "h":
-                lines += [f"{'#' * (b[1] + 1)} {b[2]}", ""]
-            elif kind == "p":
-                lines += [b[1], ""]
-            elif kind == "table":
-                _, header, rows, bold, note = b
-
-                def cells(r, strong):
-                    r = [c.replace("|", "\\|") for c in r]
-                    return "| " + " | ".join(f"**{c}**" if strong and c else c for c in r) + " |"
-                lines.append(cells(header, False))
-                lines.append("| " + " | ".join("---" for _ in header) + " |")
-                lines += [cells(r, i in bold) for i, r in enumerate(rows)]
-                lines.append("")
-                if note:
-                    lines += [note, ""]
-            elif kind == "img":
-                rel = b[1].relative_to(out_dir) if b[1].is_relative_to(out_dir) else b[1]
-                lines += [f"![{b[2]}]({rel.as_posix()})", ""]
-            elif kind == "list":
-                lines += [f"- {x}" for x in b[1]] + [""]
-        return "\n".join(lines).rstrip() + "\n"
-
-    def html(self) -> str:
-        e = html.escape
-        out = ["<!DOCTYPE html>", "<html><head><meta charset=\"utf-8\">",
-               f"<title>{e(self.title)}</title>",
-               "<style>body{font-family:sans-serif;max-width:60em;margin:2em auto;padding:0 1em}"
-               "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;"
-               "padding:.25em .6em;text-align:right}td:first-child,th:first-child{text-align:left}"
-               "tr.best{font-weight:bold;background:#eef6ee}img{max-width:100%}"
-               "figcaption{color:#555;font-size:.9em}</style></head><body>",
-               f"<h1>{e(self.title)}</h1>"]
-        for b in self.blocks:
-            kind = b[0]
-            if kind == "h":
-                out.append(f"<h{b[1] + 1}>{e(b[2])}</h{b[1] + 1}>")
-            elif kind == "p":
-                out.append(f"<p>{e(b[1])}</p>")
-            elif kind == "table":
-                _, header, rows, bold, note = b
-                out.append("<table><thead><tr>" + "".join(f"<th>{e(c)}</th>" for c in header)
-                           + "</tr></thead><tbody>")
-                for i, r in enumerate(rows):
-                    cls = ' class="best"' if i in bold else ""
-                    out.append(f"<tr{cls}>" + "".join(f"<td>{e(c)}</td>" for c in r) + "</tr>")
-                out.append("</tbody></table>")
-                if note:
-                    out.append(f"<p>{e(note)}</p>")
-            elif kind == "img":
-                data = base64.b64encode(b[1].read_bytes()).decode("ascii")
-                out.append(f"<figure><img alt=\"{e(b[2])}\" src=\"data:image/png;base64,{data}\">"
-                           f"<figcaption>{e(b[2])}</figcaption></figure>")
-            elif kind == "list":
-                out.append("<ul>" + "".join(f"<li>{e(x)}</li>" for x in b[1]) + "</ul>")
-        out.append("</body></html>")
-        return "\n".join(out) + "\n"
+from quadhil.board.gains import GAIN_KEYS
+from quadhil.experiments.costs import axis_trace, setpoint_trace, step_cost
+from quadhil.experiments.document import Doc
+from quadhil.experiments.errors import ExperimentError
+from quadhil.experiments.params import fmt_value
 
 
 # --- inputs ------------------------------------------------------------------------------------
@@ -201,7 +115,7 @@ def num(v, spec=".2f") -> str:
 def sweep_section(doc: Doc, d: Path, assets: _Assets) -> None:
     m = _read_json(d / "sweep.json")
     axis = m["axis"]
-    scale, unit = (180.0 / math.pi, "deg") if axis in ANGLE_AXES else (1.0, "m")
+    ax = axes.get(axis)
     doc.h(1, f"{axis} step: {m['parameter']} sweep ({d})")
     doc.p(m.get("reference_note", ""))
     rows, bold = [], set()
@@ -214,13 +128,13 @@ def sweep_section(doc: Doc, d: Path, assets: _Assets) -> None:
             continue
         if r is best:
             bold.add(len(rows))
-        rows.append([r["trial"], fmt_value(r["value"]), num(c["rmse"] * scale), num(c["r"]),
+        rows.append([r["trial"], fmt_value(r["value"]), num(c["rmse"] * ax.scale), num(c["r"]),
                      num(c["overshoot_a_pct"]), num(c["fmed_a_hz"])])
     if ok:
         c = ok[0]["comparison"]
         rows.append([m["reference_label"], "-", "-", "-", num(c["overshoot_b_pct"]),
                      num(c["fmed_b_hz"])])
-    doc.table(["Trial", "Coefficient", f"RMSE ({unit})", "R", "O (%)", "f_med (Hz)"], rows,
+    doc.table(["Trial", "Coefficient", f"RMSE ({ax.unit})", "R", "O (%)", "f_med (Hz)"], rows,
               bold, "Bold: lowest RMSE." if best else None)
     if m.get("plot") and (d / m["plot"]).exists():
         doc.img(assets.copy(d / m["plot"], f"sweep-{m['parameter']}.png"),
@@ -250,10 +164,9 @@ def tune_section(doc: Doc, d: Path, assets: _Assets) -> None:
           f"{m['evaluations']} of {m['budget']} closed-loop runs, seed {m['seed']}, "
           f"{num(m['wall_s'], '.1f')} s on {m.get('executor', '-')}. Cost "
           f"{num(m['start_cost'], '.4f')} -> {num(m['best_cost'], '.4f')}.")
-    keys = protocol.load().gain_keys
     rows = [[k, num(m["start"][k], ".5g"), num(m["best"][k], ".5g"),
              (f"{num(m['bounds'][k][0], '.4g')} .. {num(m['bounds'][k][1], '.4g')}"
-              if k in m["bounds"] else "fixed")] for k in keys]
+              if k in m["bounds"] else "fixed")] for k in GAIN_KEYS]
     doc.table(["gain", "start", "tuned", "bounds"], rows)
     hist = m.get("history", [])
     if hist:
@@ -273,7 +186,7 @@ def tune_section(doc: Doc, d: Path, assets: _Assets) -> None:
 
 
 def _cost_plot(hist, out: Path) -> Path:
-    from quadhil.analysis.plot import new_axes, save
+    from quadhil.analysis.plot import new_axes, save        # matplotlib: only when plotting
     fig, ax = new_axes("cost", "tuning progress")
     ax.set_xlabel("closed-loop run")
     ev = [h["eval"] for h in hist]
@@ -293,9 +206,8 @@ def _cost_plot(hist, out: Path) -> Path:
 def _step_text(axis: str, size) -> str:
     if size is None:
         return axis
-    if axis in ANGLE_AXES:
-        return f"{axis} {math.degrees(float(size)):.4g} deg"
-    return f"{axis} {float(size):.4g} m"
+    ax = axes.get(axis)
+    return f"{axis} {ax.display(float(size)):.4g} {ax.unit}"
 
 
 def _firmware_rows(meta: dict) -> list[list[str]]:
@@ -309,9 +221,8 @@ def _firmware_rows(meta: dict) -> list[list[str]]:
 
 
 def run_metrics(log: Path, axis: str) -> dict:
-    """Overshoot, settling time, final error and the normalized costs of one step run."""
-    from quadhil.experiments import axis_trace, setpoint_trace
-    import numpy as np
+    """Overshoot, settling time, final error (display unit) and the normalized costs of one
+    step run."""
     t, y = axis_trace(log, axis)
     _, sp = setpoint_trace(log, axis)
     goal = sp[-1]
@@ -319,42 +230,55 @@ def run_metrics(log: Path, axis: str) -> dict:
     t_step = t[moved[0]] if len(moved) else t[0]
     settled = settling_time(t, y, goal, axes.get(axis).settle_band, t_step)
     cost = step_cost(log, axis) if len(moved) else {}
-    k = 180 / math.pi if axis in ANGLE_AXES else 1.0
     return {"overshoot_pct": cost.get("overshoot_pct"), "settling_s": settled,
-            "final_error": float(y[-1] - goal) * k, "itae": cost.get("itae"),
+            "final_error": axes.get(axis).display(float(y[-1] - goal)), "itae": cost.get("itae"),
             "rmse": cost.get("rmse")}
 
 
 def runs_section(doc: Doc, logs: list[Path], assets: _Assets) -> None:
+    """A table of the runs and their step metrics, their plots (one overlay per axis), and
+    each run's parameters from its sidecar."""
     doc.h(1, "Runs")
     by_axis: dict[str, list[Path]] = {}
     rows = []
     for log in logs:
-        meta = sidecar(log)
-        axis = meta.get("step_axis")
-        name = meta.get("name") or log.stem
-        params = ", ".join(f"{k}={fmt_value(v)}" for k, v in
-                           (meta.get("plant_overrides") or {}).items()) or "defaults"
-        gains = ", ".join(f"{loop}: " + " ".join(f"{k}={v:.4g}" for k, v in g.items())
-                          for loop, g in (meta.get("gain_overrides") or {}).items()) or "defaults"
-        row = [name, _step_text(axis, meta.get("step_size")) if axis else meta.get(
-            "scenario", "-"), params, gains, str(meta.get("seed", "-"))]
-        if axis in AXIS_COLUMNS:
-            try:
-                mt = run_metrics(log, axis)
-                unit = "deg" if axis in ANGLE_AXES else "m"
-                row += [num(mt["overshoot_pct"]),
-                        "not settled" if mt["settling_s"] is None else num(mt["settling_s"]),
-                        f"{mt['final_error']:+.3f} {unit}", num(mt["itae"], ".4f")]
-                by_axis.setdefault(axis, []).append(log)
-            except ValueError as e:
-                row += [f"error: {e}", "-", "-", "-"]
-        else:
-            row += ["-", "-", "-", "-"]
+        row, plotted = _run_row(log, sidecar(log))
         rows.append(row)
+        if plotted:
+            by_axis.setdefault(plotted, []).append(log)
     doc.table(["run", "step", "plant overrides", "gain overrides", "seed", "O (%)",
                "settling (s)", "final error", "ITAE"], rows)
-    from quadhil.analysis.plot import overlay_plot, step_plot
+    _run_plots(doc, by_axis, assets)
+    details = [_run_details(log, meta) for log in logs if (meta := sidecar(log))]
+    if details:
+        doc.p("Run parameters (from the JSON sidecars):")
+        doc.items(details)
+
+
+def _run_row(log: Path, meta: dict) -> tuple[list[str], str | None]:
+    """The run's table row, and its step axis if its metrics could be computed."""
+    axis = meta.get("step_axis")
+    name = meta.get("name") or log.stem
+    params = ", ".join(f"{k}={fmt_value(v)}" for k, v in
+                       (meta.get("plant_overrides") or {}).items()) or "defaults"
+    gains = ", ".join(f"{loop}: " + " ".join(f"{k}={v:.4g}" for k, v in g.items())
+                      for loop, g in (meta.get("gain_overrides") or {}).items()) or "defaults"
+    row = [name, _step_text(axis, meta.get("step_size")) if axis else meta.get(
+        "scenario", "-"), params, gains, str(meta.get("seed", "-"))]
+    if axis not in axes.AXES:
+        return row + ["-", "-", "-", "-"], None
+    try:
+        mt = run_metrics(log, axis)
+    except ValueError as e:
+        return row + [f"error: {e}", "-", "-", "-"], None
+    return row + [num(mt["overshoot_pct"]),
+                  "not settled" if mt["settling_s"] is None else num(mt["settling_s"]),
+                  f"{mt['final_error']:+.3f} {axes.AXES[axis].unit}",
+                  num(mt["itae"], ".4f")], axis
+
+
+def _run_plots(doc: Doc, by_axis: dict[str, list[Path]], assets: _Assets) -> None:
+    from quadhil.analysis.plot import overlay_plot, step_plot      # matplotlib, as above
     for axis, group in by_axis.items():
         try:
             if len(group) == 1:
@@ -367,36 +291,32 @@ def runs_section(doc: Doc, logs: list[Path], assets: _Assets) -> None:
                 doc.img(png, f"{axis} steps: {', '.join(n for n, _ in labels)}")
         except ValueError as e:
             doc.p(f"{axis} plot: {e}")
-    details = []
-    for log in logs:
-        meta = sidecar(log)
-        if not meta:
-            continue
-        plant = meta.get("plant") or {}
-        bits = [f"{meta.get('name') or log.stem}: {log}"]
-        if plant:
-            def vec(key):
-                return "/".join(num(v, "g") for v in plant.get(key, []))
-            bits.append(f"mass {num(plant.get('mass_kg'), 'g')} kg, inertia "
-                        f"{vec('inertia_kgm2')} kg m^2, drag {vec('drag_force_Nspm')} N s/m, "
-                        f"{vec('drag_moment_Nmsprad')} N m s/rad")
-        dist = {k: v for k, v in (meta.get("disturbances") or {}).items()
-                if k != "gust_tau" and v is not None and v not in (0, 0.0)
-                and not (isinstance(v, list) and not any(v))}
-        if dist:
-            bits.append("disturbances " + ", ".join(f"{k}={v}" for k, v in dist.items()))
-        if meta.get("free_dof"):
-            bits.append(f"free DOF {meta['free_dof']}")
-        bits += [f"{k} {v}" for k, v in _firmware_rows(meta)]
-        if meta.get("wall_s") is not None and meta.get("duration_s"):
-            bits.append(f"{num(meta['duration_s'], 'g')} s flown in {num(meta['wall_s'], '.2f')}"
-                        " s wall")
-        if meta.get("error"):
-            bits.append(f"error: {meta['error']}")
-        details.append("; ".join(bits))
-    if details:
-        doc.p("Run parameters (from the JSON sidecars):")
-        doc.items(details)
+
+
+def _run_details(log: Path, meta: dict) -> str:
+    """One line of a run's parameters: plant, disturbances, free DOF, firmware, timing."""
+    plant = meta.get("plant") or {}
+    bits = [f"{meta.get('name') or log.stem}: {log}"]
+    if plant:
+        def vec(key):
+            return "/".join(num(v, "g") for v in plant.get(key, []))
+        bits.append(f"mass {num(plant.get('mass_kg'), 'g')} kg, inertia "
+                    f"{vec('inertia_kgm2')} kg m^2, drag {vec('drag_force_Nspm')} N s/m, "
+                    f"{vec('drag_moment_Nmsprad')} N m s/rad")
+    dist = {k: v for k, v in (meta.get("disturbances") or {}).items()
+            if k != "gust_tau" and v is not None and v not in (0, 0.0)
+            and not (isinstance(v, list) and not any(v))}
+    if dist:
+        bits.append("disturbances " + ", ".join(f"{k}={v}" for k, v in dist.items()))
+    if meta.get("free_dof"):
+        bits.append(f"free DOF {meta['free_dof']}")
+    bits += [f"{k} {v}" for k, v in _firmware_rows(meta)]
+    if meta.get("wall_s") is not None and meta.get("duration_s"):
+        bits.append(f"{num(meta['duration_s'], 'g')} s flown in {num(meta['wall_s'], '.2f')}"
+                    " s wall")
+    if meta.get("error"):
+        bits.append(f"error: {meta['error']}")
+    return "; ".join(bits)
 
 
 def build_report(inputs, out, html_out: bool | None = None, title: str | None = None) -> Path:

@@ -1,0 +1,88 @@
+"""The step an experiment flies on an axis, the traces of it in a run log, and its cost against
+the ideal step (what tuning minimizes)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from quadhil import axes
+from quadhil.analysis.metrics import load_trace, overshoot
+from quadhil.experiments.errors import ExperimentError
+from quadhil.scenario import Disturbances, Scenario, step
+
+# Each run flies this long past the metric window so the window after motion onset is complete.
+TAIL_S = 1.0
+FAIL_COST = 1000.0          # cost of a run that failed or whose trace is not finite
+OBJECTIVES = ("itae", "rmse")
+_trapezoid = np.trapezoid if hasattr(np, "trapezoid") else np.trapz     # numpy < 2: trapz
+
+
+def check_axis(name: str) -> axes.Axis:
+    try:
+        return axes.get(name)
+    except ValueError as e:
+        raise ExperimentError(str(e)) from None
+
+
+def check_objective(objective: str) -> str:
+    if objective not in OBJECTIVES:
+        raise ExperimentError(f"unknown objective {objective!r}; use one of "
+                              f"{', '.join(OBJECTIVES)}")
+    return objective
+
+
+def axis_trace(log, axis: str):
+    return load_trace(log, value_col=axes.get(axis).column)
+
+
+def setpoint_trace(log, axis: str):
+    return load_trace(log, value_col=axes.get(axis).setpoint_column)
+
+
+def step_cost(log, axis: str, objective: str = "itae", overshoot_weight: float = 1.0) -> dict:
+    """Cost of a step run against the ideal step (its own setpoint column), from the step
+    command on: errors are normalized by the step size, so 1.0 means "never moved".
+    itae = 2 / W^2 * integral of t |e| dt over the window W (1.0 for a vehicle that never moves);
+    rmse = sqrt(mean(e^2)). cost = that + overshoot_weight * O / 100."""
+    check_objective(objective)
+    t, y = axis_trace(log, axis)
+    ts, sp = setpoint_trace(log, axis)
+    if len(ts) != len(t) or not np.array_equal(ts, t):
+        sp = np.interp(t, ts, sp)
+    moved = np.nonzero(sp != sp[0])[0]
+    if not len(moved):
+        raise ValueError(f"{log}: the setpoint of {axis} never steps")
+    k = moved[0]
+    size = sp[-1] - sp[0]
+    tau = t[k:] - t[k]
+    e = (y[k:] - sp[k:]) / size
+    if not np.all(np.isfinite(e)) or len(tau) < 2:
+        return {"cost": FAIL_COST, "itae": None, "rmse": None, "overshoot_pct": None}
+    w = tau[-1]
+    itae = float(2.0 / (w * w) * _trapezoid(tau * np.abs(e), tau))
+    rms = float(np.sqrt(np.mean(e * e)))
+    os_pct = float(overshoot(y[k:], sp[0], sp[-1]))
+    base = itae if objective == "itae" else rms
+    cost = base + overshoot_weight * os_pct / 100.0
+    return {"cost": float(cost) if math.isfinite(cost) else FAIL_COST, "itae": itae,
+            "rmse": rms, "overshoot_pct": os_pct}
+
+
+def step_scenario(axis: str, size: float | None, window: float | None, seed: int,
+                  tail: float = TAIL_S, disturbances=None) -> Scenario:
+    """The paper's step for the axis (size and window overridable), flown `tail` s longer."""
+    w = axes.get(axis).window_s if window is None else window
+    if w <= 0:
+        raise ExperimentError(f"--window must be > 0 s, got {w:g}")
+    if size is not None and (not math.isfinite(size) or size == 0):
+        raise ExperimentError(f"--size must be a non-zero number, got {size!r}")
+    sc = step(axis, size=size, window=w + tail, seed=seed,
+              disturbances=disturbances or Disturbances())
+    for _, sp in sc.schedule:
+        try:
+            sp.msp()            # the setpoints must fit the wire format (QH_SETPOINT)
+        except ValueError as e:
+            raise ExperimentError(f"--size: {e}") from None
+    return sc
