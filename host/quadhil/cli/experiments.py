@@ -269,7 +269,7 @@ def cmd_tune(args) -> int:
 # --- report --------------------------------------------------------------------------------------
 
 def cmd_report(args) -> int:
-    from quadhil.analysis.report import build_report
+    from quadhil.experiments.report import build_report
     out = Path(args.out)
     if args.html and out.suffix.lower() == ".md":
         out = out.with_suffix(".html")
