@@ -6,6 +6,7 @@ pkg_check_modules(LIBELF REQUIRED IMPORTED_TARGET libelf)
 add_library(quademu SHARED
   src/core.c
   src/elf.c
+  src/abi.c
   src/supervise.c
   src/uart.c
   src/motors.c

@@ -92,7 +92,14 @@ def header(proto) -> str:
             else:
                 seen[lay.fields] = name
                 out += c_struct(name, lay)
-    out += ["}  // namespace proto", ""]
+    # static: internal linkage, as the handler's former local table had. An external inline
+    # function compiles to the same code but reorders avr-ld's trampoline table for nothing.
+    out += ["// The request payload size of every known id (reads carry none); -1: unknown.",
+            "static constexpr int8_t request_size(uint8_t cmd) {", "  switch (cmd) {"]
+    for m in proto.messages.values():
+        size = f"sizeof({camel(m.name)}In)" if m.inp is not None else "0"
+        out.append(f"    case kMsp{camel(m.name)}: return {size};")
+    out += ["    default: return -1;", "  }", "}", "", "}  // namespace proto", ""]
     return "\n".join(out)
 
 
@@ -121,6 +128,10 @@ def doc(proto) -> str:
     for m in sorted(proto.messages.values(), key=lambda m: m.id):
         lines.append(f"| {m.id} | {m.name} | {m.reply} | {cell(m.inp, None)} | "
                      f"{cell(m.out, m.text)} |")
+    lines += ["", "## Link and board constants", "", "| constant | value |", "|---|---|"]
+    for section in ("link", "board"):
+        for k, v in raw[section].items():
+            lines.append(f"| {section}.{k} | `{', '.join(v) if isinstance(v, list) else v}` |")
     lines += ["", "## Controller loops (QH_GAINS index order, defaults)", "",
               "| index | loop | kp | ki | kd | i_limit | out_limit | MSP slot | MSP u8 scale |",
               "|---|---|---|---|---|---|---|---|---|"]

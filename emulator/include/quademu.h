@@ -46,7 +46,9 @@ typedef struct qe_config {
 	const char *vcd_path;		/* NULL: no trace */
 	const char *vcd_signals;	/* comma list: motor1..4, uartN_tx, uartN_rx, P<port><bit> */
 	int gdb_port;			/* 0: no GDB server; else start halted, waiting for avr-gdb */
-	double heartbeat_ms;		/* emulated window for qh_tick_count to advance; 0 disables */
+	/* the firmware's uint32_t tick counter in RAM (protocol.toml board.heartbeat_symbol) */
+	const char *heartbeat_symbol;	/* NULL: no heartbeat */
+	double heartbeat_ms;		/* emulated window for the counter to advance; 0 disables */
 	double boot_ms;			/* longer window for the first advance after start or reset */
 	int raise_on_reset;		/* report every reset as a QE_FAULT_RESET fault */
 	int log_level;			/* simavr messages at or below this level go to stderr */
@@ -70,7 +72,7 @@ typedef struct qe_stats {
 	uint64_t sleep_cycles;		/* cycles fast-forwarded while the core slept */
 	uint64_t resets;
 	double wall_s;			/* wall time spent running the core */
-	int32_t heartbeat_addr;		/* data address of qh_tick_count, -1 if the ELF lacks it */
+	int32_t heartbeat_addr;		/* data address of the heartbeat, -1 if the ELF lacks it */
 	uint32_t heartbeat;		/* its current value */
 	qe_uart_stats_t uart[QE_UARTS];
 	uint64_t mpu6050_reads;		/* SLA+R transactions the MPU-6050 answered */
@@ -92,6 +94,10 @@ typedef struct qe_endpoints {
 
 /* Defaults for everything but elf_path. */
 void qe_config_init(qe_config_t *cfg);
+
+/* The ABI of this header as data, for bindings that mirror its structs by hand: "qe_stats_t"
+ * gives its size, "qe_stats_t.uart" a field's offset, "QE_UARTS" a constant; -1 if unknown. */
+long qe_abi(const char *name);
 
 /* NULL on failure, with the reason in err. */
 qe_t *qe_open(const qe_config_t *cfg, char *err, size_t errlen);

@@ -79,6 +79,7 @@ void qe_config_init(qe_config_t *cfg)
 {
 	memset(cfg, 0, sizeof *cfg);
 	cfg->motor_outputs = "3C,3A,4A,3B";
+	cfg->heartbeat_symbol = "qh_tick_count";
 	cfg->heartbeat_ms = 50;
 	cfg->boot_ms = 1000;
 	cfg->log_level = LOG_ERROR;
@@ -107,11 +108,13 @@ qe_t *qe_open(const qe_config_t *cfg, char *err, size_t errlen)
 		snprintf(err, errlen, "no firmware ELF given");
 		return NULL;
 	}
-	if (qe_elf_check(cfg->elf_path, &hb_addr, err, errlen))
+	if (qe_elf_check(cfg->elf_path, cfg->heartbeat_symbol, &hb_addr, err, errlen))
 		return NULL;
 
 	qe_t *e = calloc(1, sizeof *e);
 	e->hb_addr = hb_addr;
+	if (hb_addr >= 0)
+		e->hb_symbol = strdup(cfg->heartbeat_symbol);
 	e->raise_on_reset = cfg->raise_on_reset;
 	e->log_level = cfg->log_level;
 	qe_bridge_init(e);
@@ -168,6 +171,7 @@ void qe_close(qe_t *e)
 	}
 	qe_uart_free(e);
 	free_firmware(&e->fw);
+	free(e->hb_symbol);
 	free(e);
 }
 

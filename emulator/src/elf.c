@@ -39,7 +39,8 @@ static const char *device_name(Elf_Data *d)
 	return (const char *)desc + at;
 }
 
-int qe_elf_check(const char *path, int32_t *hb_addr, char *err, size_t errlen)
+int qe_elf_check(const char *path, const char *hb_symbol, int32_t *hb_addr, char *err,
+		size_t errlen)
 {
 	*hb_addr = -1;
 	int fd = open(path, O_RDONLY);
@@ -75,12 +76,12 @@ int qe_elf_check(const char *path, int32_t *hb_addr, char *err, size_t errlen)
 			continue;
 		if (name && !strcmp(name, ".note.gnu.avr.deviceinfo")) {
 			device = device_name(d);
-		} else if (sh.sh_type == SHT_SYMTAB) {
+		} else if (sh.sh_type == SHT_SYMTAB && hb_symbol) {
 			for (size_t i = 0; i < sh.sh_size / sh.sh_entsize; i++) {
 				GElf_Sym sym;
 				gelf_getsym(d, i, &sym);
 				const char *sn = elf_strptr(elf, sh.sh_link, sym.st_name);
-				if (sn && !strcmp(sn, "qh_tick_count")) {
+				if (sn && !strcmp(sn, hb_symbol)) {
 					hb = sym;
 					have_hb = 1;
 				}
@@ -99,7 +100,7 @@ int qe_elf_check(const char *path, int32_t *hb_addr, char *err, size_t errlen)
 	if (have_hb) {
 		if (hb.st_size != 4 || hb.st_value < QE_DATA_OFFSET + 0x200 ||
 				hb.st_value >= QE_DATA_OFFSET + 0x2200) {
-			snprintf(err, errlen, "%s: qh_tick_count must be a uint32_t in RAM", path);
+			snprintf(err, errlen, "%s: %s must be a uint32_t in RAM", path, hb_symbol);
 			goto out;
 		}
 		*hb_addr = hb.st_value - QE_DATA_OFFSET;

@@ -101,6 +101,7 @@ struct qe {
 	uint32_t last_error_pc;
 
 	/* heartbeat */
+	char *hb_symbol;
 	int32_t hb_addr;
 	uint32_t hb_last;
 	uint64_t hb_changed;		/* cycle the counter was last seen to change */
@@ -145,7 +146,8 @@ void qe_run_reset_hooks(qe_t *e);
 double qe_wall_now(void);
 
 /* elf.c */
-int qe_elf_check(const char *path, int32_t *hb_addr, char *err, size_t errlen);
+int qe_elf_check(const char *path, const char *hb_symbol, int32_t *hb_addr, char *err,
+		size_t errlen);
 
 /* supervise.c */
 void qe_logger_install(void);

@@ -2,7 +2,7 @@
  * Supervision. simavr reports little on its own: a stack overflow ends in cpu_Crashed and
  * cli+sleep in cpu_Done, but an invalid opcode is only logged, a watchdog reset or a jump to 0
  * silently reboots, and a firmware stuck with interrupts off runs forever. So: a logger hook,
- * reset counting, and a heartbeat on the firmware's qh_tick_count (1 kHz) in RAM.
+ * reset counting, and a heartbeat: the firmware's 1 kHz tick counter in RAM must advance.
  */
 #include <stdarg.h>
 #include <stdio.h>
@@ -154,7 +154,7 @@ int qe_supervise(qe_t *e, int state)
 		qe_fault_set(e, QE_FAULT_OPCODE, e->last_error_pc, "%s", e->last_error);
 	} else if (ev & QE_EV_HANG) {
 		qe_fault_set(e, QE_FAULT_HANG, avr->pc,
-				"qh_tick_count stuck at %u for %.1f ms (window %.1f ms)", e->hb_last,
+				"%s stuck at %u for %.1f ms (window %.1f ms)", e->hb_symbol, e->hb_last,
 				(avr->cycle - e->hb_changed) * 1e3 / avr->frequency,
 				(e->hb_started ? e->hb_window : e->hb_boot) * 1e3 / avr->frequency);
 	}

@@ -53,6 +53,13 @@ def test_hang_detected_by_heartbeat(fw):
         assert steps <= 4
 
 
+def test_heartbeat_symbol_is_configurable(fw):
+    # faults_nohb is the faults firmware with its counter renamed no_heartbeat
+    with Emulator(fw["faults_nohb"], heartbeat_symbol="no_heartbeat", heartbeat_ms=20) as emu:
+        e, _ = provoke(emu, b"H")
+        assert e.kind == "hang" and "no_heartbeat stuck" in e.detail
+
+
 def test_boot_gets_a_longer_window(fw):
     with Emulator(fw["faults"], heartbeat_ms=1, boot_ms=100) as emu:
         run_ms(emu, 200, step_ms=8)             # 1 ms window, yet booting is not a hang

@@ -51,8 +51,19 @@ def board(elf, tmp_path):
         yield Board(emu)
 
 
+def test_heartbeat_is_the_counter_protocol_toml_names(elf):
+    # the emulator's hang detection looks it up by name and silently stays off without it
+    with emulator.Emulator(elf) as emu:
+        assert emu.stats()["heartbeat"] is not None, P.board["heartbeat_symbol"]
+        emu.run_to(F_CPU * P.board["boot_ms"] // 1000)
+        before = emu.stats()["heartbeat"]
+        emu.step(F_CPU // 10)
+        assert abs(emu.stats()["heartbeat"] - before - P.raw["controller"]["tick_hz"] // 10) <= 1
+
+
 def test_boots_and_identifies(board):
-    assert board.ask("IDENT") == {"version": 240, "multitype": 2, "msp_version": 0, "capability": 0}
+    assert board.ask("IDENT") == {"version": 240, "multitype": P.board["multitype"],
+                                  "msp_version": 0, "capability": 0}
     info = board.ask("QH_BOARD_INFO")
     assert info["reset_cause"] & 1  # power-on
     assert info["config_status"] == 2  # blank EEPROM: not our layout, defaults
@@ -118,8 +129,9 @@ def test_bad_frames_are_counted_and_unknown_ids_refused(board):
 
 
 def test_duty_cycle_leaves_room_for_20x_real_time(board):
-    """Streaming HIL states in position mode, the CPU must sleep >= 86 % of the time
-    (notes/avr-cycle-costs.md: 20x with a Python peer needs a duty of about 11-14 %)."""
+    """Streaming HIL states in position mode, the CPU must sleep >= 86 % of the time: the
+    emulator's speed follows the duty cycle, and 20x real time with a Python peer needs a duty
+    of about 11-14 %."""
     board.steps(10, lambda i: hil(i) + (request("QH_ARM", arm=1) if i == 5 else b""))
     board.steps(1, request("QH_SETPOINT", mode=1, x=500, y=-300, z=-1000, yaw=1000, roll=0,
                            pitch=0) + hil(11))

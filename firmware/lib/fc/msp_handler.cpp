@@ -10,7 +10,6 @@ namespace {
 using namespace proto;
 
 constexpr uint8_t kMultiWiiVersion = 240;  // MultiWii 2.4
-constexpr uint8_t kMultitypeQuadP = 2;
 constexpr uint16_t kSensorAcc = 1;         // STATUS sensors bits: ACC 1, BARO 2, MAG 4
 // BOX: MultiWii's activation bits per box, three per AUX channel (low, middle, high): ARM is
 // AUX1 high (rc_commands.h); HIL follows the link, not a switch.
@@ -34,30 +33,6 @@ uint8_t ack(uint8_t* out, uint8_t cmd) { return msp_encode(out, '>', cmd, nullpt
 uint8_t refuse(uint8_t* out, uint8_t cmd) { return msp_encode(out, '!', cmd, nullptr, 0); }
 
 uint8_t to_u8(float v) { return v >= 254.5f ? 255 : static_cast<uint8_t>(v + 0.5f); }
-
-// The request payload size of every id this firmware knows (reads carry none); -1: unknown.
-int8_t request_size(uint8_t cmd) {
-  switch (cmd) {
-    case kMspSetRawRc: return sizeof(SetRawRcIn);
-    case kMspSetPid: return sizeof(SetPidIn);
-    case kMspQhHilState: return sizeof(QhHilStateIn);
-    case kMspQhSetpoint: return sizeof(QhSetpointIn);
-    case kMspQhArm: return sizeof(QhArmIn);
-    case kMspQhGains: return sizeof(QhGainsIn);
-    case kMspQhSetGains: return sizeof(QhSetGainsIn);
-    case kMspQhSetConfig: return sizeof(QhSetConfigIn);
-    case kMspQhTrajSetPoint: return sizeof(QhTrajSetPointIn);
-    case kMspQhTrajPoint: return sizeof(QhTrajPointIn);
-    case kMspQhTrajCmd: return sizeof(QhTrajCmdIn);
-    case kMspIdent: case kMspStatus: case kMspRawImu: case kMspMotor: case kMspRc:
-    case kMspAttitude: case kMspAltitude: case kMspAnalog: case kMspPid: case kMspBox:
-    case kMspBoxnames: case kMspPidnames: case kMspEepromWrite: case kMspDebug:
-    case kMspQhTelemetry: case kMspQhConfig: case kMspQhBoardInfo:
-      return 0;
-    default:
-      return -1;
-  }
-}
 
 // A loop's gains as MultiWii's three PID bytes (gain = byte * msp_scale).
 void pid_bytes(const Gains& g, const LoopDefaults& d, uint8_t* b) {
@@ -103,7 +78,7 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       fc_.rc_override(decode<SetRawRcIn>(payload), now_ms);
       return 0;
     case kMspIdent: {
-      const IdentOut r = {kMultiWiiVersion, kMultitypeQuadP, 0, 0};
+      const IdentOut r = {kMultiWiiVersion, kMultitype, 0, 0};
       return reply(out, cmd, r);
     }
     case kMspStatus: {

@@ -403,4 +403,39 @@ struct __attribute__((packed)) QhTrajCmdOut {
 };
 static_assert(sizeof(QhTrajCmdOut) == 5, "QhTrajCmdOut layout");
 
+// The request payload size of every known id (reads carry none); -1: unknown.
+static constexpr int8_t request_size(uint8_t cmd) {
+  switch (cmd) {
+    case kMspIdent: return 0;
+    case kMspStatus: return 0;
+    case kMspRawImu: return 0;
+    case kMspMotor: return 0;
+    case kMspRc: return 0;
+    case kMspAttitude: return 0;
+    case kMspAltitude: return 0;
+    case kMspAnalog: return 0;
+    case kMspPid: return 0;
+    case kMspBox: return 0;
+    case kMspBoxnames: return 0;
+    case kMspPidnames: return 0;
+    case kMspSetRawRc: return sizeof(SetRawRcIn);
+    case kMspSetPid: return sizeof(SetPidIn);
+    case kMspEepromWrite: return 0;
+    case kMspDebug: return 0;
+    case kMspQhHilState: return sizeof(QhHilStateIn);
+    case kMspQhSetpoint: return sizeof(QhSetpointIn);
+    case kMspQhArm: return sizeof(QhArmIn);
+    case kMspQhGains: return sizeof(QhGainsIn);
+    case kMspQhSetGains: return sizeof(QhSetGainsIn);
+    case kMspQhTelemetry: return 0;
+    case kMspQhConfig: return 0;
+    case kMspQhSetConfig: return sizeof(QhSetConfigIn);
+    case kMspQhBoardInfo: return 0;
+    case kMspQhTrajSetPoint: return sizeof(QhTrajSetPointIn);
+    case kMspQhTrajPoint: return sizeof(QhTrajPointIn);
+    case kMspQhTrajCmd: return sizeof(QhTrajCmdIn);
+    default: return -1;
+  }
+}
+
 }  // namespace proto

@@ -1,17 +1,9 @@
-"""The board's exact firmware ELF under simavr: deterministic lockstep for the closed loop, or
-free-running at real time behind a pty and a TCP port for ordinary serial tools.
-
-Wraps libquademu (emulator/, C on libsimavr) with ctypes. Lockstep: the host owns time; every call
-advances the emulated ATmega2560 to an exact cycle, so the same inputs give the same bytes and
-motor pulses on every run.
-"""
+"""One emulated board: the Emulator class over libquademu (binding.py)."""
 
 from __future__ import annotations
 
 import ctypes as C
 import os
-import signal
-import sys
 import threading
 import time
 from pathlib import Path
@@ -19,123 +11,13 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-F_CPU = 16_000_000
-UARTS = 4
-MOTORS = 4
-RC_CHANNELS = 8
-MPU6050_ADDR = 0x68
+from quadhil import protocol
+from quadhil.emulator.binding import (FAULT, FAULT_KINDS, MOTORS, MPU6050_ADDR, MSG, OK,
+                                      RC_CHANNELS, STOPPED, UARTS, Config, EmulatorError,
+                                      Endpoints, Fault, FirmwareCrash, Stats,
+                                      default_motor_outputs, load_library)
+
 _EDGE_RING = 256
-_MSG = 256
-
-_OK, _FAULT, _STOPPED, _ERROR = 0, 1, 2, -1
-FAULT_KINDS = {1: "crash", 2: "done", 3: "invalid_opcode", 4: "hang", 5: "reset"}
-
-
-class EmulatorError(Exception):
-    """The emulator cannot do what was asked: bad firmware file, bad argument, system error."""
-
-
-class FirmwareCrash(EmulatorError):
-    """Supervision tripped: the firmware crashed, stopped, hung, executed an invalid opcode or
-    (with raise_on_reset) reset. `kind` is one of FAULT_KINDS' values; `pc` is a byte address."""
-
-    def __init__(self, kind: str, pc: int, cycle: int, detail: str):
-        self.kind, self.pc, self.cycle, self.detail = kind, pc, cycle, detail
-        super().__init__(f"firmware {kind} at PC 0x{pc:05x}, cycle {cycle} "
-                         f"({cycle / F_CPU * 1e3:.3f} ms): {detail}")
-
-
-class _Config(C.Structure):
-    _fields_ = [("elf_path", C.c_char_p), ("eeprom_path", C.c_char_p),
-                ("motor_outputs", C.c_char_p), ("vcd_path", C.c_char_p),
-                ("vcd_signals", C.c_char_p), ("gdb_port", C.c_int),
-                ("heartbeat_ms", C.c_double), ("boot_ms", C.c_double),
-                ("raise_on_reset", C.c_int), ("log_level", C.c_int),
-                ("ppm_pin", C.c_char_p), ("ppm_frame_us", C.c_uint32),
-                ("ppm_mark_us", C.c_uint32), ("ppm_sync_min_us", C.c_uint32)]
-
-
-class _UartStats(C.Structure):
-    _fields_ = [(n, C.c_uint64) for n in ("in_", "out", "queued", "dropped", "xoff")]
-
-
-class _Stats(C.Structure):
-    _fields_ = [("cycles", C.c_uint64), ("sleep_cycles", C.c_uint64), ("resets", C.c_uint64),
-                ("wall_s", C.c_double), ("heartbeat_addr", C.c_int32),
-                ("heartbeat", C.c_uint32), ("uart", _UartStats * UARTS),
-                ("mpu6050_reads", C.c_uint64), ("ppm_frames", C.c_uint64),
-                ("ppm_late_max", C.c_uint32)]
-
-
-class _Fault(C.Structure):
-    _fields_ = [("kind", C.c_int), ("pc", C.c_uint32), ("cycle", C.c_uint64),
-                ("message", C.c_char * _MSG)]
-
-
-class _Endpoints(C.Structure):
-    _fields_ = [("pty", C.c_char * 128), ("tcp_port", C.c_int)]
-
-
-_lib_cache = None
-
-
-def library_path() -> Path:
-    """libquademu.so: $QUADHIL_EMULATOR_LIB, else the copy installed beside this module."""
-    env = os.environ.get("QUADHIL_EMULATOR_LIB")
-    return Path(env) if env else Path(__file__).with_name("libquademu.so")
-
-
-def _lib() -> C.CDLL:
-    global _lib_cache
-    if _lib_cache is None:
-        path = library_path()
-        if not path.exists():
-            raise EmulatorError(
-                f"{path} is missing: build it with cmake -S . -B build/dev && cmake --build "
-                f"build/dev && cmake --install build/dev --prefix host")
-        lib = C.CDLL(str(path))
-        h, u64, i, sz, p, d = C.c_void_p, C.c_uint64, C.c_int, C.c_size_t, C.c_void_p, C.c_double
-        for name, res, args in [
-            ("qe_config_init", None, [C.POINTER(_Config)]),
-            ("qe_open", h, [C.POINTER(_Config), C.c_char_p, sz]),
-            ("qe_close", None, [h]),
-            ("qe_last_error", C.c_char_p, [h]),
-            ("qe_cycle", u64, [h]),
-            ("qe_frequency", C.c_uint32, [h]),
-            ("qe_run_to", i, [h, u64]),
-            ("qe_step", i, [h, u64]),
-            ("qe_step_io", i, [h, u64, i, C.c_char_p, sz, p]),
-            ("qe_uart_write", i, [h, i, C.c_char_p, sz]),
-            ("qe_uart_read", sz, [h, i, p, sz]),
-            ("qe_motors_us", None, [h, p]),
-            ("qe_edge_capture", i, [h, i]),
-            ("qe_edge_widths", sz, [h, i, p, sz]),
-            ("qe_get_stats", None, [h, C.POINTER(_Stats)]),
-            ("qe_get_fault", i, [h, C.POINTER(_Fault)]),
-            ("qe_eeprom", sz, [h, p, sz]),
-            ("qe_mpu6050_attach", i, [h, i]),
-            ("qe_mpu6050_set", i, [h, p, p, d]),
-            ("qe_ppm_set", i, [h, p]),
-            ("qe_ppm_enable", i, [h, i]),
-            ("qe_bridge_open", i, [h, i, C.c_char_p, i, C.POINTER(_Endpoints)]),
-            ("qe_bridge_run", i, [h, d, d]),
-            ("qe_bridge_stop", None, [h]),
-            ("qe_bridge_close", None, [h]),
-        ]:
-            fn = getattr(lib, name)
-            fn.restype, fn.argtypes = res, args
-        _lib_cache = lib
-    return _lib_cache
-
-
-def default_motor_outputs() -> list[str]:
-    from quadhil import protocol
-    return list(protocol.load().raw["board"]["motor_outputs"])
-
-
-def _rc_format() -> dict:
-    from quadhil import protocol
-    return protocol.load().raw["rc"]
 
 
 class Emulator:
@@ -146,8 +28,9 @@ class Emulator:
     motor_outputs: timer outputs of motors 1..4, default protocol.toml's board.motor_outputs.
     vcd_path / vcd_signals: trace of motor1-4, uart0-3_tx/_rx or port pins like "PE3".
     gdb_port: start halted with simavr's GDB server there (it binds all interfaces).
-    heartbeat_ms: qh_tick_count must advance within this emulated window (0: off); the first
-    advance after start or a reset may take boot_ms.
+    heartbeat_symbol: the firmware's 1 kHz tick counter in RAM, default protocol.toml's
+    board.heartbeat_symbol; heartbeat_ms: it must advance within this emulated window (0: off),
+    the first advance after start or a reset may take boot_ms.
     mpu6050: attach an MPU-6050 at 0x68 on the I2C bus (else the bus is empty), lying flat and
     still until mpu6050_set().
     The RC receiver (protocol.toml [rc]) is off until rc_enable().
@@ -156,15 +39,16 @@ class Emulator:
     def __init__(self, elf_path: str | os.PathLike, eeprom_path: str | os.PathLike | None = None,
                  motor_outputs: Sequence[str] | None = None, vcd_path: str | os.PathLike | None = None,
                  vcd_signals: Sequence[str] | None = None, gdb_port: int | None = None, *,
-                 heartbeat_ms: float = 50.0, boot_ms: float = 1000.0,
-                 raise_on_reset: bool = False, log_level: int = 2, mpu6050: bool = False):
-        lib = _lib()
+                 heartbeat_symbol: str | None = None, heartbeat_ms: float = 50.0,
+                 boot_ms: float = 1000.0, raise_on_reset: bool = False, log_level: int = 2,
+                 mpu6050: bool = False):
+        lib = load_library()
         self._lib = lib
         self._h = None
         outputs = list(motor_outputs) if motor_outputs is not None else default_motor_outputs()
         if len(outputs) != MOTORS:
             raise EmulatorError(f"motor_outputs needs {MOTORS} entries, got {outputs!r}")
-        cfg = _Config()
+        cfg = Config()
         lib.qe_config_init(C.byref(cfg))
         cfg.elf_path = os.fsencode(elf_path)
         cfg.eeprom_path = os.fsencode(eeprom_path) if eeprom_path is not None else None
@@ -172,14 +56,16 @@ class Emulator:
         cfg.vcd_path = os.fsencode(vcd_path) if vcd_path is not None else None
         cfg.vcd_signals = ",".join(vcd_signals).encode() if vcd_signals else None
         cfg.gdb_port = gdb_port or 0
+        hb = heartbeat_symbol or protocol.load().board["heartbeat_symbol"]
+        cfg.heartbeat_symbol = hb.encode()
         cfg.heartbeat_ms, cfg.boot_ms = heartbeat_ms, boot_ms
         cfg.raise_on_reset, cfg.log_level = int(raise_on_reset), log_level
-        rc = _rc_format()
+        rc = protocol.load().raw["rc"]
         cfg.ppm_pin = rc["pin"].encode()
         cfg.ppm_frame_us, cfg.ppm_mark_us = rc["frame_us"], rc["mark_us"]
         cfg.ppm_sync_min_us = rc["sync_min_us"]
-        err = C.create_string_buffer(_MSG)
-        self._h = lib.qe_open(C.byref(cfg), err, _MSG)
+        err = C.create_string_buffer(MSG)
+        self._h = lib.qe_open(C.byref(cfg), err, MSG)
         if not self._h:
             raise EmulatorError(err.value.decode(errors="replace"))
         self.elf_path = Path(elf_path)
@@ -219,10 +105,10 @@ class Emulator:
         return self._h
 
     def _check(self, rc: int) -> None:
-        if rc == _OK:
+        if rc == OK:
             return
-        if rc == _FAULT:
-            f = _Fault()
+        if rc == FAULT:
+            f = Fault()
             self._lib.qe_get_fault(self._h, C.byref(f))
             raise FirmwareCrash(FAULT_KINDS.get(f.kind, str(f.kind)), f.pc, f.cycle,
                                 f.message.decode(errors="replace"))
@@ -298,7 +184,7 @@ class Emulator:
             self._check(status)
 
     def set_rc(self, channels_us: Sequence[int]) -> None:
-        """The receiver's 8 channel pulses [us], MultiWii order (protocol.toml [rc]); they take
+        """The receiver's channel pulses [us], protocol.toml's [rc] channels in order; they take
         effect at the next PPM frame."""
         if len(channels_us) != RC_CHANNELS:
             raise EmulatorError(f"set_rc needs {RC_CHANNELS} channels, got {len(channels_us)}")
@@ -322,7 +208,7 @@ class Emulator:
         return self.stats()["resets"]
 
     def stats(self) -> dict:
-        s = _Stats()
+        s = Stats()
         self._lib.qe_get_stats(self._handle(), C.byref(s))
         emulated = s.cycles / self.frequency
         return {
@@ -356,7 +242,7 @@ class Emulator:
         slice_s wall seconds (e.g. a virtual load cell reading the motors). Returns the
         endpoints."""
         h = self._handle()
-        ep = _Endpoints()
+        ep = Endpoints()
         self._check(self._lib.qe_bridge_open(h, int(pty), bind.encode(),
                                              -1 if tcp_port is None else tcp_port, C.byref(ep)))
         info = {"pty": ep.pty.decode() or None, "pty_link": None,
@@ -376,7 +262,7 @@ class Emulator:
                 if left <= 0:
                     break
                 rc = self._lib.qe_bridge_run(h, realtime_factor, left)
-                if rc == _STOPPED:
+                if rc == STOPPED:
                     break
                 self._check(rc)
                 if on_slice:
@@ -393,45 +279,3 @@ class Emulator:
         self._stop.set()
         if self._h:
             self._lib.qe_bridge_stop(self._h)
-
-
-def endpoint_lines(info: dict) -> list[str]:
-    """The lines `quadhil emu` prints: "pty: /dev/pts/N", "tcp: 127.0.0.1:PORT"."""
-    lines = []
-    if info.get("pty"):
-        lines.append(f"pty: {info['pty']}")
-    if info.get("pty_link"):
-        lines.append(f"pty link: {info['pty_link']}")
-    if info.get("tcp"):
-        lines.append(f"tcp: {info['tcp'][0]}:{info['tcp'][1]}")
-    return lines
-
-
-def serve_cli(elf_path: str | os.PathLike, *, pty: bool = True, tcp_port: int | None = None,
-              bind: str = "127.0.0.1", realtime_factor: float = 1.0,
-              duration: float | None = None, pty_link: str | os.PathLike | None = None,
-              out=None, on_slice: Callable[["Emulator"], None] | None = None,
-              slice_s: float = 0.05, **emulator_kwargs) -> int:
-    """Free-run the firmware for a command line: print the endpoints, serve until Ctrl-C,
-    SIGTERM or duration, clean up. Returns the exit status (1 when the firmware faults)."""
-    out = out or sys.stdout
-    with Emulator(elf_path, **emulator_kwargs) as emu:
-        def ready(info):
-            for line in endpoint_lines(info):
-                print(line, file=out, flush=True)
-
-        main = threading.current_thread() is threading.main_thread()
-        old = signal.signal(signal.SIGTERM, lambda *_: emu.stop()) if main else None
-        try:
-            emu.serve(pty=pty, tcp_port=tcp_port, bind=bind, realtime_factor=realtime_factor,
-                      duration=duration, on_ready=ready, pty_link=pty_link,
-                      on_slice=on_slice, slice_s=slice_s)
-        except KeyboardInterrupt:
-            pass
-        except FirmwareCrash as e:
-            print(f"error: {e}", file=sys.stderr)
-            return 1
-        finally:
-            if main:
-                signal.signal(signal.SIGTERM, old)
-    return 0
