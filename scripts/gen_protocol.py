@@ -66,6 +66,9 @@ def header(proto) -> str:
         out += ["", f"enum class {camel(ename)} : uint8_t {{"]
         out += [f"  {m} = {v}," for m, v in members.items()]
         out.append("};")
+    out += ["", "// Accepted gain ranges (QH_SET_GAINS, EEPROM image)"]
+    for k, v in raw["gain_range"].items():
+        out.append(f"constexpr float k{camel(k)} = {v!r}f;")
     out += ["", "// Controller loops, in QH_GAINS loop-index order",
             f"constexpr uint8_t kLoopCount = {len(raw['loop'])};", "enum Loop : uint8_t {"]
     out += [f"  kLoop{camel(lp['name'])} = {i}," for i, lp in enumerate(raw["loop"])]
@@ -128,8 +131,8 @@ def doc(proto) -> str:
     for m in sorted(proto.messages.values(), key=lambda m: m.id):
         lines.append(f"| {m.id} | {m.name} | {m.reply} | {cell(m.inp, None)} | "
                      f"{cell(m.out, m.text)} |")
-    lines += ["", "## Link and board constants", "", "| constant | value |", "|---|---|"]
-    for section in ("link", "board"):
+    lines += ["", "## Link, board and gain-range constants", "", "| constant | value |", "|---|---|"]
+    for section in ("link", "board", "gain_range"):
         for k, v in raw[section].items():
             lines.append(f"| {section}.{k} | `{', '.join(v) if isinstance(v, list) else v}` |")
     lines += ["", "## Controller loops (QH_GAINS index order, defaults)", "",

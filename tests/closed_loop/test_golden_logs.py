@@ -14,15 +14,16 @@ from quadhil.cli import main as cli_main
 
 GOLDEN = Path(__file__).with_name("golden_logs.json")
 
-# name -> (CLI arguments after the output folder option, the CSV logs it writes)
+# name -> (CLI arguments, the CSV logs they write); --factory: whatever the default EEPROM image
+# holds on this machine, these fly the firmware's defaults
 CASES = {
-    "hover": (["sim", "--axis", "hover", "--no-plot"], ["hover.csv"]),
-    "pitch": (["sim", "--axis", "pitch", "--no-plot"], ["step-pitch.csv"]),
-    "yaw": (["sim", "--axis", "yaw", "--no-plot"], ["step-yaw.csv"]),
-    "z": (["sim", "--axis", "z", "--no-plot"], ["step-z.csv"]),
-    "x": (["sim", "--axis", "x", "--no-plot"], ["step-x.csv"]),
-    "mocap": (["step", "x", "--source", "mocap", "--no-plot"], ["step-x.csv"]),
-    "sweep": (["sweep", "kx=1,1.5", "--axis", "x", "--jobs", "1", "--quiet", "--no-plot"],
+    "hover": (["sim", "--axis", "hover", "--no-plot", "--factory"], ["hover.csv"]),
+    "pitch": (["sim", "--axis", "pitch", "--no-plot", "--factory"], ["step-pitch.csv"]),
+    "yaw": (["sim", "--axis", "yaw", "--no-plot", "--factory"], ["step-yaw.csv"]),
+    "z": (["sim", "--axis", "z", "--no-plot", "--factory"], ["step-z.csv"]),
+    "x": (["sim", "--axis", "x", "--no-plot", "--factory"], ["step-x.csv"]),
+    "mocap": (["step", "x", "--source", "mocap", "--no-plot", "--factory"], ["step-x.csv"]),
+    "sweep": (["sweep", "kx=1,1.5", "--axis", "x", "--jobs", "1", "--quiet", "--no-plot", "--factory"],
               ["kx-1.csv", "kx-1.5.csv", "kx-default.csv"]),
 }
 

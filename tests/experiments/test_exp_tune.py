@@ -117,7 +117,7 @@ def test_cli_tune_no_write_leaves_the_target_alone(tmp_path, monkeypatch, capsys
 
 
 @pytest.mark.parametrize("argv, match, code", [
-    (["--gains", "kp,kx"], "--gains: unknown gain", 2),
+    (["--tune", "kp,kx"], "--tune: unknown gain", 2),
     (["--start", "kp=abc"], "--start: expected NAME=NUMBER", 2),
     (["--start", "kq=1"], "--start: unknown gain", 2),
     (["--bounds", "kp=1"], "--bounds: expected GAIN=LOW:HIGH", 2),

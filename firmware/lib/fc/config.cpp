@@ -9,10 +9,6 @@ namespace {
 constexpr uint16_t kPulseFloorUs = 800, kPulseCeilUs = 2200;
 // The link must be allowed to miss a couple of 8 ms frames; a 10 s failsafe is no failsafe.
 constexpr uint16_t kFailsafeMinMs = 20, kFailsafeMaxMs = 10000;
-// Loop outputs must fit the int16 paths: moments and collective trim in us, tilts in rad.
-constexpr float kMaxOutUs = 1000.0f, kMaxTiltRad = 1.5f;
-// Far beyond any sane loop, and keeps every folded gain a 16-bit mantissa (pid.h).
-constexpr float kMaxGain = 3000.0f;
 
 bool in_range(float v, float hi) { return v >= 0.0f && v <= hi; }  // false for NaN
 
@@ -47,8 +43,10 @@ bool sys_valid(const proto::QhConfigOut& s) {
 
 bool gains_valid(uint8_t loop, const Gains& g) {
   if (loop >= proto::kLoopCount) return false;
-  const float out_max = loop >= proto::kLoopPosX ? kMaxTiltRad : kMaxOutUs;
-  return in_range(g.kp, kMaxGain) && in_range(g.ki, kMaxGain) && in_range(g.kd, kMaxGain) &&
+  // The position loops output a tilt in rad (protocol.toml output_unit), the others us.
+  const float out_max = loop >= proto::kLoopPosX ? proto::kLimitMaxRad : proto::kLimitMaxUs;
+  return in_range(g.kp, proto::kGainMax) && in_range(g.ki, proto::kGainMax) &&
+         in_range(g.kd, proto::kGainMax) &&
          in_range(g.i_limit, out_max) && in_range(g.out_limit, out_max);
 }
 

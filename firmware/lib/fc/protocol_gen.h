@@ -123,6 +123,11 @@ enum class ConfigStatus : uint8_t {
   defaults_old_layout = 2,
 };
 
+// Accepted gain ranges (QH_SET_GAINS, EEPROM image)
+constexpr float kGainMax = 3000.0f;
+constexpr float kLimitMaxUs = 1000.0f;
+constexpr float kLimitMaxRad = 1.5f;
+
 // Controller loops, in QH_GAINS loop-index order
 constexpr uint8_t kLoopCount = 6;
 enum Loop : uint8_t {

@@ -78,6 +78,7 @@ def register(sub) -> None:
     opt.add_out_option(s, "output folder (default: runs/sweep-NAME)")
     s.add_argument("--no-plot", action="store_true", help="skip the overlay PNG")
     add_experiment_options(s)
+    opt.add_board_image_options(s)
     s.set_defaults(func=cmd_sweep)
 
     t = sub.add_parser(
@@ -101,7 +102,7 @@ def register(sub) -> None:
                    help="error measure against the ideal step (default itae)")
     t.add_argument("--overshoot-weight", type=float, default=1.0,
                    help="cost added per 100 %% overshoot (default 1.0)")
-    t.add_argument("--gains", default="kp,ki,kd",
+    t.add_argument("--tune", dest="tune_keys", default="kp,ki,kd", metavar="K,K,...",
                    help="gains to tune, comma-separated (default kp,ki,kd)")
     t.add_argument("--start", metavar="K=V,...",
                    help="starting gains instead of the target's, e.g. kp=60,kd=30")
@@ -113,6 +114,7 @@ def register(sub) -> None:
                    help="keep every evaluation's log in OUT/evals")
     opt.add_target_options(t)
     add_experiment_options(t)
+    opt.add_board_image_options(t, eeprom=False)
     t.set_defaults(func=cmd_tune)
 
     r = sub.add_parser(
@@ -158,7 +160,7 @@ def cmd_sweep(args) -> int:
     if args.ref_column and not args.reference:
         raise CliError("--ref-column needs --reference")
     res = run_sweep(spec, axis=args.axis, reference=args.reference, ref_column=args.ref_column,
-                    plot=not args.no_plot, **inputs)
+                    plot=not args.no_plot, board=opt.board_image(args), **inputs)
     if args.json:
         print(json.dumps({"parameter": spec.label, "axis": res.axis,
                           "reference": res.reference_label, "note": res.reference_note,
@@ -212,7 +214,7 @@ def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
 
 
 def cmd_tune(args) -> int:
-    keys = gain_names([k.strip() for k in args.gains.split(",") if k.strip()], "--gains")
+    keys = gain_names([k.strip() for k in args.tune_keys.split(",") if k.strip()], "--tune")
     start = opt.parse_assignments([x for x in (args.start or "").split(",") if x.strip()],
                                   "--start")
     if start:
@@ -225,9 +227,12 @@ def cmd_tune(args) -> int:
     if loop not in LOOPS:
         raise CliError(f"--loop: unknown loop {loop!r}; loops are {', '.join(LOOPS)}")
 
-    # Read the target's gains first: they are the start, and an unreachable target fails now
-    # rather than after the tuning.
-    if args.no_write:
+    # The runs fly the board image; the start is its gains (a gain file's, the factory's, or
+    # the target's). Reading the target first makes an unreachable one fail now, not after.
+    board = opt.board_image(args)
+    if board.kind == "file":
+        base = board.gains
+    elif board.kind == "factory" or (args.no_write and args.target != "emu"):
         base = default_gains()
     else:
         with opt.open_client(args, args.elf) as c:
@@ -238,7 +243,7 @@ def cmd_tune(args) -> int:
     res = tune_gains(args.axis, loop=loop, base_gains=base, start=start, keys=keys,
                      bounds=bounds, budget=args.budget, method=args.method,
                      objective=args.objective, overshoot_weight=args.overshoot_weight,
-                     keep_evals=args.keep_evals, **inputs)
+                     keep_evals=args.keep_evals, board=board, **inputs)
 
     written = saved = False
     if not args.no_write:

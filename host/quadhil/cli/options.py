@@ -13,7 +13,8 @@ from quadhil import axes, protocol
 from quadhil import scenario as sc
 from quadhil.board.client import MspClient
 from quadhil.board.client import open_target as open_board
-from quadhil.board.image import DEFAULT_EEPROM, default_eeprom_path
+from quadhil.board import gain_file, image
+from quadhil.board.image import DEFAULT_EEPROM, BoardImage, default_eeprom_path
 from quadhil.cli.errors import EXIT_TARGET, CliError
 from quadhil.experiments import parse_param_overrides
 from quadhil.loop.live import LiveChannel
@@ -184,6 +185,34 @@ def disturbances(args) -> sc.Disturbances:
                            loadcell_noise=args.lc_noise,
                            loadcell_bias=parse_vector(args.lc_bias, 6, "--lc-bias"),
                            latency=args.latency, jitter=args.jitter, drop=args.drop)
+
+
+# --- the emulated board a run flies ----------------------------------------------------------
+
+def add_board_image_options(p: argparse.ArgumentParser, eeprom: bool = True) -> None:
+    """--eeprom / --gains / --factory: what the emulated board holds when the run starts."""
+    g = p.add_argument_group("the emulated board (the run flies a copy; the image is unchanged)")
+    if eeprom:
+        g.add_argument("--eeprom", help=f"its EEPROM image (default {DEFAULT_EEPROM}, the "
+                                        "image `pid`/`config` --save write on the emu target)")
+    x = g.add_mutually_exclusive_group()
+    x.add_argument("--gains", metavar="FILE", help="fly this gain file's gains instead of the "
+                                                   "image's (as `pid save FILE` writes)")
+    x.add_argument("--factory", action="store_true",
+                   help="fly the firmware's factory defaults (a blank EEPROM)")
+
+
+def board_image(args) -> BoardImage:
+    """The board image --eeprom / --gains / --factory choose; a bad gain file exits 2."""
+    if args.factory:
+        return image.factory()
+    base = image.from_eeprom(emu_eeprom(args.eeprom))
+    if not args.gains:
+        return base
+    try:
+        return image.with_gain_file(base, args.gains, gain_file.read(args.gains))
+    except gain_file.GainFileError as e:
+        raise CliError(f"--gains {e}") from None
 
 
 # --- the target board ------------------------------------------------------------------------

@@ -52,6 +52,7 @@ def add_lockstep_options(p) -> None:
     p.add_argument("--name", help="run name (default: from the scenario)")
     opt.add_dof_option(p)
     opt.add_plant_options(p)
+    opt.add_board_image_options(p)
     opt.add_out_option(p, "folder for logs and plots (default: runs)", default="runs")
     p.add_argument("--no-plot", action="store_true", help="skip the PNG")
     opt.add_json_option(p)
@@ -81,6 +82,7 @@ def flight(args):
     elf = opt.elf_path(args)
     params = opt.plant_params(args)
     noise = parse_imu_noise(args.imu_noise)
+    board = opt.board_image(args)
     if args.speed is not None and not args.speed > 0:
         raise CliError("--speed must be > 0")
 
@@ -91,7 +93,7 @@ def flight(args):
         run = LockstepRun(elf, scenario, Path(args.out) / f"{scenario.name}.csv",
                           plant_params=params, progress=progress_printer(scenario.name),
                           live=channel, pace=args.speed or (1.0 if channel else None),
-                          source=source, imu=imu)
+                          source=source, imu=imu, board=board)
         view = opt.attach_view(args, channel)
         try:
             return run.run()

@@ -42,6 +42,7 @@ def register(sub) -> None:
                    help="stop after this many s of flight (emulated; default: at Ctrl-C)")
     p.add_argument("--speed", type=float, default=1.0, help="pace at this x real time (default 1)")
     opt.add_elf_option(p)
+    opt.add_board_image_options(p)
     opt.add_out_option(p, "folder for the run log and recordings (default: runs)",
                        default="runs")
     opt.add_view_options(p, switch=False)
@@ -134,7 +135,7 @@ def cmd_view(args) -> int:
     channel = opt.live_channel(args, scenario=scenario.name, pace=args.speed)
     run = LockstepRun(opt.elf_path(args), scenario,
                       Path(args.out) / f"view-{scenario.name}.csv", live=channel,
-                      pace=args.speed)
+                      pace=args.speed, board=opt.board_image(args))
     view = opt.attach_view(args, channel)
     view.listeners.append(print_reply)
     threading.Thread(target=console, args=(view, sys.stdin), daemon=True).start()

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from quadhil.board.gains import GAIN_KEYS
+from quadhil.board.image import BoardImage
 from quadhil.experiments.costs import FAIL_COST, step_cost
 from quadhil.experiments.executors import open_batch, run_tasks
 from quadhil.experiments.tasks import RunTask
@@ -46,6 +47,7 @@ class TunePlan:
     out_dir: Path
     work_dir: Path                  # the evaluations' logs
     keep_evals: bool
+    board: BoardImage | None        # the emulated board every evaluation flies
 
     @property
     def abs_bounds(self) -> dict:
@@ -117,6 +119,7 @@ class _Tuner:
         return RunTask(name=f"eval-{n:04d}", scenario=p.scenario,
                        log_path=str(p.work_dir / f"eval-{n:04d}.csv"), elf=p.elf,
                        plant_params=dict(p.fixed), gains={**p.base_gains, p.loop: g}, dt=p.dt,
+                       board=p.board,
                        meta={"kind": "tune-eval", "eval": n, "axis": p.axis, "loop": p.loop,
                              "gains": g})
 

@@ -99,17 +99,17 @@ def run_sweep(spec: SweepSpec, axis: str | None = None, out_dir=None, reference=
               ref_column: str | None = None, fixed: dict | None = None, size: float | None = None,
               window: float | None = None, seed: int = 0, elf=None, executor=None, runner=None,
               progress: bool = True, plot: bool = True, dt: float = STEP_PERIOD_S,
-              report=None, disturbances=None) -> SweepResult:
+              report=None, disturbances=None, board=None) -> SweepResult:
     """One closed-loop step run per value of spec, compared with `reference` (a measured trace
     CSV in the log's SI units, or a previous run log) or, without one, with the run at the
     parameter's default value. Writes per-run logs, sweep.csv, sweep.md, sweep.json and
-    overlay.png into out_dir.
+    overlay.png into out_dir. board: the emulated board every run flies (default: factory).
 
     executor: an executor, or a callable making one once the inputs are checked (it is then
     closed at the end); default a local pool on all cores. report(line) gets a header line."""
     t_start = time.perf_counter()
     plan = _plan_sweep(spec, axis, out_dir, reference, ref_column, fixed, size, window, seed,
-                       elf, runner, dt, disturbances)
+                       elf, runner, dt, disturbances, board)
     outcomes, described = _fly_sweep(plan, executor, runner, progress, report)
     result = _evaluate_sweep(plan, outcomes, described, plot, t_start)
     _write_sweep_files(result, plan)
@@ -125,7 +125,7 @@ def sweep_rows_equal_key(res: SweepResult) -> list[dict]:
 # --- plan ------------------------------------------------------------------------------------
 
 def _plan_sweep(spec, axis, out_dir, reference, ref_column, fixed, size, window, seed, elf,
-                runner, dt, disturbances) -> SweepPlan:
+                runner, dt, disturbances, board) -> SweepPlan:
     """Every input checked before anything flies; a bad value names its item."""
     axis = check_axis(axis or PARAM_AXIS[spec.names[0]]).name
     fixed = parse_param_overrides(fixed or {})
@@ -142,7 +142,7 @@ def _plan_sweep(spec, axis, out_dir, reference, ref_column, fixed, size, window,
     plan = SweepPlan(spec, axis, out_dir, scenario, fixed, [], [], None,
                      {n: defaults[n] for n in spec.names}, reference, ref_column, ref_trace)
     # Workers need not share this process's working directory: logs go to absolute paths.
-    _add_tasks(plan, out_dir.resolve(), elf, dt)
+    _add_tasks(plan, out_dir.resolve(), elf, dt, board)
     return plan
 
 
@@ -169,7 +169,7 @@ def _preflight(scenario: Scenario, dt: float, fixed: dict, spec: SweepSpec) -> N
                                   f"{text!r}: {e}") from None
 
 
-def _add_tasks(plan: SweepPlan, out_abs: Path, elf: str | None, dt: float) -> None:
+def _add_tasks(plan: SweepPlan, out_abs: Path, elf: str | None, dt: float, board) -> None:
     """One task per value, then the default run if the reference is the default value and no
     value is it."""
     spec, label = plan.spec, plan.spec.label
@@ -180,7 +180,7 @@ def _add_tasks(plan: SweepPlan, out_abs: Path, elf: str | None, dt: float) -> No
         plan.tasks.append(RunTask(
             name=f"{label}={fmt_value(v)}", scenario=plan.scenario,
             log_path=str(out_abs / f"{label}-{fmt_value(v)}.csv"), elf=elf,
-            plant_params={**plan.fixed, **spec.overrides(v)}, dt=dt,
+            plant_params={**plan.fixed, **spec.overrides(v)}, dt=dt, board=board,
             meta={"kind": "sweep", **common, "value": v, "trial": trial}))
     if plan.ref_trace is not None:
         return
@@ -192,7 +192,7 @@ def _add_tasks(plan: SweepPlan, out_abs: Path, elf: str | None, dt: float) -> No
     plan.tasks.append(RunTask(
         name=f"{label}=default", scenario=plan.scenario,
         log_path=str(out_abs / f"{label}-default.csv"), elf=elf, plant_params=dict(plan.fixed),
-        dt=dt, meta={"kind": "sweep-reference", **common,
+        dt=dt, board=board, meta={"kind": "sweep-reference", **common,
                      "value": defaults[spec.names[0]]}))
     plan.default_index = len(plan.tasks) - 1
 

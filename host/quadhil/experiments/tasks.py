@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from quadhil import protocol
+from quadhil.board.image import BoardImage
 from quadhil.experiments.errors import ExperimentError
 from quadhil.loop.lockstep import LockstepRun
 from quadhil.pio import firmware_elf_path
@@ -34,6 +35,7 @@ class RunTask:
     elf: str | None = None
     plant_params: dict = field(default_factory=dict)
     gains: dict = field(default_factory=dict)       # loop name -> {kp, ki, kd, i_limit, out_limit}
+    board: BoardImage | None = None  # the emulated board's EEPROM image (None: factory)
     meta: dict = field(default_factory=dict)        # added to the sidecar as "experiment"
     dt: float = STEP_PERIOD_S
     telemetry_hz: float = 25.0
@@ -77,7 +79,8 @@ def lockstep_runner(task: RunTask, log_path: Path) -> dict:
     """The real thing: the firmware ELF under simavr, in lockstep with the plant."""
     run = LockstepRun(task.elf, task.scenario, log_path, dt=task.dt,
                       telemetry_hz=task.telemetry_hz, plant_params=dict(task.plant_params),
-                      gains={k: dict(v) for k, v in task.gains.items()} or None)
+                      gains={k: dict(v) for k, v in task.gains.items()} or None,
+                      board=task.board)
     r = run.run()
     return {"sim_s": r.sim_s, "run_wall_s": r.wall_s, "realtime_factor": r.realtime_factor}
 

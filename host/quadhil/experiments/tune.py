@@ -83,7 +83,7 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
                size: float | None = None, seed: int = 0, fixed: dict | None = None, elf=None,
                executor=None, runner=None, out_dir=None, progress: bool = True, report=print,
                dt: float = STEP_PERIOD_S, keep_evals: bool = False,
-               disturbances=None) -> TuneResult:
+               disturbances=None, board=None) -> TuneResult:
     """Tune `keys` of `loop` (default: the axis's loop) on the paper's step for `axis`.
 
     base_gains: the gains of every loop as on the target (default protocol.toml); start: the
@@ -93,11 +93,12 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
     parallel batch, then one run at a time - the better use of a small budget; "de":
     differential_evolution (seeded, deferred updating, every generation flown in parallel) -
     the better use of many workers. At most `budget` closed-loop runs; the start is always one
-    of them, so the result is never worse than it."""
+    of them, so the result is never worse than it. board: the emulated board every run flies
+    (default: factory); base_gains are written over it."""
     t_start = time.perf_counter()
     plan = _plan_tune(axis, loop, base_gains, start, keys, bounds, budget, method, objective,
                       overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
-                      keep_evals, disturbances)
+                      keep_evals, disturbances, board)
     history, described = fly_search(plan, executor, runner, progress, report)
     result = _evaluate_tune(plan, history, described, t_start)
     _write_tune_files(result)
@@ -108,7 +109,7 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
 
 def _plan_tune(axis, loop, base_gains, start, keys, bounds, budget, method, objective,
                overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
-               keep_evals, disturbances) -> TunePlan:
+               keep_evals, disturbances, board) -> TunePlan:
     """Every input checked before anything flies."""
     ax = check_axis(axis)
     if method not in METHODS:
@@ -133,7 +134,7 @@ def _plan_tune(axis, loop, base_gains, start, keys, bounds, budget, method, obje
         else Path(tempfile.mkdtemp(prefix="quadhil-tune-"))
     return TunePlan(axis, loop, keys, method, objective, overshoot_weight, budget, seed,
                     defaults[loop], start_g, rel, others, fixed, elf, scenario, dt, out_dir,
-                    work, keep_evals)
+                    work, keep_evals, board)
 
 
 def _gains(loop, keys, base_gains, start, bounds, defaults) -> tuple[dict, dict, dict]:
