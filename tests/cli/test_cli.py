@@ -25,24 +25,26 @@ def test_pid_set_save_survives_a_new_emulator(tmp_path, capsys):
     assert main(["pid", "set", "yaw", "kp=123.5", "ki=7", "--save", "--eeprom", ee]) == 0
     capsys.readouterr()
     assert main(["pid", "get", "--json", "--eeprom", ee]) == 0
-    gains = json.loads(capsys.readouterr().out)
+    gains = json.loads(capsys.readouterr().out)["loops"]
     assert gains["yaw"]["kp"] == pytest.approx(123.5) and gains["yaw"]["ki"] == pytest.approx(7)
     assert main(["pid", "get", "--json", "--eeprom", str(tmp_path / "fresh.bin")]) == 0
-    assert json.loads(capsys.readouterr().out)["yaw"]["kp"] != pytest.approx(123.5)
+    assert json.loads(capsys.readouterr().out)["loops"]["yaw"]["kp"] != pytest.approx(123.5)
 
 
 def test_pid_set_unsaved_is_lost_with_the_board(tmp_path, capsys):
     ee = str(tmp_path / "ee.bin")
     assert main(["pid", "set", "roll", "kd=3", "--eeprom", ee]) == 0
-    capsys.readouterr()
+    assert "not saved: the emulated board powers off" in capsys.readouterr().err
     assert main(["pid", "get", "--json", "--eeprom", ee]) == 0
-    assert json.loads(capsys.readouterr().out)["roll"]["kd"] != pytest.approx(3)
+    assert json.loads(capsys.readouterr().out)["loops"]["roll"]["kd"] != pytest.approx(3)
 
 
-def test_board_rejects_invalid_gain(tmp_path, capsys):
-    code = main(["pid", "set", "roll", "kp=-5", "--eeprom", str(tmp_path / "e.bin")])
-    assert code == 3
-    assert "refused QH_SET_GAINS" in capsys.readouterr().err
+def test_a_gain_outside_the_firmware_range_is_refused_before_the_board(tmp_path, capsys):
+    ee = tmp_path / "e.bin"
+    assert main(["pid", "set", "roll", "kp=-5", "--eeprom", str(ee)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "roll.kp = -5.0 is outside the firmware's range [0, 3000]" in err
+    assert not ee.exists()          # the emulated board was never started
 
 
 @pytest.mark.parametrize("argv, needle", [

@@ -38,7 +38,7 @@ def units(loop: str) -> dict[str, str]:
 def limits(loop: str) -> dict[str, tuple[float, float]]:
     """The range the firmware accepts for each gain of a loop (QH_SET_GAINS is refused
     outside it)."""
-    c = protocol.load().raw["controller"]
+    c = protocol.load().raw["gain_range"]
     out_max = c["limit_max_us"] if _loop(loop)["output_unit"] == "us" else c["limit_max_rad"]
     return {"kp": (0.0, c["gain_max"]), "ki": (0.0, c["gain_max"]), "kd": (0.0, c["gain_max"]),
             "i_limit": (0.0, out_max), "out_limit": (0.0, out_max)}

@@ -3,33 +3,42 @@ preprogrammed trajectory over MSP, on any target."""
 
 from __future__ import annotations
 
+import argparse
 import csv
 import json
-from pathlib import Path
 
-from quadhil import axes, protocol
+from quadhil import axes
+from quadhil.board import config, gain_file
 from quadhil.board import trajectory as tr
 from quadhil.board.gains import GAIN_KEYS, LOOPS, read_gains, write_gains
+from quadhil.board.msp import MspError
 from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
-from quadhil.cli.output import emit, print_gains
+from quadhil.cli.output import emit, print_gains, warn
 
-PROTO = protocol.load()
-ENUMS = {k: PROTO.enum(k) for k in ("source", "setpoint_source")}
-ENUM_NAMES = {k: {v: n for n, v in e.items()} for k, e in ENUMS.items()}
 YAW = axes.get("yaw")
 TRAJ_ACTIONS = ("upload", "download", "start", "stop", "clear", "save", "status")
+PID_HELP = """\
+  quadhil pid get [--json]                   every loop's gains, with units (JSON: a gain file)
+  quadhil pid set LOOP kp=.. kd=.. [--save]  change some gains of one loop (checked first)
+  quadhil pid save FILE                      write the board's gains to a gain file (JSON)
+  quadhil pid load FILE [--save]             write a gain file's gains to the board, verified
+
+On the emulated board (--target emu) a change without --save is lost when the command ends,
+as on a real board that is power-cycled: the next command starts from the EEPROM image."""
 WAYPOINT_COLUMNS = "t_s,x_m,y_m,z_m,yaw_deg"
 
 
 def register(sub) -> None:
-    d = sub.add_parser("pid", help="read, write and persist PID gains on a target")
+    d = sub.add_parser("pid", help="read, write and persist PID gains on a target; gain files",
+                       description=PID_HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
     d.add_argument("action", choices=["get", "set", "save", "load"])
-    d.add_argument("loop", nargs="?", help=f"set: loop name ({', '.join(LOOPS)})")
+    d.add_argument("loop", nargs="?", metavar="LOOP|FILE",
+                   help=f"set: the loop ({', '.join(LOOPS)}); save/load: the gain file")
     d.add_argument("values", nargs="*",
                    help="set: " + " ".join(f"{k}=.." for k in GAIN_KEYS))
-    d.add_argument("--file", help="load: JSON file as written by `pid get --json`")
-    d.add_argument("--save", action="store_true", help="set/load: also write to EEPROM")
+    d.add_argument("--save", action="store_true",
+                   help="set/load: also persist them in the board's EEPROM")
     d.set_defaults(func=cmd_pid)
 
     cf = sub.add_parser("config", help="read or set the board's config (state source, setpoint "
@@ -58,98 +67,107 @@ def save_eeprom(client) -> None:
 
 # --- pid ---------------------------------------------------------------------------------------
 
-def read_gain_file(path: str) -> dict:
-    """A `pid get --json` file: every gain of each loop it names."""
-    try:
-        gains = json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise CliError(f"pid load: cannot read {path}: {e}") from None
-    ok = isinstance(gains, dict) and all(
-        loop in LOOPS and isinstance(g, dict) and set(g) == set(GAIN_KEYS)
-        and all(isinstance(v, (int, float)) for v in g.values()) for loop, g in gains.items())
-    if not ok:
-        raise CliError(f"pid load: {path}: expected {{LOOP: {{{', '.join(GAIN_KEYS)}}}}} with "
-                       f"LOOP from {', '.join(LOOPS)}, as `pid get --json` writes")
-    return gains
-
-
 def check_pid_args(args) -> None:
     if args.action == "set" and not (args.loop and args.values):
         raise CliError("pid set: give a loop and NAME=VALUE pairs")
-    if args.action != "set" and (args.loop or args.values):
-        raise CliError(f"pid {args.action}: takes no loop or values")
-    if args.action == "load" and not args.file:
-        raise CliError("pid load: give --file")
-    if args.loop and args.loop not in LOOPS:
+    if args.action == "get" and (args.loop or args.values):
+        raise CliError("pid get: takes no loop or values")
+    if args.action in ("save", "load") and (not args.loop or args.values):
+        raise CliError(f"pid {args.action}: give one gain FILE")
+    if args.action == "set" and args.loop not in LOOPS:
         raise CliError(f"pid set: unknown loop {args.loop!r}; loops are {', '.join(LOOPS)}")
+    if args.save and args.action not in ("set", "load"):
+        raise CliError(f"pid {args.action}: --save applies to set and load")
+
+
+def requested_changes(args) -> dict:
+    """pid set's NAME=VALUE pairs, each in the firmware's range (checked before the board)."""
+    changes = opt.parse_assignments(args.values, "pid set")
+    try:
+        return {k: gain_file.check_gain(args.loop, k, v) for k, v in changes.items()}
+    except gain_file.GainFileError as e:
+        raise CliError(f"pid set: {e}") from None
+
+
+def read_file(path: str) -> dict:
+    try:
+        return gain_file.read(path)
+    except gain_file.GainFileError as e:
+        raise CliError(f"pid load: {e}") from None
+
+
+def board_source(client, target: str) -> dict:
+    """What a gain file records about the board it came from."""
+    ident = client.request("IDENT")
+    info = client.request("QH_BOARD_INFO")
+    return {"target": target, "msp_version": ident["version"],
+            "config_version": info["config_version"]}
 
 
 def cmd_pid(args) -> int:
     check_pid_args(args)
-    changes = opt.parse_assignments(args.values, "pid set")
-    bad = set(changes) - set(GAIN_KEYS)
-    if bad:
-        raise CliError(f"pid set: unknown gain(s) {', '.join(sorted(bad))}; "
-                       f"use {', '.join(GAIN_KEYS)}")
-    gains = read_gain_file(args.file) if args.action == "load" else None
+    changes = requested_changes(args) if args.action == "set" else {}
+    loaded = read_file(args.loop) if args.action == "load" else None
     with opt.open_client(args) as c:
         if args.action == "get":
             gains = read_gains(c)
             if args.json:
-                print(json.dumps(gains, indent=2))
+                print(json.dumps(gain_file.document(gains), indent=2))
             else:
-                print_gains(gains)
+                print_gains(gains, show_units=True)
+            return 0
+        if args.action == "save":
+            path = gain_file.write(args.loop, read_gains(c), board_source(c, args.target))
+            print(f"gains of {len(LOOPS)} loops written to {path}")
             return 0
         if args.action == "set":
             g = {**read_gains(c)[args.loop], **changes}
             write_gains(c, args.loop, g)
-            print_gains({args.loop: g})
-        elif args.action == "load":
-            for name, g in gains.items():
+            print_gains({args.loop: g}, show_units=True)
+        else:
+            for name, g in loaded.items():
                 write_gains(c, name, g)
-            print_gains(read_gains(c))
-        if args.save or args.action == "save":
-            save_eeprom(c)
+            print_gains(read_gains(c), show_units=True)
+        persist(c, args)
     return 0
 
 
+def persist(client, args, save: bool = True) -> None:
+    """EEPROM_WRITE with --save (if `save`); else say what happens to the change."""
+    if args.save and save:
+        save_eeprom(client)
+    elif args.save:
+        return
+    elif args.target == "emu":
+        warn(f"not saved: the emulated board powers off when this command ends, so the change "
+             f"is lost (add --save to keep it in {opt.emu_eeprom(args.eeprom)})")
+    else:
+        warn("not saved: the board keeps the change until it is reset (add --save to persist "
+             "it in its EEPROM)")
+
+
 # --- config ------------------------------------------------------------------------------------
-
-def config_changes(items: list[str]) -> dict[str, int]:
-    fields = [f.name for f in PROTO["QH_SET_CONFIG"].inp.fields]
-    out = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or key not in fields:
-            raise CliError(f"config set: expected NAME=VALUE with NAME one of "
-                           f"{', '.join(fields)}, got {item!r}")
-        if key in ENUMS:
-            if value not in ENUMS[key]:
-                raise CliError(f"config set: {key} must be one of "
-                               f"{', '.join(ENUMS[key])}, not {value!r}")
-            out[key] = ENUMS[key][value]
-        elif not value.isdigit():
-            raise CliError(f"config set: {key} needs a whole number, got {value!r}")
-        else:
-            out[key] = int(value)
-    return out
-
 
 def cmd_config(args) -> int:
     if args.action == "get" and args.values:
         raise CliError("config get: takes no values")
     if args.action == "set" and not args.values:
         raise CliError("config set: give NAME=VALUE pairs")
-    changes = config_changes(args.values)
+    try:
+        config.apply_settings({}, args.values)      # every setting checked before the board
+    except ValueError as e:
+        raise CliError(f"config set: {e}") from None
     with opt.open_client(args) as c:
         cfg = c.request("QH_CONFIG")
         if args.action == "set":
-            c.request("QH_SET_CONFIG", {**cfg, **changes})
+            want = config.apply_settings(cfg, args.values)
+            c.request("QH_SET_CONFIG", want)
             cfg = c.request("QH_CONFIG")
-            if args.save:
-                save_eeprom(c)
-    emit({k: ENUM_NAMES[k].get(v, v) if k in ENUM_NAMES else v for k, v in cfg.items()},
-         args.json, width=16)
+            if cfg != want:
+                raise MspError(f"{args.target}: the board reports config {cfg} after "
+                               f"QH_SET_CONFIG {want}")
+            persist(c, args)
+    emit(config.named(cfg), args.json, width=16)
     return 0
 
 
@@ -188,6 +206,8 @@ def cmd_traj(args) -> int:
             if args.save:
                 tr.save(c)
                 print("saved to EEPROM")
+            else:
+                persist(c, args, save=False)
         elif args.action == "download":
             print(f"{WAYPOINT_COLUMNS},interp")
             for p in tr.download(c):

@@ -7,6 +7,7 @@ import sys
 import time
 
 from quadhil import axes
+from quadhil.board import gain_file
 from quadhil.board.gains import GAIN_KEYS
 
 
@@ -31,6 +32,10 @@ def say(quiet: bool):
     return (lambda line: None) if quiet else (lambda line: print(line, flush=True))
 
 
+def warn(message: str) -> None:
+    print(f"quadhil: warning: {message}", file=sys.stderr)
+
+
 def format_pairs(values: dict, width: int = 18) -> str:
     return "\n".join(f"{k:{width}s} {v}" for k, v in values.items())
 
@@ -39,11 +44,15 @@ def emit(values: dict, as_json: bool, width: int = 18) -> None:
     print(json.dumps(values, indent=2) if as_json else format_pairs(values, width))
 
 
-def print_gains(gains: dict) -> None:
-    """One row per loop: kp, ki, kd, i_limit, out_limit."""
-    print(f"{'loop':8s} " + " ".join(f"{k:>10s}" for k in GAIN_KEYS))
+def print_gains(gains: dict, show_units: bool = False) -> None:
+    """One row per loop: kp, ki, kd, i_limit, out_limit; with show_units, each loop's units
+    under its row. A loop label may carry a suffix ("pitch was")."""
+    print(f"{'loop':10s} " + " ".join(f"{k:>11s}" for k in GAIN_KEYS))
     for name, g in gains.items():
-        print(f"{name:8s} " + " ".join(f"{g[k]:10.4g}" for k in GAIN_KEYS))
+        print(f"{name:10s} " + " ".join(f"{g[k]:11.6g}" for k in GAIN_KEYS))
+        if show_units:
+            u = gain_file.units(name.split()[0])
+            print(f"{'':10s} " + " ".join(f"{u[k]:>11s}" for k in GAIN_KEYS))
 
 
 def format_summary(s: dict) -> str:
@@ -59,7 +68,8 @@ def format_summary(s: dict) -> str:
                   f"final error:    {axis.display(s['final_error']):+.3f} {axis.unit}",
                   f"overshoot:      {s['overshoot_pct']:.1f} %",
                   "settling time:  " + ("not settled" if s["settling_time_s"] is None
-                                        else f"{s['settling_time_s']:.2f} s")]
+                                        else f"{s['settling_time_s']:.2f} s")
+                  + f" (band +-{axis.display(axis.settle_band):g} {axis.unit})"]
     if "vs_reference" in s:
         lines += [f"vs reference:   {k} = {v}" for k, v in s["vs_reference"].items()]
     share = ", ".join(f"{k} {100 * v:.0f}%" for k, v in s["wall_share"].items())

@@ -120,9 +120,12 @@ def summarize(result, scenario) -> dict:
         start, goal = target[0], target[-1]
         step_t = next(t0 for t0, _ in scenario.schedule if t0 > 0)
         settled = metrics.settling_time(t, y, goal, axis.settle_band, step_t)
-        summary.update(axis=axis.name, target=float(goal), final_error=float(y[-1] - goal),
+        # SI values; "unit" names the unit of target, final_error and settling_band.
+        summary.update(axis=axis.name, unit=axis.column.rpartition("_")[2], target=float(goal),
+                       final_error=float(y[-1] - goal),
                        overshoot_pct=round(metrics.overshoot(y[t >= step_t], start, goal), 2),
-                       settling_time_s=None if settled is None else round(settled, 3))
+                       settling_time_s=None if settled is None else round(settled, 3),
+                       settling_band=axis.settle_band)
     return summary
 
 

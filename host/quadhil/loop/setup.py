@@ -48,12 +48,13 @@ class SetupSession:
 
     def boot(self, overrides: dict[str, dict]) -> dict[str, dict]:
         """Stream through the firmware's boot; once it answers MSP, write the gain overrides
-        (one burst) and read every loop's gains back, one request per step (the board's TX
-        ring holds 128 bytes: six replies at once would not fit). Returns the gains flown."""
+        and read every loop's gains back, one request per step (the board's TX ring holds 128
+        bytes: a burst of replies would not fit, and the firmware drops a reply that does not).
+        With no override the first step is left empty, as it always was: the logs of such runs
+        stay byte-identical. Returns the gains flown."""
         loops = self.proto.loops
-        requests = [b"".join(request_frame("QH_SET_GAINS", {"loop": self.proto.loop_index(n),
-                                                            **g})
-                             for n, g in overrides.items())]
+        requests = [request_frame("QH_SET_GAINS", {"loop": self.proto.loop_index(n), **g})
+                    for n, g in overrides.items()] or [b""]
         requests += [request_frame("QH_GAINS", {"loop": i}) for i in range(len(loops))]
         expected = [self.link.matcher.expect("QH_SET_GAINS") for _ in overrides]
         read: list[Reply] = [self.link.matcher.expect("QH_GAINS") for _ in loops]
