@@ -148,3 +148,16 @@ def test_the_firmware_accepts_exactly_the_range_protocol_toml_gives(tmp_path):
                 with pytest.raises(ErrorFrame):
                     c.request("QH_SET_GAINS", {"loop": LOOPS.index(loop),
                                                **{**g, key: hi * 1.001}})
+
+
+def test_sweep_flies_a_gain_file_and_writes_the_gains_it_flew(tmp_path, capsys):
+    gains = default_gains()
+    gains["pos_x"] = {**gains["pos_x"], "kp": 0.21, "kd": 0.12}
+    f = tmp_path / "g.json"
+    gain_file.write(f, gains)
+    out = tmp_path / "sweep"
+    assert main(["sweep", "kx=1,1.5", "--axis", "x", "--window", "2", "--jobs", "1", "--quiet",
+                 "--no-plot", "--gains", str(f), "--out", str(out)]) == 0
+    flown = gain_file.read(out / "gains.json")
+    assert flown == {n: {k: f32(v) for k, v in g.items()} for n, g in gains.items()}
+    assert json.loads((out / "kx-1.json").read_text())["gains_source"]["kind"] == "file"

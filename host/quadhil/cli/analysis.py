@@ -3,11 +3,12 @@ traces."""
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from quadhil import axes
 from quadhil.cli import options as opt
-from quadhil.cli.output import emit
+from quadhil.cli.output import comparison_lines
 
 
 def register(sub) -> None:
@@ -55,5 +56,6 @@ def cmd_compare(args) -> int:
                                           value_col=axes.get(args.axis).setpoint_column)[1][-1]
         except ValueError:          # a measured trace has no setpoint column
             setpoint = None
-    emit(metrics.compare(ta, tb, args.axis, target=setpoint).to_row(), args.json)
+    row = metrics.compare(ta, tb, args.axis, target=setpoint).to_row()
+    print(json.dumps(row, indent=2) if args.json else "\n".join(comparison_lines(row)))
     return 0

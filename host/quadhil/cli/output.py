@@ -55,6 +55,17 @@ def print_gains(gains: dict, show_units: bool = False) -> None:
             print(f"{'':10s} " + " ".join(f"{u[k]:>11s}" for k in GAIN_KEYS))
 
 
+def comparison_lines(row: dict, indent: str = "") -> list[str]:
+    """A metrics.Comparison row as text: RMSE also in the axis's display unit."""
+    axis = axes.get(row["axis"])
+    lines = []
+    for k, v in row.items():
+        if k == "rmse":
+            v = f"{v:.6g} {row['unit']} ({axis.display(v):.4g} {axis.unit})"
+        lines.append(f"{indent}{k:18s} {v}")
+    return lines
+
+
 def format_summary(s: dict) -> str:
     """The text form of a lockstep run's summary (run.summarize), values in display units."""
     lines = [f"log:            {s['log']}"]
@@ -71,7 +82,7 @@ def format_summary(s: dict) -> str:
                                         else f"{s['settling_time_s']:.2f} s")
                   + f" (band +-{axis.display(axis.settle_band):g} {axis.unit})"]
     if "vs_reference" in s:
-        lines += [f"vs reference:   {k} = {v}" for k, v in s["vs_reference"].items()]
+        lines += ["vs reference:"] + comparison_lines(s["vs_reference"], "  ")
     share = ", ".join(f"{k} {100 * v:.0f}%" for k, v in s["wall_share"].items())
     lines += [f"emulated:       {s['sim_s']:.2f} s in {s['wall_s']:.2f} s wall "
               f"= {s['realtime_factor']:.1f}x real time ({share})",

@@ -9,7 +9,7 @@ from pathlib import Path
 from quadhil import axes, protocol
 from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
-from quadhil.cli.output import format_pairs, format_summary, progress_printer
+from quadhil.cli.output import comparison_lines, format_summary, progress_printer
 from quadhil.loop.lockstep import LockstepRun
 from quadhil.vehicle.sensors import ImuModel
 
@@ -196,7 +196,7 @@ def compare_sources(args, fly, scenario, sources: list[str]) -> int:
     for src in sources:
         lines += [f"== source {src}", format_summary(runs[src])]
     for name, row in comparison.items():
-        lines += [f"== {name}", format_pairs(row)]
+        lines += [f"== {name}", *comparison_lines(row)]
     if "plot" in summary:
         lines.append(f"overlay plot:   {summary['plot']}")
     print("\n".join(lines))

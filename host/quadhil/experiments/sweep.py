@@ -12,6 +12,7 @@ from pathlib import Path
 
 from quadhil import axes
 from quadhil.analysis import metrics
+from quadhil.board import gain_file
 from quadhil.experiments.costs import axis_trace, check_axis, setpoint_trace, step_scenario
 from quadhil.experiments.errors import ExperimentError
 from quadhil.experiments.executors import open_batch, run_tasks
@@ -316,6 +317,14 @@ def _write_sweep_files(res: SweepResult, plan: SweepPlan) -> None:
     _write_sweep_csv(res)
     _write_sweep_markdown(res)
     _write_sweep_manifest(res, plan.scenario, plan.fixed)
+    _write_sweep_gains(res)
+
+
+def _write_sweep_gains(res: SweepResult) -> None:
+    """gains.json: the gains every run flew (read back from the board), as a gain file."""
+    flown = next((g for r in res.rows if (g := _sidecar(r.log).get("gains"))), None)
+    if flown:
+        gain_file.write(res.out_dir / "gains.json", flown, {"sweep": res.spec.label})
 
 
 def _write_sweep_csv(res: SweepResult) -> None:
