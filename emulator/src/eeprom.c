@@ -58,17 +58,22 @@ int qe_eeprom_init(qe_t *e, const char *path)
 		return 0;
 	FILE *f = fopen(path, "rb");
 	if (f) {
-		uint8_t *buf = malloc(e->eeprom_size + 1);
-		size_t n = fread(buf, 1, e->eeprom_size + 1, f);
+		/* the file's size from fstat, not from reading: a read stops one byte past the
+		 * EEPROM's size, so a larger file would be reported as size + 1 bytes */
+		struct stat st;
+		int is_file = !fstat(fileno(f), &st) && S_ISREG(st.st_mode);
+		size_t n = is_file && (size_t)st.st_size == e->eeprom_size ?
+			fread(live(e), 1, e->eeprom_size, f) : 0;
 		fclose(f);
-		if (n != e->eeprom_size) {
-			free(buf);
-			qe_set_error(e, "EEPROM file %s holds %zu bytes; the atmega2560 has %zu",
-					path, n, e->eeprom_size);
+		if (!is_file) {
+			qe_set_error(e, "EEPROM file %s is not a regular file", path);
 			return -1;
 		}
-		memcpy(live(e), buf, e->eeprom_size);
-		free(buf);
+		if (n != e->eeprom_size) {
+			qe_set_error(e, "EEPROM file %s holds %lld bytes; the atmega2560 has %zu",
+					path, (long long)st.st_size, e->eeprom_size);
+			return -1;
+		}
 	} else if (errno != ENOENT) {
 		qe_set_error(e, "cannot read EEPROM file %s: %s", path, strerror(errno));
 		return -1;

@@ -27,22 +27,28 @@ class Setpoint:
             raise ValueError(f"setpoint mode must be one of {', '.join(MODES)}, not {self.mode!r}")
 
     def msp(self) -> dict:
-        s = protocol.load().scale
-        return {"mode": MODES[self.mode], "x": _raw(self.x, s["pos"], "x"),
-                "y": _raw(self.y, s["pos"], "y"), "z": _raw(self.z, s["pos"], "z"),
-                "yaw": _raw(self.yaw, s["angle"], "yaw"), "roll": _raw(self.roll, s["angle"], "roll"),
-                "pitch": _raw(self.pitch, s["angle"], "pitch")}
+        return {"mode": MODES[self.mode], **{name: _raw(getattr(self, name), name)
+                                             for name in ("x", "y", "z", "yaw", "roll", "pitch")}}
 
     def row(self) -> list:
         return [MODES[self.mode], self.x, self.y, self.z, self.roll, self.pitch, self.yaw]
 
 
-def _raw(value: float, lsb: float, name: str) -> int:
-    raw = round(value / lsb)
-    if not -32768 <= raw <= 32767:
+def _lsb(name: str) -> float:
+    return protocol.load().scale["angle" if name in axes.ANGLE_AXES else "pos"]
+
+
+def wire_limit(name: str) -> float:
+    """The largest setpoint of an axis (rad or m) the QH_SETPOINT frame carries."""
+    return 32767 * _lsb(name)
+
+
+def _raw(value: float, name: str) -> int:
+    q = value / _lsb(name)
+    if not (math.isfinite(q) and -32768 <= round(q) <= 32767):
         raise ValueError(f"setpoint {name} = {value} is outside the wire range "
-                         f"+-{32767 * lsb:.4g}")
-    return raw
+                         f"+-{wire_limit(name):.4g}")
+    return round(q)
 
 
 @dataclass(frozen=True)
@@ -108,32 +114,47 @@ def from_csv(path: str, **kw) -> Scenario:
     time; the run lasts until the last row's time plus 5 s. Bad rows name the line."""
     import csv
     rows = []
-    with open(path, newline="") as f:
-        for n, row in enumerate(csv.reader(f), 1):
-            if not row or row[0].strip().startswith("#"):
-                continue
-            try:
-                t = float(row[0])
-            except ValueError:
-                if n == 1:
+    try:
+        with open(path, newline="") as f:
+            for n, row in enumerate(csv.reader(f), 1):
+                waypoint = _waypoint(path, n, row)
+                if waypoint is None:
                     continue
-                raise ValueError(f"{path}: line {n}: time {row[0]!r} is not a number") from None
-            try:
-                if len(row) < 8:
-                    raise IndexError
-                x, y, z, roll, pitch, yaw = (float(v) for v in row[2:8])
-                sp = Setpoint(mode=row[1].strip(), x=x, y=y, z=z, roll=math.radians(roll),
-                              pitch=math.radians(pitch), yaw=math.radians(yaw))
-                sp.msp()
-            except (ValueError, IndexError) as e:
-                why = str(e) if isinstance(e, ValueError) else f"too few columns ({len(row)} of 8)"
-                raise ValueError(f"{path}: line {n}: {why} (rows are t_s,mode,x_m,y_m,z_m,"
-                                 "roll_deg,pitch_deg,yaw_deg)") from None
-            if rows and t <= rows[-1][0]:
-                raise ValueError(f"{path}: line {n}: time {t} does not increase")
-            rows.append((t, sp))
+                if rows and waypoint[0] <= rows[-1][0]:
+                    raise ValueError(f"{path}: line {n}: time {waypoint[0]} does not increase")
+                rows.append(waypoint)
+    except UnicodeDecodeError:
+        raise ValueError(f"{path}: not a text CSV file (not UTF-8)") from None
+    except csv.Error as e:
+        raise ValueError(f"{path}: not a CSV file ({e})") from None
     if not rows:
         raise ValueError(f"{path}: no waypoints")
     if rows[0][0] != 0.0:
         rows.insert(0, (0.0, Setpoint(mode=rows[0][1].mode)))
     return Scenario(name=Path(path).stem, duration=rows[-1][0] + 5.0, schedule=tuple(rows), **kw)
+
+
+def _waypoint(path: str, n: int, row: list[str]) -> tuple[float, Setpoint] | None:
+    """Line n of a waypoint list as (t, setpoint); None for a comment or the header."""
+    if not row or row[0].strip().startswith("#"):
+        return None
+    try:
+        t = float(row[0])
+    except ValueError:
+        if n == 1:
+            return None
+        raise ValueError(f"{path}: line {n}: time {row[0]!r} is not a number") from None
+    if not (math.isfinite(t) and t >= 0):
+        raise ValueError(f"{path}: line {n}: time {row[0]!r} must be a finite number >= 0")
+    try:
+        if len(row) < 8:
+            raise IndexError
+        x, y, z, roll, pitch, yaw = (float(v) for v in row[2:8])
+        sp = Setpoint(mode=row[1].strip(), x=x, y=y, z=z, roll=math.radians(roll),
+                      pitch=math.radians(pitch), yaw=math.radians(yaw))
+        sp.msp()
+    except (ValueError, IndexError) as e:
+        why = str(e) if isinstance(e, ValueError) else f"too few columns ({len(row)} of 8)"
+        raise ValueError(f"{path}: line {n}: {why} (rows are t_s,mode,x_m,y_m,z_m,"
+                         "roll_deg,pitch_deg,yaw_deg)") from None
+    return t, sp

@@ -38,10 +38,11 @@ def assert_same_usage_error(commands, argv, needle, capsys):
 
 
 @pytest.mark.parametrize("option, value, needle", [
-    ("--gust", "-1", "--gust must be >= 0"),
-    ("--gust", "nan", "--gust must be >= 0"),
-    ("--lc-noise", "-0.1", "--lc-noise must be >= 0"),
-    ("--latency", "-0.01", "--latency must be >= 0"),
+    ("--gust", "-1", "--gust must be in [0, 100] N"),
+    ("--gust", "nan", "--gust must be in [0, 100] N"),
+    ("--lc-noise", "-0.1", "--lc-noise must be in [0, 100] N or N m"),
+    ("--latency", "-0.01", "--latency must be in [0, 1] s"),
+    ("--latency", "1e9", "--latency must be in [0, 1] s"),
     ("--jitter", str(protocol.load().step_period_s),
      f"--jitter must be in [0, {protocol.load().step_period_s:g}) s"),
     ("--drop", "1.5", "--drop must be in [0, 1)"),
@@ -105,7 +106,7 @@ def files(tmp_path):
     (["pid", "load", "{d}/missing.json"], "cannot read"),
     (["pid", "load", "{d}/gains.json"], "not a quadhil gain file"),
     (["pid", "get", "--save"], "--save applies to set and load"),
-    (["pid", "get", "--timeout", "0"], "--timeout must be > 0"),
+    (["pid", "get", "--timeout", "0"], "--timeout must be in (0, 60] s"),
     (["config", "set"], "give NAME=VALUE pairs"),
     (["config", "set", "source=bogus"], "must be one of"),
     (["traj", "upload"], "give the waypoint CSV"),

@@ -82,6 +82,8 @@ def load_trace(path, time_col: str | None = None, value_col: str | None = None,
                 ys.append(parse_cell(path, line, value_col, row, vi))
         except csv.Error as e:
             raise ValueError(f"{path}: line {reader.line_num}: {e}") from e
+        except UnicodeDecodeError:
+            raise ValueError(f"{path}: not a text CSV file (not UTF-8)") from None
     if len(ts) < 2:
         raise ValueError(f"{path}: line {reader.line_num}: column '{value_col}': {len(ts)} rows "
                          "with a value, need at least 2")

@@ -3,60 +3,124 @@ emulated board on a pty / TCP port, run real-time HIL, read and write a board's 
 trajectory, plot and compare runs, sweep plant parameters, tune gains, report, watch live.
 
 Exit codes: 0 success, 1 the run or check failed, 2 bad usage or input, 3 the target (port,
-board, emulator) could not be reached or misbehaved."""
+board, emulator) could not be reached or misbehaved; 130 stopped by SIGINT (Ctrl-C), 143 by
+SIGTERM, 141 when stdout was closed (`quadhil ... | head`)."""
 
-# Each command group is a module whose register(subparsers) adds its commands with their handler
-# as `func`; this module only builds the parser, dispatches and maps exceptions to exit codes.
-# The command modules import at their top, except scipy and matplotlib (quadhil.analysis), the
-# view server (aiohttp) and Dask, which load where they are used so that a command that does not
-# need them starts without them.
+# The commands (quadhil.cli.commands) are imported inside main(): they load numpy, scipy and the
+# emulator, about a second, and a Ctrl-C in that second must end quietly like any other.
 
 from __future__ import annotations
 
-import argparse
+import os
+import select
+import signal
 import sys
+import threading
+from contextlib import contextmanager
 
-from quadhil.board.msp import MspError
-from quadhil.cli import analysis, board, emu, experiments, firmware, hil, run, view
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError
-from quadhil.emulator import EmulatorError
-from quadhil.experiments import ExperimentError
-from quadhil.loop.hil_frame import StateOutOfRange
-from quadhil.loop.lockstep import RunError
-from quadhil.pio import PioError
 
-GROUPS = (firmware, run, emu, hil, board, analysis, experiments, view)
-# The first match wins: StateOutOfRange is a ValueError, but a state the run flew out of range.
-EXIT_CODES = (
-    (MspError, EXIT_TARGET),
-    ((PioError, RunError, StateOutOfRange, EmulatorError), EXIT_FAIL),
-    ((ExperimentError, ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
-      PermissionError), EXIT_USAGE),
-)
+__all__ = ["EXIT_FAIL", "EXIT_TARGET", "EXIT_USAGE", "CliError", "Interrupted", "build_parser",
+           "main"]
+
+MAX_ARG_CHARS = 4096        # PATH_MAX: no option value is longer
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="quadhil", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    sub = p.add_subparsers(dest="command", required=True)
-    for group in GROUPS:
-        group.register(sub)
-    return p
+class Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM: the command unwinds as at Ctrl-C (logs closed and marked, a real
+    board disarmed) and exits 128 + the signal's number. The message is the signal's name,
+    which a run log records as the reason it stopped."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _stop(signum, frame) -> None:
+    # A second signal while the first one unwinds ends the process at once.
+    for s in STOP_SIGNALS:
+        signal.signal(s, signal.SIG_DFL)
+    raise Interrupted(signum)
+
+
+@contextmanager
+def stop_on_signals():
+    """SIGINT and SIGTERM raise Interrupted while the command runs (main thread only: signals
+    are delivered there); the previous handlers come back afterwards."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, _stop) for s in STOP_SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+
+
+def check_arguments(argv: list[str]) -> None:
+    """What no option takes: an empty value, one that is not valid UTF-8 (undecodable bytes
+    arrive as lone surrogates) or one longer than a path can be."""
+    for i, arg in enumerate(argv):
+        if arg.startswith("--") and "=" in arg:            # --option=value
+            option, _, value = arg.partition("=")
+            name = f"argument {option[:40]}"
+        else:
+            value = arg
+            name = f"argument {i + 1}" + (f" (after {argv[i - 1][:40]})" if i else "")
+        if not value:
+            raise CliError(f"{name}: empty value")
+        try:
+            arg.encode("utf-8")
+        except UnicodeEncodeError:
+            raise CliError(f"{name}: not valid UTF-8") from None
+        if len(arg) > MAX_ARG_CHARS:
+            raise CliError(f"{name}: {len(arg)} characters; at most {MAX_ARG_CHARS}")
+
+
+def build_parser():
+    from quadhil.cli import commands
+    return commands.build_parser(__doc__)
+
+
+def _stdout_closed() -> bool:
+    """The reader of stdout went away (a pipe without readers reports an error when polled)."""
+    try:
+        poll = select.poll()
+        poll.register(sys.stdout.fileno(), select.POLLOUT)
+        return any(ev & select.POLLERR for _, ev in poll.poll(0))
+    except (OSError, ValueError):
+        return False
+
+
+def _say(message: str) -> None:
+    try:
+        print(message, file=sys.stderr)
+    except OSError:             # stderr gone too: nothing left to tell
+        pass
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except KeyboardInterrupt:
-        print("quadhil: interrupted", file=sys.stderr)
-        return 130
-    except CliError as e:
-        print(f"quadhil: error: {e}", file=sys.stderr)
-        return e.code
-    except Exception as e:
-        for kinds, code in EXIT_CODES:
-            if isinstance(e, kinds):
-                print(f"quadhil: error: {e}", file=sys.stderr)
-                return code
-        raise
+    with stop_on_signals():
+        try:
+            try:
+                check_arguments(sys.argv[1:] if argv is None else argv)
+            except CliError as e:
+                _say(f"quadhil: error: {e}")
+                return e.code
+            from quadhil.cli import commands
+            code = commands.run(argv, __doc__)
+            sys.stdout.flush()          # a closed stdout shows here, not at interpreter exit
+            return code
+        except KeyboardInterrupt as e:
+            signum = e.signum if isinstance(e, Interrupted) else signal.SIGINT
+            _say(f"quadhil: interrupted ({signal.Signals(signum).name})")
+            return 128 + signum
+        except BrokenPipeError:
+            if not _stdout_closed():
+                raise
+            # Like a Unix tool killed by SIGPIPE, quietly; stdout now leads nowhere so that
+            # Python's final flush does not fail again.
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            return 128 + signal.SIGPIPE

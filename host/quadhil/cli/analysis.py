@@ -7,27 +7,31 @@ import json
 from pathlib import Path
 
 from quadhil import axes
+from quadhil import scenario as sc
 from quadhil.cli import options as opt
+from quadhil.cli.errors import CliError
 from quadhil.cli.output import comparison_lines
+from quadhil.cli.values import InputFile, Number
 
 
 def register(sub) -> None:
     pl = sub.add_parser("plot", help="plot a run log")
-    pl.add_argument("log")
+    pl.add_argument("log", type=InputFile("LOG"))
     pl.add_argument("--axis", default="pitch", choices=axes.NAMES,
                     help="the step plot's axis (default pitch)")
     pl.add_argument("--columns", help="comma-separated columns instead of a step plot")
-    pl.add_argument("--reference", help="reference trace CSV to overlay")
-    opt.add_out_option(pl, "PNG file (default: the log's name with .png)")
+    pl.add_argument("--reference", type=InputFile("--reference"),
+                    help="reference trace CSV to overlay")
+    opt.add_out_option(pl, "PNG file (default: the log's name with .png)", file=True)
     pl.set_defaults(func=cmd_plot)
 
     c = sub.add_parser("compare", help="paper metrics between two traces: RMSE, R, O, f_med")
-    c.add_argument("a")
-    c.add_argument("b")
+    c.add_argument("a", type=InputFile("A"))
+    c.add_argument("b", type=InputFile("B"))
     c.add_argument("--axis", required=True, choices=axes.NAMES)
     c.add_argument("--column", help="value column (default: the axis's state column)")
     c.add_argument("--column-b", help="value column in B if it differs")
-    c.add_argument("--setpoint", type=float,
+    c.add_argument("--setpoint", type=Number("--setpoint"),
                    help="the step's final setpoint for overshoot, in the traces' units (rad, m) "
                         "(default: A's last setpoint)")
     opt.add_json_option(c)
@@ -47,6 +51,10 @@ def cmd_plot(args) -> int:
 
 def cmd_compare(args) -> int:
     from quadhil.analysis import metrics
+    limit = sc.wire_limit(args.axis)
+    if args.setpoint is not None and abs(args.setpoint) > limit:
+        raise CliError(f"--setpoint must be within +-{limit:.4g} (the {args.axis} setpoint's "
+                       f"wire range), got {args.setpoint:g}")
     ta = metrics.load_trace(args.a, value_col=args.column, axis=args.axis)
     tb = metrics.load_trace(args.b, value_col=args.column_b or args.column, axis=args.axis)
     setpoint = args.setpoint

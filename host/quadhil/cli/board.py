@@ -6,8 +6,9 @@ from __future__ import annotations
 import argparse
 import csv
 import json
+import struct
 
-from quadhil import axes
+from quadhil import axes, protocol
 from quadhil.board import config, gain_file
 from quadhil.board import trajectory as tr
 from quadhil.board.gains import GAIN_KEYS, LOOPS, read_gains, write_gains
@@ -148,15 +149,28 @@ def persist(client, args, save: bool = True) -> None:
 
 # --- config ------------------------------------------------------------------------------------
 
+def check_settings(items: list[str]) -> None:
+    """Every setting checked before the board: its name, its value, and that it fits its field
+    of QH_SET_CONFIG."""
+    try:
+        settings = config.apply_settings({}, items)
+    except ValueError as e:
+        raise CliError(f"config set: {e}") from None
+    for f in protocol.load()["QH_SET_CONFIG"].inp.fields:
+        try:
+            if f.name in settings:
+                struct.pack("<" + protocol.TYPE_CODES[f.type], settings[f.name])
+        except struct.error:
+            raise CliError(f"config set: {f.name}={settings[f.name]} does not fit the board's "
+                           f"{f.type} field") from None
+
+
 def cmd_config(args) -> int:
     if args.action == "get" and args.values:
         raise CliError("config get: takes no values")
     if args.action == "set" and not args.values:
         raise CliError("config set: give NAME=VALUE pairs")
-    try:
-        config.apply_settings({}, args.values)      # every setting checked before the board
-    except ValueError as e:
-        raise CliError(f"config set: {e}") from None
+    check_settings(args.values)
     with opt.open_client(args) as c:
         cfg = c.request("QH_CONFIG")
         if args.action == "set":
@@ -177,7 +191,7 @@ def read_waypoints(path: str) -> list[tr.Waypoint]:
     """CSV rows t_s, x_m, y_m, z_m, yaw_deg[, interp]; a header line is allowed."""
     points = []
     try:
-        with open(path, newline="") as f:
+        with open(path, newline="", encoding="utf-8") as f:
             for n, row in enumerate(csv.reader(f), 1):
                 if not row or row[0].strip().startswith("#"):
                     continue
@@ -192,6 +206,12 @@ def read_waypoints(path: str) -> list[tr.Waypoint]:
                 points.append(tr.Waypoint(t, x, y, z, YAW.from_display(yaw), interp))
     except OSError as e:
         raise CliError(f"cannot read {path}: {e}") from None
+    except (UnicodeDecodeError, csv.Error):
+        raise CliError(f"{path}: not a text CSV file of {WAYPOINT_COLUMNS}[,interp]") from None
+    try:
+        tr.validate(points)                 # the table the board would accept
+    except tr.TrajectoryError as e:
+        raise CliError(f"{path}: {e}") from None
     return points
 
 

@@ -13,8 +13,10 @@ from quadhil.board.msp import MspError
 from quadhil.cli import options as opt
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError
 from quadhil.cli.output import print_gains, say
+from quadhil.cli.values import InputFile, Number
 from quadhil.experiments import (PARAM_AXIS, ExperimentError, make_executor, parse_sweep_spec,
                                  run_sweep, tune_gains)
+from quadhil.experiments.tune import parse_bounds as check_bounds
 
 # Tests point this at a model of the loop; None flies the firmware ELF under the emulator.
 RUNNER = None
@@ -69,7 +71,7 @@ def register(sub) -> None:
     s.add_argument("--axis", choices=axes.NAMES,
                    help="step axis (default: the parameter's: kx->x, kz->z, cy->pitch, cz->yaw, "
                         "...)")
-    s.add_argument("--reference", metavar="CSV",
+    s.add_argument("--reference", metavar="CSV", type=InputFile("--reference"),
                    help="measured trace or previous run log to compare with (default: the run "
                         "at the parameter's default value)")
     s.add_argument("--ref-column", metavar="COL",
@@ -100,7 +102,8 @@ def register(sub) -> None:
                         "(differential evolution: every generation in parallel)")
     t.add_argument("--objective", choices=["itae", "rmse"], default="itae",
                    help="error measure against the ideal step (default itae)")
-    t.add_argument("--overshoot-weight", type=float, default=1.0,
+    t.add_argument("--overshoot-weight", default=1.0,
+                   type=Number("--overshoot-weight", 0, 1000),
                    help="cost added per 100 %% overshoot (default 1.0)")
     t.add_argument("--tune", dest="tune_keys", default="kp,ki,kd", metavar="K,K,...",
                    help="gains to tune, comma-separated (default kp,ki,kd)")
@@ -125,7 +128,7 @@ def register(sub) -> None:
         formatter_class=fmt)
     r.add_argument("inputs", nargs="+", metavar="RUN_DIR_OR_CSV")
     opt.add_out_option(r, "report file (default report.md; PNGs go to <name>_files/)",
-                       default="report.md")
+                       default="report.md", file=True)
     r.add_argument("--html", action="store_true",
                    help="one self-contained HTML file (plots embedded)")
     r.add_argument("--title", help="report title")
@@ -210,6 +213,7 @@ def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
         except ValueError:
             raise CliError(f"--bounds: expected GAIN=LOW:HIGH (factors of the default), got "
                            f"{item!r}") from None
+    check_bounds(bounds, GAIN_KEYS)         # here: tune reads the target before its own check
     return bounds
 
 

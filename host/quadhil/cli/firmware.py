@@ -6,6 +6,7 @@ import subprocess
 from pathlib import Path
 
 from quadhil.cli.errors import EXIT_TARGET, CliError
+from quadhil.cli.values import Number, Target
 from quadhil.pio import PioError, run_pio
 
 ENV = "megaatmega2560"
@@ -16,11 +17,11 @@ def register(sub) -> None:
     b.set_defaults(func=cmd_build)
 
     f = sub.add_parser("flash", help="flash the firmware to a board")
-    f.add_argument("--target", required=True,
+    f.add_argument("--target", required=True, type=Target("--target"),
                    help="the board's serial device, e.g. /dev/ttyACM0 (not socket:// or emu: "
                         "the bootloader needs the device)")
-    f.add_argument("--timeout", type=float, default=120.0,
-                   help="give up the upload after this many s (default 120)")
+    f.add_argument("--timeout", type=Number("--timeout", 0, 3600, lo_open=True, unit="s"),
+                   default=120.0, help="give up the upload after this many s (default 120)")
     f.set_defaults(func=cmd_flash)
 
 
@@ -30,8 +31,6 @@ def cmd_build(args) -> int:
 
 
 def cmd_flash(args) -> int:
-    if not args.timeout > 0:
-        raise CliError(f"--timeout must be > 0 s, got {args.timeout}")
     if args.target == "emu" or "://" in args.target:
         raise CliError(f"flash: --target must be a serial device, got {args.target!r}")
     if not Path(args.target).exists():

@@ -11,6 +11,7 @@ from quadhil import protocol
 from quadhil.cli import options as opt
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, CliError
 from quadhil.cli.output import progress_printer
+from quadhil.cli.values import InputFile, LoadCell, Number
 from quadhil.loop.realtime import HilError, RealtimeRun
 from quadhil.vehicle import loadcell
 
@@ -18,11 +19,13 @@ from quadhil.vehicle import loadcell
 def register(sub) -> None:
     h = sub.add_parser("hil", help="real-time HIL: a board (or `quadhil emu`) + a load cell")
     opt.add_target_options(h, emu=False)
-    h.add_argument("--loadcell", required=True,
+    h.add_argument("--loadcell", required=True, type=LoadCell("--loadcell"),
                    help="udp://HOST:PORT or a serial URL (lines of 6 values), replay:FILE.csv, "
                         "or nidaq:Dev1/ai0:5")
-    h.add_argument("--calibration", help="6x6 CSV matrix volts -> wrench (raw-volt sources)")
-    h.add_argument("--tare-max-std", type=float, default=0.2,
+    h.add_argument("--calibration", type=InputFile("--calibration"),
+                   help="6x6 CSV matrix volts -> wrench (raw-volt sources)")
+    h.add_argument("--tare-max-std", default=0.2,
+                   type=Number("--tare-max-std", 0, opt.FORCE_MAX, lo_open=True, unit="N or N m"),
                    help="refuse to arm if the tare's std exceeds this (N, N m)")
     h.add_argument("--axis", default=opt.HOVER, choices=opt.RUN_AXES,
                    help="a hover (default) or the paper's step on this axis")
@@ -47,7 +50,11 @@ def open_loadcell(spec: str, calibration: str | None):
                            f"wrench), got shape {cal.shape}")
     units = "volts" if cal is not None else "wrench"
     if spec.startswith("replay:"):
-        return loadcell.ReplaySource(spec.removeprefix("replay:"), units=units, calibration=cal)
+        try:
+            return loadcell.ReplaySource(spec.removeprefix("replay:"), units=units,
+                                         calibration=cal)
+        except (OSError, ValueError) as e:
+            raise CliError(f"--loadcell {spec}: {e}") from None
     if spec.startswith("nidaq:"):
         if cal is None:
             raise CliError("nidaq: load cells need --calibration (6x6 volts -> wrench CSV)")
@@ -68,8 +75,6 @@ def cmd_hil(args) -> int:
         raise CliError("hil needs a board running in real time: start `quadhil emu --pty-link "
                        "PATH --loadcell-udp HOST:PORT` and give --target PATH --loadcell "
                        "udp://HOST:PORT")
-    if not args.tare_max_std > 0:
-        raise CliError(f"--tare-max-std must be > 0, got {args.tare_max_std}")
     scenario = opt.build_scenario(args.axis, size=args.size, window=args.window,
                                   name=args.name, dof=args.dof)
     source = open_loadcell(args.loadcell, args.calibration)

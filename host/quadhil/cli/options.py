@@ -1,7 +1,9 @@
 """The options several commands share, each declared once here, and the functions that turn what
 was typed into what the runs take: the step (axis, size, window), the plant, the disturbances,
-the target board, the live view, --out and --json. A bad value raises a CliError that names the
-option, so it gets the same message and exit status on every command that has it."""
+the target board, the live view, --out and --json. Each value is checked as it is parsed (the
+types in values.py), what depends on several options before any work; a bad value raises a
+CliError that names the option, so it gets the same message and exit status on every command
+that has it."""
 
 from __future__ import annotations
 
@@ -16,6 +18,8 @@ from quadhil.board.client import open_target as open_board
 from quadhil.board import gain_file, image
 from quadhil.board.image import DEFAULT_EEPROM, BoardImage, default_eeprom_path
 from quadhil.cli.errors import EXIT_TARGET, CliError
+from quadhil.cli.values import (EepromImage, Firmware, InputFile, Number, OutputDir, OutputFile,
+                                Target, Vector)
 from quadhil.experiments import parse_param_overrides
 from quadhil.loop.live import LiveChannel
 from quadhil.pio import firmware_elf_path
@@ -23,6 +27,12 @@ from quadhil.vehicle.plant import DOF_LETTERS
 
 HOVER = "hover"
 RUN_AXES = (*axes.NAMES, HOVER)         # what a run flies: a step on one axis, or a hover
+MAX_FLIGHT_S = 3600.0       # the longest run: an hour of emulated flight
+FORCE_MAX = 100.0           # disturbance forces and moments, N and N m: 8x the vehicle's weight
+# A lockstep run's pace; beyond the emulator's ~35x it is as fast as possible.
+SPEED = Number("--speed", 0, 1000, lo_open=True, unit="x real time")
+# The view server's own range (view.server.RATE_RANGE, which loads aiohttp), checked at parse.
+VIEW_RATE = Number("--view-rate", 20, 60, unit="samples/s")
 
 
 def _per_axis(value) -> str:
@@ -39,20 +49,8 @@ WINDOWS = _per_axis(lambda a: f"{a.window_s:g} s")
 
 # --- values typed on the command line --------------------------------------------------------
 
-def parse_vector(text: str, n: int, what: str) -> tuple[float, ...]:
-    try:
-        v = tuple(float(x) for x in text.split(","))
-    except ValueError:
-        raise CliError(f"{what}: expected {n} comma-separated numbers, got {text!r}") from None
-    if len(v) != n:
-        raise CliError(f"{what}: expected {n} comma-separated numbers, got {len(v)}")
-    if not all(map(math.isfinite, v)):
-        raise CliError(f"{what}: numbers must be finite, got {text!r}")
-    return v
-
-
 def parse_assignments(items: list[str], what: str) -> dict[str, float]:
-    """NAME=NUMBER items -> dict, naming the bad item."""
+    """NAME=NUMBER items -> dict, naming the bad item; the numbers finite."""
     out = {}
     for item in items:
         key, sep, value = item.partition("=")
@@ -62,6 +60,8 @@ def parse_assignments(items: list[str], what: str) -> dict[str, float]:
             out[key.strip()] = float(value)
         except ValueError:
             raise CliError(f"{what}: expected NAME=NUMBER, got {item!r}") from None
+        if not math.isfinite(out[key.strip()]):
+            raise CliError(f"{what}: {item!r}: the number must be finite")
     return out
 
 
@@ -76,8 +76,11 @@ def positive_int(text: str) -> int:
     return v
 
 
-def add_out_option(p: argparse.ArgumentParser, help: str, default: str | None = None) -> None:
-    p.add_argument("--out", default=default, help=help)
+def add_out_option(p: argparse.ArgumentParser, help: str, default: str | None = None,
+                   file: bool = False) -> None:
+    """--out: a folder (a file with file=True) that can be written."""
+    p.add_argument("--out", default=default, help=help,
+                   type=(OutputFile if file else OutputDir)("--out"))
 
 
 def add_json_option(p: argparse.ArgumentParser) -> None:
@@ -87,10 +90,12 @@ def add_json_option(p: argparse.ArgumentParser) -> None:
 # --- the step and the scenario ---------------------------------------------------------------
 
 def add_step_options(p: argparse.ArgumentParser, window: bool = True) -> None:
-    p.add_argument("--size", type=float, help=f"step size: {UNITS} (default: the paper's)")
+    p.add_argument("--size", type=Number("--size"),
+                   help=f"step size: {UNITS} (default: the paper's)")
     if window:
-        p.add_argument("--window", type=float,
-                       help=f"s flown after the step (default: the paper's, {WINDOWS})")
+        p.add_argument("--window", type=Number("--window", 0, lo_open=True, unit="s"),
+                       help=f"s flown after the step, at most {MAX_FLIGHT_S:g} (default: the "
+                            f"paper's, {WINDOWS})")
 
 
 def add_dof_option(p: argparse.ArgumentParser) -> None:
@@ -99,51 +104,70 @@ def add_dof_option(p: argparse.ArgumentParser) -> None:
 
 
 def step_size(axis: str, size: float | None) -> float | None:
-    """--size, typed in the axis's display unit, in SI; None: the paper's step."""
-    if size is None or axis == HOVER:
+    """--size, typed in the axis's display unit, in SI; None: the paper's step. Its setpoint must
+    fit the wire format."""
+    if size is None:
         return None
-    if not math.isfinite(size) or size == 0:
-        raise CliError(f"--size must be a non-zero number, got {size}")
-    return axes.get(axis).from_display(size)
+    if axis == HOVER:
+        raise CliError("--size: a hover has no step; give a step --axis")
+    a = axes.get(axis)
+    limit = a.display(sc.wire_limit(axis))
+    if size == 0:
+        raise CliError("--size must be a non-zero number, got 0")
+    if abs(size) > limit:
+        raise CliError(f"--size must be within +-{limit:g} {a.unit} for {axis} (the "
+                       f"setpoint's wire range), got {size:g}")
+    return a.from_display(size)
 
 
 def check_window(window: float | None) -> float | None:
-    if window is not None and not window > 0:
-        raise CliError(f"--window must be > 0 s, got {window}")
+    """--window (> 0 s by its type) bounded: a run flies at most an hour."""
+    if window is not None and window > MAX_FLIGHT_S:
+        raise CliError(f"--window must be <= {MAX_FLIGHT_S:g} s (an hour of emulated flight), "
+                       f"got {window:g}")
     return window
 
 
 def build_scenario(axis: str, *, size: float | None = None, window: float | None = None,
                    schedule: str | None = None, name: str | None = None,
                    dof: str | None = None, seed: int = 0,
-                   disturbances: sc.Disturbances | None = None) -> sc.Scenario:
-    """A setpoint schedule from CSV, else a hover (`window` s) or the step on `axis`."""
+                   disturbances: sc.Disturbances | None = None,
+                   bounded: bool = True) -> sc.Scenario:
+    """A setpoint schedule from CSV, else a hover (`window` s) or the step on `axis`; bounded:
+    at most MAX_FLIGHT_S (the live view instead flies until Ctrl-C)."""
     kw = {"disturbances": disturbances or sc.Disturbances(), "seed": seed}
     if dof:
         if not set(dof) <= set(DOF_LETTERS):
             raise CliError(f"--dof: letters from {DOF_LETTERS} only, got {dof!r}")
         kw["free_dof"] = dof
-    window = check_window(window)
+    window = check_window(window) if bounded else window
+    size = step_size(axis, size)
     if schedule:
         s = sc.from_csv(schedule, **kw)
+        if s.duration > MAX_FLIGHT_S:
+            raise CliError(f"--schedule {schedule}: flies {s.duration:g} s; at most "
+                           f"{MAX_FLIGHT_S:g} s (an hour of emulated flight)")
     elif axis == HOVER:
         s = sc.hover(window, **kw) if window else sc.hover(**kw)
     else:
-        s = sc.step(axis, size=step_size(axis, size), window=window, **kw)
+        s = sc.step(axis, size=size, window=window, **kw)
     return s.with_(name=name) if name else s
 
 
 # --- the emulated plant and its disturbances -------------------------------------------------
 
 def add_elf_option(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--elf", help="firmware ELF (default: the PlatformIO build output)")
+    p.add_argument("--elf", type=Firmware("--elf"),
+                   help="firmware ELF (default: the PlatformIO build output)")
 
 
 def elf_path(args) -> Path:
-    elf = Path(args.elf) if args.elf else firmware_elf_path()
+    """--elf (checked as it was parsed), else the build output, which must exist."""
+    if args.elf:
+        return Path(args.elf)
+    elf = firmware_elf_path()
     if not elf.exists():
-        raise CliError(f"firmware ELF {elf} not found" + ("" if args.elf
-                                                          else ": run `quadhil build`"))
+        raise CliError(f"firmware ELF {elf} not found: run `quadhil build`")
     return elf
 
 
@@ -151,18 +175,26 @@ def add_plant_options(p: argparse.ArgumentParser) -> None:
     add_elf_option(p)
     p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
                    help="plant parameter for every run, e.g. kx=1.5 or mass=1.3 (repeatable)")
-    p.add_argument("--seed", type=int, default=0,
+    p.add_argument("--seed", type=Number("--seed", 0, 2**64 - 1, integer=True), default=0,
                    help="seed of the disturbances and sensor noise (default 0)")
-    g = p.add_argument_group("disturbances (all seeded by --seed)")
-    g.add_argument("--wind", default="0,0,0", help="constant wind force N, N frame: fx,fy,fz")
-    g.add_argument("--gust", type=float, default=0.0, help="gust force std, N")
-    g.add_argument("--lc-noise", type=float, default=0.0, help="load-cell noise std, N / N m")
-    g.add_argument("--lc-bias", default="0,0,0,0,0,0", help="load-cell bias fx,fy,fz,mx,my,mz")
-    g.add_argument("--latency", type=float, default=0.0, help="telemetry latency, s")
-    g.add_argument("--jitter", type=float, default=0.0,
-                   help="telemetry jitter, +- s, less than one HIL step "
-                        f"({protocol.load().step_period_s * 1e3:g} ms)")
-    g.add_argument("--drop", type=float, default=0.0, help="HIL frame drop probability")
+    g = p.add_argument_group(f"disturbances (all seeded by --seed; forces and moments within "
+                             f"{FORCE_MAX:g} N, N m)")
+    step_s = protocol.load().step_period_s
+    g.add_argument("--wind", type=Vector("--wind", 3, FORCE_MAX, "N"), default="0,0,0",
+                   help="constant wind force N, N frame: fx,fy,fz")
+    g.add_argument("--gust", type=Number("--gust", 0, FORCE_MAX, unit="N"), default=0.0,
+                   help="gust force std, N")
+    g.add_argument("--lc-noise", type=Number("--lc-noise", 0, FORCE_MAX, unit="N or N m"),
+                   default=0.0, help="load-cell noise std, N / N m")
+    g.add_argument("--lc-bias", type=Vector("--lc-bias", 6, FORCE_MAX, "N or N m"),
+                   default="0,0,0,0,0,0", help="load-cell bias fx,fy,fz,mx,my,mz")
+    g.add_argument("--latency", type=Number("--latency", 0, 1, unit="s"), default=0.0,
+                   help="telemetry latency, s, up to 1")
+    g.add_argument("--jitter", type=Number("--jitter", 0, step_s, hi_open=True, unit="s"),
+                   default=0.0, help="telemetry jitter, +- s, less than one HIL step "
+                                     f"({step_s * 1e3:g} ms)")
+    g.add_argument("--drop", type=Number("--drop", 0, 1, hi_open=True), default=0.0,
+                   help="HIL frame drop probability")
 
 
 def plant_params(args) -> dict[str, float]:
@@ -171,20 +203,10 @@ def plant_params(args) -> dict[str, float]:
 
 
 def disturbances(args) -> sc.Disturbances:
-    """The one check of the disturbance options (NaN fails every comparison, so is refused)."""
-    for option, value in (("--gust", args.gust), ("--lc-noise", args.lc_noise),
-                          ("--latency", args.latency)):
-        if not value >= 0:
-            raise CliError(f"{option} must be >= 0, got {value}")
-    step_s = protocol.load().step_period_s
-    if not 0 <= args.jitter < step_s:
-        raise CliError(f"--jitter must be in [0, {step_s:g}) s, one HIL step, got {args.jitter}")
-    if not 0 <= args.drop < 1:
-        raise CliError(f"--drop must be in [0, 1), got {args.drop}")
-    return sc.Disturbances(wind=parse_vector(args.wind, 3, "--wind"), gust_std=args.gust,
-                           loadcell_noise=args.lc_noise,
-                           loadcell_bias=parse_vector(args.lc_bias, 6, "--lc-bias"),
-                           latency=args.latency, jitter=args.jitter, drop=args.drop)
+    """The disturbance options (each checked by its type) as the runs take them."""
+    return sc.Disturbances(wind=args.wind, gust_std=args.gust, loadcell_noise=args.lc_noise,
+                           loadcell_bias=args.lc_bias, latency=args.latency, jitter=args.jitter,
+                           drop=args.drop)
 
 
 # --- the emulated board a run flies ----------------------------------------------------------
@@ -193,11 +215,12 @@ def add_board_image_options(p: argparse.ArgumentParser, eeprom: bool = True) -> 
     """--eeprom / --gains / --factory: what the emulated board holds when the run starts."""
     g = p.add_argument_group("the emulated board (the run flies a copy; the image is unchanged)")
     if eeprom:
-        g.add_argument("--eeprom", help=f"its EEPROM image (default {DEFAULT_EEPROM}, the "
-                                        "image `pid`/`config` --save write on the emu target)")
+        add_eeprom_option(g, f"its EEPROM image (default {DEFAULT_EEPROM}, the image "
+                             "`pid`/`config` --save write on the emu target)")
     x = g.add_mutually_exclusive_group()
-    x.add_argument("--gains", metavar="FILE", help="fly this gain file's gains instead of the "
-                                                   "image's (as `pid save FILE` writes)")
+    x.add_argument("--gains", metavar="FILE", type=InputFile("--gains"),
+                   help="fly this gain file's gains instead of the image's (as `pid save FILE` "
+                        "writes)")
     x.add_argument("--factory", action="store_true",
                    help="fly the firmware's factory defaults (a blank EEPROM)")
 
@@ -224,29 +247,31 @@ def add_target_options(p: argparse.ArgumentParser, emu: bool = True) -> None:
     """--target, its MSP --timeout and, where the target can be `emu`, its --eeprom."""
     g = p.add_argument_group("target")
     if emu:
-        g.add_argument("--target", default="emu",
+        g.add_argument("--target", default="emu", type=Target("--target"),
                        help=f"the board: {BOARD_HELP}, loop://, or emu (default): the firmware "
                             "ELF under the emulator, its EEPROM in --eeprom")
-        g.add_argument("--eeprom", help="emu target: EEPROM file (default "
-                                        f"{DEFAULT_EEPROM})")
+        add_eeprom_option(g, f"emu target: EEPROM file (default {DEFAULT_EEPROM})")
     else:
-        g.add_argument("--target", required=True,
+        g.add_argument("--target", required=True, type=Target("--target"),
                        help=f"the board: {BOARD_HELP}; for an emulated board run `quadhil emu` "
                             "and give its pty (not `emu`: the loop needs a real-time board)")
-    g.add_argument("--timeout", type=float, default=0.5,
-                   help="MSP reply timeout per request, s (default 0.5)")
+    g.add_argument("--timeout", type=Number("--timeout", 0, 60, lo_open=True, unit="s"),
+                   default=0.5, help="MSP reply timeout per request, s (default 0.5)")
+
+
+def add_eeprom_option(p, help: str) -> None:
+    p.add_argument("--eeprom", type=EepromImage("--eeprom"), help=help)
 
 
 def emu_eeprom(path: str | Path | None) -> Path:
-    return Path(path) if path else default_eeprom_path()
+    """--eeprom (checked as it was parsed), else the default image, checked alike."""
+    return Path(path) if path else Path(EepromImage("--eeprom")(str(default_eeprom_path())))
 
 
 def open_target(spec: str, timeout: float, elf: str | Path | None = None,
                 eeprom: str | Path | None = None) -> MspClient:
     """An MSP client for --target; `emu` runs `elf` (default: the build output) with `eeprom`.
     A target that cannot be opened exits 3 (MspError is mapped by the dispatcher)."""
-    if not timeout > 0:
-        raise CliError(f"--timeout must be > 0 s, got {timeout}")
     try:
         return open_board(spec, timeout=timeout, eeprom=emu_eeprom(eeprom),
                           elf=Path(elf) if elf else None)
@@ -271,10 +296,10 @@ def add_view_options(p: argparse.ArgumentParser, switch: bool = True) -> None:
         p.set_defaults(view=True)
     g.add_argument("--view-bind", default="127.0.0.1",
                    help="address to serve on (default loopback only; others need a token)")
-    g.add_argument("--view-port", type=int, default=0,
+    g.add_argument("--view-port", type=Number("--view-port", 0, 65535, integer=True), default=0,
                    help="port (default 0: a free one, printed)")
     g.add_argument("--view-token", help="secret every request must carry as ?token=...")
-    g.add_argument("--view-rate", type=float, default=30.0,
+    g.add_argument("--view-rate", type=VIEW_RATE, default=30.0,
                    help="samples per second sent to the page, 20-60 (default 30)")
     g.add_argument("--no-browser", action="store_true", help="do not open a web browser")
 

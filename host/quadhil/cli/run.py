@@ -10,6 +10,7 @@ from quadhil import axes, protocol
 from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
 from quadhil.cli.output import comparison_lines, format_summary, progress_printer
+from quadhil.cli.values import InputFile, RunName, Vector
 from quadhil.loop.lockstep import LockstepRun
 from quadhil.vehicle.sensors import ImuModel
 
@@ -22,7 +23,7 @@ def register(sub) -> None:
     s = sub.add_parser("sim", help="emulated closed loop (lockstep): a step response by default")
     s.add_argument("--axis", default="pitch", choices=opt.RUN_AXES,
                    help="the paper's step on this axis (default pitch), or a hover")
-    s.add_argument("--schedule", metavar="CSV",
+    s.add_argument("--schedule", metavar="CSV", type=InputFile("--schedule"),
                    help="fly a setpoint schedule instead of a step: rows t_s,mode,x_m,y_m,z_m,"
                         "roll_deg,pitch_deg,yaw_deg")
     add_lockstep_options(s)
@@ -38,18 +39,20 @@ def register(sub) -> None:
 
 def add_lockstep_options(p) -> None:
     opt.add_step_options(p)
-    p.add_argument("--reference", metavar="CSV",
+    p.add_argument("--reference", metavar="CSV", type=InputFile("--reference"),
                    help="measured or reference trace of the step: overlaid and compared")
     p.add_argument("--source", help="state source set on the board before arming: "
                                     f"{', '.join(SOURCES)} (default: the board's config); a "
                                     "comma list, e.g. hil,mocap, flies the run in each and "
                                     "compares them with the first")
     p.add_argument("--imu-noise", metavar="GYRO,ACC",
+                   type=Vector("--imu-noise", 2, 1000, "rad/s, m/s^2"),
                    help="emulated MPU-6050 white noise std, rad/s and m/s^2 (seeded by --seed); "
                         "attaches the IMU with any source")
-    p.add_argument("--speed", type=float, help="pace at this x real time (default: as fast as "
-                                               "possible; 1 with --view)")
-    p.add_argument("--name", help="run name (default: from the scenario)")
+    p.add_argument("--speed", type=opt.SPEED,
+                   help="pace at this x real time, up to 1000 (default: as fast as possible; 1 "
+                        "with --view)")
+    p.add_argument("--name", type=RunName("--name"), help="run name (default: from the scenario)")
     opt.add_dof_option(p)
     opt.add_plant_options(p)
     opt.add_board_image_options(p)
@@ -68,35 +71,31 @@ def parse_sources(text: str | None) -> list[str | None]:
     return sources
 
 
-def parse_imu_noise(text: str | None) -> tuple[float, float] | None:
-    if not text:
-        return None
-    gyro, acc = opt.parse_vector(text, 2, "--imu-noise")
-    if gyro < 0 or acc < 0:
+def check_imu_noise(noise: tuple[float, float] | None) -> tuple[float, float] | None:
+    if noise and min(noise) < 0:
         raise CliError("--imu-noise: standard deviations must be >= 0")
-    return gyro, acc
+    return noise
 
 
 def flight(args):
     """fly(scenario, source) -> RunResult with the run options, all checked before any run."""
     elf = opt.elf_path(args)
     params = opt.plant_params(args)
-    noise = parse_imu_noise(args.imu_noise)
+    noise = check_imu_noise(args.imu_noise)
     board = opt.board_image(args)
-    if args.speed is not None and not args.speed > 0:
-        raise CliError("--speed must be > 0")
 
     def fly(scenario, source: str | None):
         channel = opt.live_channel(args, scenario=scenario.name)
-        # Each run gets a fresh IMU: its noise generator starts from --seed every time.
-        imu = ImuModel(noise_gyro=noise[0], noise_acc=noise[1], seed=args.seed) if noise else None
-        run = LockstepRun(elf, scenario, Path(args.out) / f"{scenario.name}.csv",
-                          plant_params=params, progress=progress_printer(scenario.name),
-                          live=channel, pace=args.speed or (1.0 if channel else None),
-                          source=source, imu=imu, board=board)
+        # Served first: a view option it refuses leaves no run behind.
         view = opt.attach_view(args, channel)
         try:
-            return run.run()
+            # Each run gets a fresh IMU: its noise generator starts from --seed every time.
+            imu = ImuModel(noise_gyro=noise[0], noise_acc=noise[1],
+                           seed=args.seed) if noise else None
+            return LockstepRun(elf, scenario, Path(args.out) / f"{scenario.name}.csv",
+                               plant_params=params, progress=progress_printer(scenario.name),
+                               live=channel, pace=args.speed or (1.0 if channel else None),
+                               source=source, imu=imu, board=board).run()
         finally:
             if view:
                 view.close()

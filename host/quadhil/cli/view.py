@@ -15,6 +15,7 @@ from quadhil import axes
 from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
 from quadhil.cli.output import print_gains
+from quadhil.cli.values import Number
 from quadhil.loop.lockstep import LockstepRun
 from quadhil.scenario import Setpoint
 
@@ -38,9 +39,11 @@ def register(sub) -> None:
     p.add_argument("--axis", default=opt.HOVER, choices=opt.RUN_AXES,
                    help="fly a hover (default) or the paper's step on this axis, then hold")
     opt.add_step_options(p, window=False)
-    p.add_argument("--duration", type=float,
-                   help="stop after this many s of flight (emulated; default: at Ctrl-C)")
-    p.add_argument("--speed", type=float, default=1.0, help="pace at this x real time (default 1)")
+    p.add_argument("--duration", type=Number("--duration", 0, FOREVER_S, lo_open=True, unit="s"),
+                   help="stop after this many s of flight, at most a day (emulated; default: "
+                        "at Ctrl-C)")
+    p.add_argument("--speed", type=opt.SPEED, default=1.0,
+                   help="pace at this x real time (default 1)")
     opt.add_elf_option(p)
     opt.add_board_image_options(p)
     opt.add_out_option(p, "folder for the run log and recordings (default: runs)",
@@ -125,24 +128,24 @@ def print_reply(reply: dict) -> None:
 # --- the command ------------------------------------------------------------------------------
 
 def cmd_view(args) -> int:
-    if not args.speed > 0:
-        raise CliError("--speed must be > 0")
     lead = 0.0 if args.axis == opt.HOVER else STEP_LEAD_S
     duration = args.duration or FOREVER_S
     if duration <= lead:
         raise CliError(f"--duration must exceed the {lead:g} s hover before the step")
-    scenario = opt.build_scenario(args.axis, size=args.size, window=duration - lead)
+    scenario = opt.build_scenario(args.axis, size=args.size, window=duration - lead,
+                                  bounded=False)
     channel = opt.live_channel(args, scenario=scenario.name, pace=args.speed)
-    run = LockstepRun(opt.elf_path(args), scenario,
-                      Path(args.out) / f"view-{scenario.name}.csv", live=channel,
-                      pace=args.speed, board=opt.board_image(args))
-    view = opt.attach_view(args, channel)
-    view.listeners.append(print_reply)
-    threading.Thread(target=console, args=(view, sys.stdin), daemon=True).start()
+    elf, board = opt.elf_path(args), opt.board_image(args)
+    view = opt.attach_view(args, channel)       # first: a refused view option leaves no run
     try:
-        run.run()
-    except KeyboardInterrupt:
-        print("stopped", file=sys.stderr)
+        run = LockstepRun(elf, scenario, Path(args.out) / f"view-{scenario.name}.csv",
+                          live=channel, pace=args.speed, board=board)
+        view.listeners.append(print_reply)
+        threading.Thread(target=console, args=(view, sys.stdin), daemon=True).start()
+        try:
+            run.run()
+        except KeyboardInterrupt:               # the way a view run ends
+            print("stopped", file=sys.stderr)
     finally:
         view.close()
     print(f"log: {run.log.path}")

@@ -16,6 +16,7 @@ UARTS = 4
 MOTORS = 4
 MPU6050_ADDR = 0x68
 MSG = 256
+EEPROM_BYTES = 4096     # the ATmega2560's; libquademu refuses an image file of another size
 
 OK, FAULT, STOPPED, ERROR = 0, 1, 2, -1
 FAULT_KINDS = {1: "crash", 2: "done", 3: "invalid_opcode", 4: "hang", 5: "reset"}

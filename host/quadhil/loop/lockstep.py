@@ -108,14 +108,19 @@ class LockstepRun:
                                  self._onboard_inputs, self.rng, jitter)
         self.clock = LockstepClock(self.dt, pace)
         self.log = runlog.RunLog(log_path, self._meta(plant_params or {}))
-        self.viewer = ViewerLink(live, self.link.matcher, self.log, self.encoder,
-                                 scenario.setpoint_at(0.0)) if live is not None else None
-        self.loop = ClosedLoop(link=self.link, vehicle=self.plant, clock=self.clock,
-                               scenario=scenario, log=self.log, encoder=self.encoder,
-                               dt=self.dt, telemetry_every=max(1, round(1.0 / (telemetry_hz
-                                                                              * self.dt))),
-                               rng=self.rng, viewer=self.viewer, progress=progress,
-                               on_step=(lambda: on_step(self)) if on_step else None)
+        try:
+            self.viewer = ViewerLink(live, self.link.matcher, self.log, self.encoder,
+                                     scenario.setpoint_at(0.0)) if live is not None else None
+            self.loop = ClosedLoop(link=self.link, vehicle=self.plant, clock=self.clock,
+                                   scenario=scenario, log=self.log, encoder=self.encoder,
+                                   dt=self.dt, telemetry_every=max(1, round(
+                                       1.0 / (telemetry_hz * self.dt))),
+                                   rng=self.rng, viewer=self.viewer, progress=progress,
+                                   on_step=(lambda: on_step(self)) if on_step else None)
+        except BaseException as e:      # a signal here: the log is closed and marked
+            self.log.close(e)
+            self.emu.close()
+            raise
 
     def _complete(self, overrides: dict[str, dict]) -> dict[str, dict]:
         """Partial gain overrides completed with the protocol's defaults: QH_SET_GAINS sets
@@ -176,13 +181,17 @@ class LockstepRun:
 
     def run(self) -> RunResult:
         n = round(self.sc.duration / self.dt)
+        error = None                # what stopped the run, for the sidecar
         try:
             self._set_up()
             final = self.loop.run(n)
+        except BaseException as e:
+            error = e
+            raise
         finally:
             wall = self.clock.wall_s
             stats = self.emu.stats()
-            self.log.close(emulator=stats, wall_s=wall)
+            self.log.close(error, emulator=stats, wall_s=wall)
             if self.viewer:
                 self.viewer.close()
             self.emu.close()

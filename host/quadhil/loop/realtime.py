@@ -98,6 +98,7 @@ class RealtimeRun:
                           encoder=self.encoder, dt=self.period, telemetry_every=self.tele_every,
                           rng=np.random.default_rng(self.sc.seed), viewer=viewer,
                           progress=self.progress)
+        error = None                # what stopped the run, for the sidecar
         try:
             rest = rig.state
             session = SetupSession(self.link, clock, self.period,
@@ -107,10 +108,14 @@ class RealtimeRun:
             session.stream(round(SPOOL_S / self.period))    # rotors spin up, body held
             loop.run(n)
         except LoadCellLost as e:
-            raise HilError(str(e)) from None
+            error = HilError(str(e))
+            raise error from None
+        except BaseException as e:
+            error = e
+            raise
         finally:
             self._disarm()
-            log.close(overruns=clock.overruns, jitter_us=clock.jitter_us())
+            log.close(error, overruns=clock.overruns, jitter_us=clock.jitter_us())
             if viewer:
                 viewer.close()
         return RealtimeResult(log.path, n, clock.overruns, clock.jitter_us(),

@@ -1,11 +1,16 @@
 """Run logs: a CSV with a header (SI units in the column names) plus a JSON sidecar describing
-the run. Rows are flushed at least once per wall second so a killed run keeps its data."""
+the run and how it ended. The header reaches the disk before the first row, and rows reach it
+whole at least once per wall second, so a killed run keeps a readable log."""
 
 from __future__ import annotations
 
 import csv
+import io
 import json
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 from quadhil import axes, state
@@ -26,19 +31,60 @@ COLUMNS = ["t_s"] + STATE_COLUMNS + SETPOINT_COLUMNS + WRENCH_COLUMNS + MOTOR_CO
 AXIS_COLUMNS = {n: (a.column, a.setpoint_column) for n, a in axes.AXES.items()}
 
 
+@contextmanager
+def _signals_deferred():
+    """SIGINT and SIGTERM that arrive in the block are acted on at its end (Python runs signal
+    handlers in the main thread only, so elsewhere there is nothing to defer)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held, old = [], {}
+    try:
+        for s in (signal.SIGINT, signal.SIGTERM):
+            old[s] = signal.signal(s, lambda signum, frame: held.append(signum))
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        for s in held:
+            signal.raise_signal(s)
+
+
+def outcome(error: BaseException | None) -> dict:
+    """How a run ended, for its sidecar: completed; interrupted (a KeyboardInterrupt, whose
+    message names the signal when the CLI raised it); or failed, with the error."""
+    if error is None:
+        return {"status": "completed"}
+    if isinstance(error, KeyboardInterrupt):
+        return {"status": "interrupted", "reason": str(error) or "KeyboardInterrupt"}
+    return {"status": "failed", "reason": f"{type(error).__name__}: {error}"}
+
+
 class RunLog:
-    """Append rows (sequences in COLUMNS order); the sidecar is written at open and on close."""
+    """Append rows (sequences in COLUMNS order). The sidecar is written at open (status
+    "running": a run that never closed its log was killed) and on close (see outcome)."""
 
     def __init__(self, path: str | Path, meta: dict) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.meta = dict(meta)
-        self.f = open(self.path, "w", newline="")
-        self.w = csv.writer(self.f)
+        self.meta = {**meta, "status": "running"}
+        # Rows collect here and go to the file in one write per flush, so the file only ever
+        # grows by whole rows (a full file buffer would write a row's first half).
+        self.pending = io.StringIO()
+        self.w = csv.writer(self.pending)
         self.w.writerow(COLUMNS)
         self.last_flush = time.monotonic()
         self.rows = 0
-        self.write_sidecar()
+        self.last_t: float | None = None
+        self.f = None
+        try:
+            with _signals_deferred():   # the CSV with its header and the sidecar, or neither
+                self.f = open(self.path, "wb")
+                self.flush()
+                self.write_sidecar()
+        except BaseException as e:
+            self.close(e)
+            raise
 
     @property
     def sidecar(self) -> Path:
@@ -53,20 +99,30 @@ class RunLog:
         self.w.writerow(["" if v is None else (f"{v:.6g}" if isinstance(v, float) else v)
                          for v in values])
         self.rows += 1
+        self.last_t = values[0]
         now = time.monotonic()
         if now - self.last_flush >= 1.0:
-            self.f.flush()
+            self.flush()
             self.last_flush = now
 
-    def close(self, **extra) -> None:
-        if self.f.closed:
+    def flush(self) -> None:
+        self.f.write(self.pending.getvalue().encode())
+        self.f.flush()
+        self.pending.seek(0)
+        self.pending.truncate()
+
+    def close(self, error: BaseException | None = None, **extra) -> None:
+        """The rows written, the sidecar completed with `extra`, the row count, the last row's
+        time and how the run ended (`error`: what stopped it, None if it completed)."""
+        if self.f is None or self.f.closed:
             return
+        self.flush()
         self.f.close()
-        self.meta.update(extra, rows=self.rows)
+        self.meta.update(extra, rows=self.rows, last_t_s=self.last_t, **outcome(error))
         self.write_sidecar()
 
     def __enter__(self) -> "RunLog":
         return self
 
-    def __exit__(self, *exc) -> None:
-        self.close()
+    def __exit__(self, kind, error, tb) -> None:
+        self.close(error)
