@@ -9,6 +9,7 @@
 #include <netinet/in.h>
 #include <netinet/tcp.h>
 #include <poll.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/socket.h>
@@ -160,10 +161,14 @@ static void serve_fds(qe_t *e, double wait_s)
 		read_host(e, &b->pty_master, 0);
 	if (p[1].revents & POLLIN) {
 		int c = accept4(b->listen_fd, NULL, NULL, SOCK_NONBLOCK | SOCK_CLOEXEC);
-		if (c >= 0) {
+		if (c >= 0 && b->client_fd >= 0) {
+			/* One client at a time, and the first keeps the board: a second tool (a
+			 * `pid get` during a HIL session) must not cut the session's link. */
+			close(c);
+			fprintf(stderr, "quademu: refused a second TCP client: one is connected\n");
+		} else if (c >= 0) {
 			int one = 1;
 			setsockopt(c, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
-			close_fd(&b->client_fd);	/* the newest client wins: reconnects just work */
 			b->client_fd = c;
 		}
 	}

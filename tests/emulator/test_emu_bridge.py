@@ -3,6 +3,7 @@ pyserial like any serial tool would."""
 
 import os
 import signal
+import socket
 import subprocess
 import sys
 import threading
@@ -60,6 +61,22 @@ def test_tcp_echo(served):
     with serial.serial_for_url(f"socket://{host}:{port}", timeout=0.2) as s:
         assert roundtrip(s, b"over tcp") == b"over tcp"
         assert roundtrip(s, bytes(range(256)) * 4) == bytes(range(256)) * 4
+
+
+def test_a_second_tcp_client_is_refused_and_the_first_keeps_the_board(served):
+    """One client at a time: a second tool connecting mid-session is closed at once, and the
+    session's connection goes on working; once it leaves, the next client gets the board."""
+    _, info, _ = served
+    host, port = info["tcp"]
+    url = f"socket://{host}:{port}"
+    with serial.serial_for_url(url, timeout=0.2) as first:
+        assert roundtrip(first, b"first") == b"first"
+        with socket.create_connection((host, port), timeout=2) as second:
+            assert second.recv(16) == b""       # closed by the board
+        assert roundtrip(first, b"still here") == b"still here"
+    time.sleep(0.1)
+    with serial.serial_for_url(url, timeout=0.2) as third:
+        assert roundtrip(third, b"third") == b"third"
 
 
 def test_pty_echo(served):
