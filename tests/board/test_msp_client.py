@@ -98,3 +98,25 @@ def test_loop_url_echo_is_not_a_reply():
     with MspClient.open("loop://", timeout=0.05, retries=0) as c:
         with pytest.raises(msp.NoReply):
             c.request("IDENT")
+
+
+def test_a_port_that_goes_away_is_a_lost_link_not_a_serial_traceback():
+    """An unplugged adapter or a stopped emulator raises SerialException / OSError (EIO, EPIPE)
+    inside pyserial; the conversation reports it as LinkLost, an MspError (exit 3)."""
+    import serial
+
+    from quadhil.board.transport import SerialTransport
+
+    t = SerialTransport("loop://")
+
+    def gone(*_):
+        raise serial.SerialException("write failed: [Errno 5] Input/output error")
+    t.port.write = gone
+    t.port.read = gone
+    with pytest.raises(msp.LinkLost, match="loop://: link lost"):
+        t.write(b"$M<")
+    with pytest.raises(msp.LinkLost):
+        MspClient(t, timeout=0.05, retries=0).request("IDENT")
+    t.port.write = t.port.read = lambda *_: (_ for _ in ()).throw(OSError(32, "Broken pipe"))
+    with pytest.raises(msp.LinkLost, match="Broken pipe"):
+        t.write(b"x")

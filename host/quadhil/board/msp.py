@@ -18,6 +18,10 @@ class NoReply(MspError):
     pass
 
 
+class LinkLost(MspError):
+    """The port went away mid-conversation (unplugged, the emulator stopped, broken pipe)."""
+
+
 class ErrorFrame(MspError):
     """The board answered `$M!`: unknown or refused command."""
 

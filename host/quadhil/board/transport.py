@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Protocol as TypingProtocol
 
 from quadhil import protocol
-from quadhil.board.msp import NoSuchPort
+from quadhil.board.msp import LinkLost, NoSuchPort
 
 
 class Transport(TypingProtocol):
@@ -35,18 +35,28 @@ class SerialTransport:
             self.port = serial.serial_for_url(url, baudrate=baud, timeout=0.01)
         except (serial.SerialException, ValueError, OSError) as e:
             raise NoSuchPort(f"cannot open {url}: {e}") from None
+        self._errors = (serial.SerialException, OSError)
 
     def write(self, data: bytes) -> None:
-        self.port.write(data)
+        try:
+            self.port.write(data)
+        except self._errors as e:
+            raise LinkLost(f"{self.name}: link lost: {e}") from None
 
     def read(self, timeout: float) -> bytes:
-        self.port.timeout = timeout
-        first = self.port.read(1)
-        return first + self.port.read(self.port.in_waiting) if first else b""
+        try:
+            self.port.timeout = timeout
+            first = self.port.read(1)
+            return first + self.port.read(self.port.in_waiting) if first else b""
+        except self._errors as e:
+            raise LinkLost(f"{self.name}: link lost: {e}") from None
 
     def read_nowait(self) -> bytes:
-        n = self.port.in_waiting
-        return self.port.read(n) if n else b""
+        try:
+            n = self.port.in_waiting
+            return self.port.read(n) if n else b""
+        except self._errors as e:
+            raise LinkLost(f"{self.name}: link lost: {e}") from None
 
     def now(self) -> float:
         return time.monotonic()
