@@ -58,8 +58,12 @@ __attribute__((noinline)) void respond(Uart& port, const fc::MspParser& parser,
 }
 
 void drain(Uart& port, fc::MspParser& parser) {
-  if (!port.available()) return;
+  if (!port.available()) {
+    if (parser.busy() && parser.expired(millis())) ++stabilizer.counters.rx_timeout;
+    return;
+  }
   const uint32_t now = millis();
+  parser.mark(now);
   do {
     const fc::MspParser::Result r = parser.feed(port.read());
     if (r != fc::MspParser::kNone) respond(port, parser, r, now);

@@ -203,7 +203,7 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
                                 s.roll, s.pitch, s.yaw, s.z, c.cycle_us, c.cycle_max_us,
                                 c.hil_frames, c.rx_bad_crc, c.rx_bad_size, c.rx_bad_value,
                                 c.failsafe_count, c.last_seq, cfg.sys.setpoint_source,
-                                c.rc_frames, c.rc_bad_frames};
+                                c.rc_frames, c.rc_bad_frames, c.rx_timeout};
       return reply(out, cmd, r);
     }
     case kMspQhConfig:

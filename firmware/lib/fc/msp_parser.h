@@ -16,6 +16,17 @@ class MspParser {
   Result feed(uint8_t b);
   void reset() { state_ = kIdle; }
 
+  // A request whose bytes stop for more than kMspFrameTimeoutMs mid-frame (its sender went
+  // away) is dropped, so the next sender's first frame is read from its start. mark() stamps
+  // the arrival of bytes; expired() drops a stale partial frame and says so.
+  void mark(uint32_t now_ms) { last_ms_ = now_ms; }
+  bool busy() const { return state_ != kIdle; }
+  bool expired(uint32_t now_ms) {
+    if (state_ == kIdle || now_ms - last_ms_ <= proto::kMspFrameTimeoutMs) return false;
+    state_ = kIdle;
+    return true;
+  }
+
   // The last complete frame; valid until the next feed().
   uint8_t cmd() const { return cmd_; }
   uint8_t size() const { return size_; }
@@ -25,6 +36,7 @@ class MspParser {
   enum State : uint8_t { kIdle, kM, kDir, kSize, kCmd, kPayload, kCrc };
   State state_ = kIdle;
   uint8_t size_ = 0, cmd_ = 0, n_ = 0, crc_ = 0;
+  uint32_t last_ms_ = 0;
   uint8_t buf_[proto::kMspPayloadMax];
 };
 

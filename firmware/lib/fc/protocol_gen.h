@@ -9,6 +9,7 @@ constexpr uint32_t kBaud = 115200;
 constexpr uint32_t kMspPayloadMax = 64;
 constexpr uint32_t kHilRateHz = 125;
 constexpr uint32_t kFailsafeMs = 100;
+constexpr uint32_t kMspFrameTimeoutMs = 3;
 
 // Wire scalings: SI = raw * lsb
 constexpr float kLsbAngle = 0.0001f;
@@ -341,8 +342,9 @@ struct __attribute__((packed)) QhTelemetryOut {
   uint8_t setpoint_source;
   uint16_t rc_frames;
   uint16_t rc_bad_frames;
+  uint16_t rx_timeout;
 };
-static_assert(sizeof(QhTelemetryOut) == 54, "QhTelemetryOut layout");
+static_assert(sizeof(QhTelemetryOut) == 56, "QhTelemetryOut layout");
 
 struct __attribute__((packed)) QhConfigOut {
   uint16_t failsafe_ms;

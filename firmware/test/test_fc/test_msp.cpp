@@ -103,3 +103,25 @@ TEST_CASE("every byte value in every position: the parser never overruns") {
     CHECK(count(r, MspParser::kOversize) == (size > 64 ? 1 : 0));
   }
 }
+
+TEST_CASE("a half-sent frame expires after the inter-byte timeout; the next frame parses") {
+  MspParser p;
+  // A previous client sent a header claiming 64 bytes, an id and one byte, then went away.
+  p.mark(1000);
+  feed(p, {'$', 'M', '<', 64, 202, 7});
+  CHECK(p.busy());
+  CHECK_FALSE(p.expired(1000 + proto::kMspFrameTimeoutMs));  // still within the timeout
+  CHECK(p.busy());
+  CHECK(p.expired(1000 + proto::kMspFrameTimeoutMs + 1));
+  CHECK_FALSE(p.busy());
+  CHECK_FALSE(p.expired(5000));  // nothing to drop
+  CHECK(feed(p, request(112, {})).back() == MspParser::kFrame);
+  CHECK(p.cmd() == 112);
+}
+
+TEST_CASE("without the timeout the half frame would swallow the next request") {
+  MspParser p;
+  feed(p, {'$', 'M', '<', 64, 202, 7});
+  const std::vector<MspParser::Result> r = feed(p, request(112, {}));
+  CHECK(count(r, MspParser::kFrame) == 0);  // why expired() exists
+}

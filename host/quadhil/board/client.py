@@ -13,6 +13,9 @@ from quadhil.board.image import default_eeprom_path
 from quadhil.pio import firmware_elf_path
 
 _POLL_S = 0.05
+# A partial frame a previous client left is dropped by the board once its bytes have stopped
+# for link.msp_frame_timeout_ms: a new client stays silent that long before its first request.
+RESYNC_S = (protocol.load().raw["link"]["msp_frame_timeout_ms"] + 1) / 1000.0
 
 
 class MspClient:
@@ -22,6 +25,7 @@ class MspClient:
         self.retries = retries
         self.matcher = ReplyMatcher()
         self.proto = protocol.load()
+        self.synced = False
 
     @classmethod
     def open(cls, url: str, **kw) -> "MspClient":
@@ -47,6 +51,11 @@ class MspClient:
         if m.reply == "none":
             raise ValueError(f"{name} has no reply; use send()")
         frame = request_frame(name, values)
+        if not self.synced:
+            deadline = self.t.now() + RESYNC_S
+            while (left := deadline - self.t.now()) > 0:
+                self.matcher.feed(self.t.read(left))
+            self.synced = True
         last: MspError | None = None
         for _ in range(self.retries + 1):
             reply = self.matcher.expect(name)

@@ -16,4 +16,4 @@ def telemetry_row(t: dict | None) -> list:
     return [t["flags"], t["roll_sp"] * s["angle"], t["pitch_sp"] * s["angle"],
             t["yaw_sp"] * s["angle"], t["z_sp"] * s["pos"], t["uy"], t["up"], t["ur"], t["uz"],
             t["cycle_us"], t["cycle_max_us"], t["hil_frames"],
-            t["rx_bad_crc"] + t["rx_bad_size"] + t["rx_bad_value"]]
+            t["rx_bad_crc"] + t["rx_bad_size"] + t["rx_bad_value"] + t["rx_timeout"]]
