@@ -66,7 +66,7 @@ def test_boots_and_identifies(board):
                                   "msp_version": 0, "capability": 0}
     info = board.ask("QH_BOARD_INFO")
     assert info["reset_cause"] & 1  # power-on
-    assert info["config_status"] == 2  # blank EEPROM: not our layout, defaults
+    assert info["config_status"] == P.enum("config_status")["defaults_erased"]  # blank EEPROM
     assert info["tick_hz"] == P.raw["controller"]["tick_hz"]
     assert info["stack_free"] > 4096  # RAM stays under half of the 8 KB
     assert board.ask("STATUS")["sensors"] == 0  # no IMU under the emulator, and no hang

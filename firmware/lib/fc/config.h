@@ -76,9 +76,10 @@ void config_write(const Config& c, Put put) {
 
 template <class Get>
 proto::ConfigStatus config_read(Config& c, Get get) {
-  if (get(0) != kConfigVersion) {
+  if (get(0) != kConfigVersion) {  // an erased cell reads 0xFF, never a layout version
     config_defaults(c);
-    return proto::ConfigStatus::defaults_old_layout;
+    return get(0) == 0xFF ? proto::ConfigStatus::defaults_erased
+                          : proto::ConfigStatus::defaults_old_layout;
   }
   detail::Section s[3];
   detail::sections(c, s);

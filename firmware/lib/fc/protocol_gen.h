@@ -122,6 +122,7 @@ enum class ConfigStatus : uint8_t {
   loaded = 0,
   defaults_bad_checksum = 1,
   defaults_old_layout = 2,
+  defaults_erased = 3,
 };
 
 // Accepted gain ranges (QH_SET_GAINS, EEPROM image)

@@ -62,14 +62,14 @@ TEST_CASE("any flipped byte is a bad checksum and loads the defaults") {
   }
 }
 
-TEST_CASE("another layout version (or blank EEPROM) loads the defaults") {
+TEST_CASE("another layout version, or an erased EEPROM, loads the defaults and says which") {
   uint8_t image[fc::kConfigImageSize];
   fc::config_serialize(defaults(), image);
   image[0] = fc::kConfigVersion - 1;
   Config out;
   CHECK(fc::config_deserialize(image, out) == ConfigStatus::defaults_old_layout);
   memset(image, 0xFF, sizeof image);
-  CHECK(fc::config_deserialize(image, out) == ConfigStatus::defaults_old_layout);
+  CHECK(fc::config_deserialize(image, out) == ConfigStatus::defaults_erased);
   CHECK(same(out, defaults()));
 }
 
