@@ -3,7 +3,8 @@
  * pin ICP5). Idle high; each channel starts with a low mark, a channel's value is the time between
  * its falling edge and the next one, a ninth mark ends the last channel, and a long high gap ends
  * the frame. One cycle timer walks the frame's edges at their exact cycles (simavr runs it at most
- * one instruction late). New channel values take effect at the next frame, as in a receiver.
+ * one instruction late; the capture is taken at the edge's own cycle). New channel values take
+ * effect at the next frame, as in a receiver.
  */
 #include <string.h>
 
@@ -48,7 +49,13 @@ static avr_cycle_count_t edge_cb(avr_t *avr, avr_cycle_count_t when, void *param
 	qe_ppm_t *p = &e->ppm;
 	if (avr->cycle - when > p->late_max)
 		p->late_max = avr->cycle - when;
+	/* Input capture latches the timer at the edge itself, as the hardware does, not at the end
+	 * of the instruction that was running: the pin changes with the clock set back to `when`,
+	 * so a pulse width never depends on the firmware's instruction mix. */
+	avr_cycle_count_t now = avr->cycle;
+	avr->cycle = when;
 	drive(e, p->next & 1);		/* even edges fall, odd ones rise */
+	avr->cycle = now;
 	if (++p->next == QE_PPM_EDGES) {
 		p->frames++;
 		p->start += p->period;

@@ -25,6 +25,7 @@ struct FuzzBoard : fc::Board {
     fc::Config back;
     check(fc::config_deserialize(image, back) == proto::ConfigStatus::loaded);
   }
+  void save_lock(bool) override {}
   static void check(bool ok) {
     if (!ok) __builtin_trap();
   }

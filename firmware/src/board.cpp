@@ -9,7 +9,11 @@ namespace {
 
 constexpr uint8_t kPaint = 0xC5;
 constexpr int kConfigAddress = 0;
-static_assert(fc::kConfigImageSize <= E2END + 1, "the config image fits the EEPROM");
+// The lock byte sits at the EEPROM's last cell, outside the config image: an erased cell (0xFF)
+// or any value but kLocked reads as unlocked.
+constexpr int kLockAddress = E2END;
+constexpr uint8_t kLocked = 0x4C;
+static_assert(fc::kConfigImageSize <= E2END, "the config image fits the EEPROM below the lock byte");
 
 // Survive the .bss clearing that runs after early_init().
 uint8_t mcusr_at_boot __attribute__((section(".noinit")));
@@ -68,6 +72,10 @@ void AvrBoard::save_config(const fc::Config& c) {
     wdt_reset();
   });
 }
+
+void AvrBoard::save_lock(bool locked) { EEPROM.update(kLockAddress, locked ? kLocked : 0xFF); }
+
+bool AvrBoard::load_lock() { return EEPROM.read(kLockAddress) == kLocked; }
 
 proto::ConfigStatus AvrBoard::load_config(fc::Config& c) {
   return fc::config_read(c, [](uint16_t i) { return EEPROM.read(kConfigAddress + i); });

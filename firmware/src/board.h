@@ -17,8 +17,10 @@ class AvrBoard : public fc::Board {
   void watch_stack();               // once per tick
   uint8_t reset_cause() override;
   void save_config(const fc::Config& c) override;
+  void save_lock(bool locked) override;
 
   static proto::ConfigStatus load_config(fc::Config& c);
+  static bool load_lock();
 
  private:
   const Mpu6050& imu_;

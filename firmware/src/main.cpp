@@ -143,6 +143,7 @@ void setup() {
   usb.begin(0, proto::kBaud);
   imu.begin();
   stabilizer.begin(config, status, imu.present());
+  msp.set_locked(AvrBoard::load_lock());
   open_radio(config.sys.telemetry_uart);
   scheduler_begin();
   rc_capture::begin();

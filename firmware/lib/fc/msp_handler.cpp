@@ -59,6 +59,37 @@ uint8_t MspHandler::bad_value(uint8_t cmd, uint8_t* out) {
   return refuse(out, cmd);
 }
 
+namespace {
+
+// The requests the config lock refuses: every one that changes gains, config, the trajectory
+// table or the EEPROM (starting and stopping a stored trajectory still works).
+bool writes_config(uint8_t cmd, const uint8_t* payload) {
+  switch (cmd) {
+    case kMspSetPid: case kMspEepromWrite: case kMspQhSetGains: case kMspQhSetConfig:
+    case kMspQhTrajSetPoint:
+      return true;
+    case kMspQhTrajCmd: {
+      const TrajCmd c = static_cast<TrajCmd>(payload[0]);
+      return c == TrajCmd::clear || c == TrajCmd::save;
+    }
+    default:
+      return false;
+  }
+}
+
+}  // namespace
+
+uint8_t MspHandler::lock(uint8_t cmd, const QhLockIn& in, uint8_t* out) {
+  if (in.lock > 2) return bad_value(cmd, out);
+  if (in.lock < 2) {
+    if (in.key != kLockKey || fc_.armed()) return refuse(out, cmd);
+    locked_ = in.lock == 1;
+    board_.save_lock(locked_);
+  }
+  const QhLockOut r = {locked_, fc_.counters.lock_refused};
+  return reply(out, cmd, r);
+}
+
 uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, uint32_t now_ms,
                            uint8_t* out) {
   const int8_t want = request_size(cmd);
@@ -67,6 +98,10 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
   if (size != want) {
     ++fc_.counters.rx_bad_size;
     return silent ? 0 : refuse(out, cmd);
+  }
+  if (locked_ && writes_config(cmd, payload)) {
+    ++fc_.counters.lock_refused;
+    return refuse(out, cmd);
   }
   const Config& cfg = fc_.config();
   const State& s = fc_.state();
@@ -243,6 +278,8 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
         default: return bad_value(cmd, out);
       }
       return traj_status(cmd, now_ms, out);
+    case kMspQhLock:
+      return lock(cmd, decode<QhLockIn>(payload), out);
     case kMspQhBoardInfo: {
       const QhBoardInfoOut r = {board_.reset_cause(), static_cast<uint8_t>(fc_.config_status()),
                                 kConfigVersion, board_.stack_free(), kTickHz};

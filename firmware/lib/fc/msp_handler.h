@@ -18,6 +18,7 @@ class Board {
   virtual uint16_t stack_free() = 0;                // bytes the stack has never reached
   virtual uint8_t reset_cause() = 0;                // MCUSR at boot
   virtual void save_config(const Config& c) = 0;    // EEPROM_WRITE, QH_TRAJ_CMD save
+  virtual void save_lock(bool locked) = 0;          // QH_LOCK, kept beside the config
 
  protected:
   ~Board() = default;
@@ -26,6 +27,9 @@ class Board {
 class MspHandler {
  public:
   MspHandler(Stabilizer& fc, Board& board) : fc_(fc), board_(board) {}
+
+  void set_locked(bool locked) { locked_ = locked; }  // the lock as stored, at boot
+  bool locked() const { return locked_; }
 
   // Passes one received byte through a port's parser and handles a request it completes.
   // Returns the length of the reply written to out (kMspFrameMax bytes), 0 for none.
@@ -40,8 +44,11 @@ class MspHandler {
   uint8_t bad_value(uint8_t cmd, uint8_t* out);
   uint8_t traj_status(uint8_t cmd, uint32_t now_ms, uint8_t* out);
 
+  uint8_t lock(uint8_t cmd, const proto::QhLockIn& in, uint8_t* out);
+
   Stabilizer& fc_;
   Board& board_;
+  bool locked_ = false;
 };
 
 }  // namespace fc

@@ -30,6 +30,7 @@ constexpr uint32_t kTelemetryUart = 1UL;
 constexpr uint32_t kMultitype = 2UL;
 constexpr uint32_t kMspReadyMs = 100UL;
 constexpr uint32_t kBootMs = 300UL;
+constexpr uint32_t kLockKey = 19531UL;
 constexpr const char* kHeartbeatSymbol = "qh_tick_count";
 // motor n -> timer number and output channel ('A'..'C')
 constexpr uint8_t kMotorTimer[4] = {3, 3, 4, 3};
@@ -181,6 +182,7 @@ enum MspId : uint8_t {
   kMspQhTrajSetPoint = 59,
   kMspQhTrajPoint = 60,
   kMspQhTrajCmd = 61,
+  kMspQhLock = 62,
 };
 
 struct __attribute__((packed)) IdentOut {
@@ -411,6 +413,18 @@ struct __attribute__((packed)) QhTrajCmdOut {
 };
 static_assert(sizeof(QhTrajCmdOut) == 5, "QhTrajCmdOut layout");
 
+struct __attribute__((packed)) QhLockIn {
+  uint8_t lock;
+  uint16_t key;
+};
+static_assert(sizeof(QhLockIn) == 3, "QhLockIn layout");
+
+struct __attribute__((packed)) QhLockOut {
+  uint8_t locked;
+  uint16_t refused;
+};
+static_assert(sizeof(QhLockOut) == 3, "QhLockOut layout");
+
 // The request payload size of every known id (reads carry none); -1: unknown.
 static constexpr int8_t request_size(uint8_t cmd) {
   switch (cmd) {
@@ -442,6 +456,7 @@ static constexpr int8_t request_size(uint8_t cmd) {
     case kMspQhTrajSetPoint: return sizeof(QhTrajSetPointIn);
     case kMspQhTrajPoint: return sizeof(QhTrajPointIn);
     case kMspQhTrajCmd: return sizeof(QhTrajCmdIn);
+    case kMspQhLock: return sizeof(QhLockIn);
     default: return -1;
   }
 }

@@ -54,6 +54,7 @@ struct Gains {
 struct Counters {
   uint16_t hil_frames, rx_bad_crc, rx_bad_size, rx_bad_value, failsafe_count, tx_dropped;
   uint16_t rx_timeout;  // requests dropped because their bytes stopped mid-frame
+  uint16_t lock_refused;  // writes refused by the config lock
   uint16_t rc_frames, rc_bad_frames;  // PPM frames accepted / rejected (ppm_decoder.h)
   uint16_t cycle_us, cycle_max_us;
   uint8_t last_seq;

@@ -32,6 +32,12 @@ struct FakeBoard : fc::Board {
     ++saves;
     saved = c;
   }
+  int lock_saves = 0;
+  bool lock_saved = false;
+  void save_lock(bool locked) override {
+    ++lock_saves;
+    lock_saved = locked;
+  }
 };
 
 struct Reply {
@@ -502,4 +508,45 @@ TEST_CASE("every reply fits one frame buffer and the MultiWii TX budget") {
       if (!r.none) CHECK(r.payload.size() + 6 <= fc::kMspFrameMax);
     }
   }
+}
+
+TEST_CASE("the config lock refuses and counts every write, keeps reads, and needs its key") {
+  Bench b;
+  CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{1, kLockKey + 1}), kMspQhLock));  // no key
+  CHECK(b.board.lock_saves == 0);
+  CHECK(as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{1, kLockKey})).locked == 1);
+  CHECK(b.board.lock_saves == 1);
+  CHECK(b.board.lock_saved);
+  CHECK(refused(b.send_struct(kMspQhSetGains, set_gains(kLoopRoll, 111.0f, 1, 1, 1, 1)),
+                kMspQhSetGains));
+  CHECK(refused(b.send(kMspEepromWrite), kMspEepromWrite));
+  const uint8_t pid[30] = {};
+  CHECK(refused(b.send(kMspSetPid, pid, sizeof pid), kMspSetPid));
+  const QhConfigOut sys = b.fc.config().sys;
+  CHECK(refused(b.send_struct(kMspQhSetConfig, sys), kMspQhSetConfig));
+  const uint8_t save = static_cast<uint8_t>(TrajCmd::save);
+  CHECK(refused(b.send(kMspQhTrajCmd, &save, 1), kMspQhTrajCmd));
+  CHECK(b.board.saves == 0);
+  CHECK(b.fc.config().gains[kLoopRoll].kp != 111.0f);
+  // Reads, flight and trajectory status go on.
+  CHECK(as<QhGainsOut>(b.send_struct(kMspQhGains, QhGainsIn{kLoopRoll})).loop == kLoopRoll);
+  const uint8_t status = static_cast<uint8_t>(TrajCmd::status);
+  CHECK(!refused(b.send(kMspQhTrajCmd, &status, 1), kMspQhTrajCmd));
+  const QhLockOut r = as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{2, 0}));  // report
+  CHECK(r.locked == 1);
+  CHECK(r.refused == 5);
+  CHECK(b.fc.counters.lock_refused == 5);
+  CHECK(as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{0, kLockKey})).locked == 0);
+  CHECK_FALSE(b.board.lock_saved);
+  CHECK(acked(b.send_struct(kMspQhSetGains, set_gains(kLoopRoll, 111.0f, 1, 1, 1, 1)),
+              kMspQhSetGains));
+}
+
+TEST_CASE("the lock cannot be changed while armed, nor with a bad mode") {
+  Bench b;
+  b.hil();
+  b.arm(1);
+  CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{1, kLockKey}), kMspQhLock));
+  CHECK(b.board.lock_saves == 0);
+  CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{3, kLockKey}), kMspQhLock));
 }

@@ -47,6 +47,7 @@ struct FakeBoard : fc::Board {
     ++saves;
     fc::config_write(c, [this](uint16_t i, uint8_t b) { eeprom[i] = b; });
   }
+  void save_lock(bool) override {}
 };
 
 struct Bench {

@@ -4,14 +4,15 @@ preprogrammed trajectory over MSP, on any target."""
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
 import json
 
-from quadhil import axes
+from quadhil import axes, protocol
 from quadhil.board import config, gain_file
 from quadhil.board import trajectory as tr
 from quadhil.board.gains import GAIN_KEYS, LOOPS, read_gains, write_gains
-from quadhil.board.msp import MspError
+from quadhil.board.msp import ErrorFrame, MspError
 from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
 from quadhil.cli.output import emit, print_gains, warn
@@ -49,15 +50,52 @@ def register(sub) -> None:
     cf.add_argument("--save", action="store_true", help="set: also write to EEPROM")
     cf.set_defaults(func=cmd_config)
 
+    lk = sub.add_parser("lock", help="the board's config lock: while on, every write of gains, "
+                                     "config, trajectory or EEPROM is refused (and counted)")
+    lk.add_argument("action", choices=["on", "off", "status"])
+    lk.set_defaults(func=cmd_lock)
+
     tj = sub.add_parser("traj", help="the board's preprogrammed trajectory table")
     tj.add_argument("action", choices=TRAJ_ACTIONS)
     tj.add_argument("file", nargs="?", help=f"upload: CSV of {WAYPOINT_COLUMNS}[,interp "
                                             f"{'|'.join(tr.INTERP)}]")
     tj.add_argument("--save", action="store_true", help="upload: also write to EEPROM")
     tj.set_defaults(func=cmd_traj)
-    for p in (d, cf, tj):
+    for p in (d, cf, lk, tj):
         opt.add_target_options(p)
         opt.add_json_option(p)
+
+
+LOCK_MODES = {"off": 0, "on": 1, "status": 2}
+
+
+def cmd_lock(args) -> int:
+    with opt.open_client(args) as c:
+        r = c.request("QH_LOCK", {"lock": LOCK_MODES[args.action],
+                                  "key": protocol.load().board["lock_key"]})
+    emit({"locked": bool(r["locked"]), "refused_writes": r["refused"]}, args.json, width=16)
+    return 0
+
+
+def refused_by_lock(client, e: ErrorFrame) -> MspError:
+    """A refused write explained: the config lock, if it is on."""
+    try:
+        locked = client.request("QH_LOCK", {"lock": LOCK_MODES["status"], "key": 0})["locked"]
+    except MspError:
+        return e
+    if locked:
+        return MspError(f"{e}: the board's config lock is on (`quadhil lock off` to allow it)")
+    return e
+
+
+@contextlib.contextmanager
+def board_client(args):
+    """The target's client; a refused request is explained if the config lock refused it."""
+    with opt.open_client(args) as c:
+        try:
+            yield c
+        except ErrorFrame as e:
+            raise refused_by_lock(c, e) from None
 
 
 def save_eeprom(client) -> None:
@@ -108,7 +146,7 @@ def cmd_pid(args) -> int:
     check_pid_args(args)
     changes = requested_changes(args) if args.action == "set" else {}
     loaded = read_file(args.loop) if args.action == "load" else None
-    with opt.open_client(args) as c:
+    with board_client(args) as c:
         if args.action == "get":
             gains = read_gains(c)
             if args.json:
@@ -157,7 +195,7 @@ def cmd_config(args) -> int:
         config.apply_settings({}, args.values)      # every setting checked before the board
     except ValueError as e:
         raise CliError(f"config set: {e}") from None
-    with opt.open_client(args) as c:
+    with board_client(args) as c:
         cfg = c.request("QH_CONFIG")
         if args.action == "set":
             want = config.apply_settings(cfg, args.values)
@@ -200,7 +238,7 @@ def cmd_traj(args) -> int:
         raise CliError("traj upload: give the waypoint CSV" if args.action == "upload"
                        else f"traj {args.action}: takes no file")
     points = read_waypoints(args.file) if args.file else None
-    with opt.open_client(args) as c:
+    with board_client(args) as c:
         if args.action == "upload":
             print(f"uploaded {tr.upload(c, points)} points")
             if args.save:
