@@ -161,3 +161,17 @@ def test_sweep_flies_a_gain_file_and_writes_the_gains_it_flew(tmp_path, capsys):
     flown = gain_file.read(out / "gains.json")
     assert flown == {n: {k: f32(v) for k, v in g.items()} for n, g in gains.items()}
     assert json.loads((out / "kx-1.json").read_text())["gains_source"]["kind"] == "file"
+
+
+def test_a_board_on_its_defaults_is_warned_about_and_a_saved_one_is_not(tmp_path, capsys):
+    ee = tmp_path / "ee.bin"
+    assert main(["pid", "get", "--eeprom", str(ee)]) == 0
+    err = capsys.readouterr().err
+    assert err.count("warning") == 1 and "its EEPROM is erased" in err
+    assert main(["pid", "set", "roll", "kp=180", "--save", "--eeprom", str(ee)]) == 0
+    capsys.readouterr()
+    assert main(["pid", "get", "--eeprom", str(ee)]) == 0
+    assert "warning" not in capsys.readouterr().err
+    ee.write_bytes(bytes([2]) + b"\x00" * 4095)         # our layout, but a wrong checksum
+    assert main(["config", "get", "--eeprom", str(ee)]) == 0
+    assert "failed its checksum" in capsys.readouterr().err

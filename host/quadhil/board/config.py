@@ -4,6 +4,7 @@ name (state source, setpoint source), and parsing NAME=VALUE settings against th
 from __future__ import annotations
 
 from quadhil import protocol
+from quadhil.board.msp import ErrorFrame
 
 ENUM_FIELDS = ("source", "setpoint_source")
 
@@ -62,3 +63,25 @@ def named(config: dict) -> dict:
             names = {v: k for k, v in enum_values(field).items()}
             out[field] = names.get(out[field], out[field])
     return out
+
+
+_NOT_LOADED = {"defaults_bad_checksum": "its EEPROM config failed its checksum",
+               "defaults_old_layout": "its EEPROM holds another config layout",
+               "defaults_erased": "its EEPROM is erased (never saved)"}
+
+
+def not_loaded_warning(client) -> str | None:
+    """A one-line warning when the board did not load its EEPROM config and flies the
+    firmware's defaults (QH_BOARD_INFO.config_status); None when it did, or when the board is
+    not running this firmware."""
+    try:
+        info = client.request("QH_BOARD_INFO")
+    except ErrorFrame:
+        return None
+    names = {v: k for k, v in enum_values("config_status").items()}
+    status = names.get(info["config_status"], str(info["config_status"]))
+    if status == "loaded":
+        return None
+    why = _NOT_LOADED.get(status, f"config_status {status}")
+    return (f"{client.t.name}: the board flies the firmware's defaults: {why}; a config "
+            "change with --save writes a valid one")

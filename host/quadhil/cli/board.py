@@ -92,6 +92,8 @@ def refused_by_lock(client, e: ErrorFrame) -> MspError:
 def board_client(args):
     """The target's client; a refused request is explained if the config lock refused it."""
     with opt.open_client(args) as c:
+        if message := config.not_loaded_warning(c):
+            warn(message)
         try:
             yield c
         except ErrorFrame as e:

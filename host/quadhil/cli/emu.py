@@ -3,9 +3,11 @@ pty and/or TCP, optionally streaming its clamped rig's load-cell wrench for `qua
 
 from __future__ import annotations
 
+from quadhil.board import config
 from quadhil.board.image import DEFAULT_EEPROM
 from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
+from quadhil.cli.output import warn
 from quadhil.emulator import serve_cli
 from quadhil.vehicle.loadcell import ClampedRigStream
 
@@ -55,6 +57,10 @@ def cmd_emu(args) -> int:
     elf = opt.elf_path(args)
     eeprom = opt.emu_eeprom(args.eeprom)
     eeprom.parent.mkdir(parents=True, exist_ok=True)
+    # The firmware's verdict on the image, before serving (a boot costs ~10 ms of wall time).
+    with opt.open_target("emu", 0.5, elf, eeprom) as board:
+        if message := config.not_loaded_warning(board):
+            warn(message)
     rig = None
     kw = {}
     if args.loadcell_udp:
