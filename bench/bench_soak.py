@@ -81,7 +81,8 @@ def soak(duration: float, folder: Path, drop: float = 0.02, gust: float = 0.5,
             "resets": result.emulator["resets"],
             "rx_bad": {k: tele[k] for k in ("rx_bad_crc", "rx_bad_size", "rx_bad_value",
                                             "rx_timeout")},
-            "failsafe_count": tele["failsafe_count"], "hil_frames": tele["hil_frames"],
+            "failsafe_count": tele["failsafe_count"],
+            "hil_frames_mod_65536": tele["hil_frames"],     # a u16 counter on the board
             "rss_kb_first": rss[0], "rss_kb_last": rss[-1], "rss_kb_max": max(rss),
             "peak_rss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss,
             "uart0_dropped": result.emulator["uart"][0]["dropped"]}

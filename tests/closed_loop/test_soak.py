@@ -20,5 +20,5 @@ def test_a_minute_of_disturbed_flight_drifts_nowhere(tmp_path):
     assert s["resets"] == 0 and s["failsafe_count"] == 0 and s["uart0_dropped"] == 0
     assert s["rx_bad"] == {"rx_bad_crc": 0, "rx_bad_size": 0, "rx_bad_value": 0, "rx_timeout": 0}
     # ~2 % of frames dropped on purpose: the board counts the ones that arrived
-    assert 0.95 * 7500 < s["hil_frames"] < 0.995 * 7500 + 100
+    assert 0.95 * 7500 < s["hil_frames_mod_65536"] < 0.995 * 7500 + 100
     assert s["rss_kb_last"] - s["rss_kb_first"] < 20_000

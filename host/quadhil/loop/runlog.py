@@ -50,8 +50,11 @@ class RunLog:
         tmp.replace(self.sidecar)
 
     def row(self, values) -> None:
-        self.w.writerow(["" if v is None else (f"{v:.6g}" if isinstance(v, float) else v)
-                         for v in values])
+        """values[0] is the time: 10 significant digits keep 8 ms steps distinct for 10^6 s
+        (6 would merge them after 1000 s); the rest are written to 6."""
+        t, *rest = values
+        self.w.writerow([f"{t:.10g}", *("" if v is None else (f"{v:.6g}" if isinstance(v, float)
+                                                                 else v) for v in rest)])
         self.rows += 1
         now = time.monotonic()
         if now - self.last_flush >= 1.0:
