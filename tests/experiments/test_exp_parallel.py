@@ -60,8 +60,9 @@ def test_dask_tuning_equals_serial(tmp_path, dask_address):
     serial = ex.tune_gains("pitch", out_dir=tmp_path / "s", executor=ex.SerialExecutor(), **kw)
     with ex.DaskExecutor(dask_address) as dask:
         on_dask = ex.tune_gains("pitch", out_dir=tmp_path / "d", executor=dask, **kw)
-    strip = lambda h: [{k: v for k, v in r.items() if k != "log"} for r in h]  # noqa: E731
-    assert strip(serial.history) == strip(on_dask.history) and serial.best == on_dask.best
+    strip = lambda h: [{k: v for k, v in r.items() if k != "logs"} for r in h]  # noqa: E731
+    assert strip(serial.stages[0].history) == strip(on_dask.stages[0].history)
+    assert serial.best == on_dask.best
     assert (tmp_path / "s" / "best.csv").read_bytes() == (tmp_path / "d" / "best.csv").read_bytes()
 
 

@@ -29,13 +29,15 @@ def tune(tmp_path, name="t", **kw):
 def test_tune_improves_a_detuned_start(tmp_path, method):
     lines = []
     res = tune(tmp_path, start=DETUNED, budget=20, method=method, report=lines.append)
-    assert res.loop == "pitch" and res.evaluations <= 20
-    assert res.history[0]["kp"] == pytest.approx(190 / 3, rel=1e-6)    # the start is run 1
-    assert res.start_cost == res.history[0]["cost"]
+    assert res.loops == ("pitch",) and res.evaluations <= 20
+    history = res.stages[0].history
+    assert history[0]["pitch.kp"] == pytest.approx(190 / 3, rel=1e-6)    # the start is run 1
+    assert res.start_cost == history[0]["cost"]
     assert res.best_cost < 0.7 * res.start_cost
-    assert res.best["i_limit"] == 60.0 and res.best["out_limit"] == 250.0   # not tuned
-    for k, (lo, hi) in res.bounds.items():
-        assert lo <= res.best[k] <= hi
+    best = res.best["pitch"]
+    assert best["i_limit"] == 60.0 and best["out_limit"] == 250.0   # not tuned
+    for name, (lo, hi) in res.stages[0].bounds.items():
+        assert lo <= best[name.partition(".")[2]] <= hi
     assert any(line.startswith("iter") and "best cost" in line and "kp=" in line
                for line in lines)
     saved = json.loads((tmp_path / "t" / "tune.json").read_text())
@@ -49,8 +51,8 @@ def test_tune_parallel_equals_serial(tmp_path):
     serial = tune(tmp_path, "s", start=DETUNED, budget=12, method="de")
     with ex.PoolExecutor(2) as pool:
         parallel = tune(tmp_path, "p", start=DETUNED, budget=12, method="de", executor=pool)
-    strip = lambda h: [{k: v for k, v in r.items() if k != "log"} for r in h]  # noqa: E731
-    assert strip(serial.history) == strip(parallel.history)
+    strip = lambda h: [{k: v for k, v in r.items() if k != "logs"} for r in h]  # noqa: E731
+    assert strip(serial.stages[0].history) == strip(parallel.stages[0].history)
     assert serial.best == parallel.best
     assert (tmp_path / "s" / "best.csv").read_bytes() == (tmp_path / "p" / "best.csv").read_bytes()
 
@@ -70,7 +72,7 @@ def test_tune_input_errors(tmp_path):
 
 def test_step_cost_normalization(tmp_path):
     res = tune(tmp_path, budget=2, start=DETUNED)
-    c = ex.step_cost(res.start_log, "pitch", "rmse", overshoot_weight=0.0)
+    c = ex.step_cost(res.scenarios[0]["start_log"], "pitch", "rmse", overshoot_weight=0.0)
     assert 0 < c["cost"] == c["rmse"] < 1 and 0 < c["itae"] < 1
 
 
@@ -95,16 +97,16 @@ def test_cli_tune_writes_verifies_and_saves(tmp_path, board, monkeypatch, capsys
     assert "written to socket://" in out and "verified; saved to EEPROM" in out
     assert "pitch was" in out and "pitch now" in out
     res = json.loads((tmp_path / "tune" / "tune.json").read_text())
-    assert res["start"]["kp"] == pytest.approx(190 / 3, rel=1e-6)
+    assert res["start"]["pitch"]["kp"] == pytest.approx(190 / 3, rel=1e-6)
     assert res["best_cost"] < res["start_cost"]
     for k in ("kp", "ki", "kd"):
-        assert board.gains["pitch"][k] == pytest.approx(res["best"][k], rel=1e-6)
+        assert board.gains["pitch"][k] == pytest.approx(res["best"]["pitch"][k], rel=1e-6)
     assert board.log.count("QH_SET_GAINS") == 1 and "EEPROM_WRITE" in board.log
     assert json.loads((tmp_path / "eeprom.json").read_text())["pitch"]["kp"] == \
-        pytest.approx(res["best"]["kp"], rel=1e-6)
+        pytest.approx(res["best"]["pitch"]["kp"], rel=1e-6)
     # A later session sees the saved gains.
     assert fakeboard.FakeBoard(tmp_path / "eeprom.json").gains["pitch"]["kp"] == \
-        pytest.approx(res["best"]["kp"], rel=1e-6)
+        pytest.approx(res["best"]["pitch"]["kp"], rel=1e-6)
 
 
 def test_cli_tune_no_write_leaves_the_target_alone(tmp_path, monkeypatch, capsys):
@@ -146,4 +148,4 @@ def test_firmware_tune_on_emu_persists(tmp_path, firmware, capsys):
     with open_target("emu", 0.5, firmware, eeprom) as c:
         g = read_gains(c)["pitch"]
     for k in ("kp", "ki", "kd"):
-        assert g[k] == pytest.approx(res["best"][k], rel=1e-6)
+        assert g[k] == pytest.approx(res["best"]["pitch"][k], rel=1e-6)

@@ -188,6 +188,26 @@ def settling_time(t, y, goal: float, band: float, t_step: float) -> float | None
     return float(t[outside[-1] + 1] - t_step)
 
 
+def rise_time(t, y, start: float, target: float, t_step: float, low: float = 0.1,
+              high: float = 0.9) -> float | None:
+    """Seconds from the first sample at or after t_step that has covered `low` of the way from
+    start to target to the first that has covered `high` (10-90 % by default), both counted in
+    the step's direction; None if y never covers `high`."""
+    step = target - start
+    if step == 0:
+        raise ValueError("rise_time needs target != start")
+    if not 0 <= low < high <= 1:
+        raise ValueError(f"rise_time needs 0 <= low < high <= 1, got {low:g}, {high:g}")
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    after = t >= t_step
+    covered = (y - start) / step
+    at_low = np.nonzero(after & (covered >= low))[0]
+    at_high = np.nonzero(after & (covered >= high))[0]
+    if not len(at_high):
+        return None
+    return float(t[at_high[0]] - t[at_low[0]])
+
+
 def median_power_frequency(y, hz: float) -> float:
     """Frequency (Hz) splitting the area under the power spectrum into two equal halves.
 

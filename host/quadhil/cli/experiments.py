@@ -13,8 +13,10 @@ from quadhil.board.msp import MspError
 from quadhil.cli import options as opt
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError
 from quadhil.cli.output import print_gains, say
-from quadhil.experiments import (PARAM_AXIS, ExperimentError, make_executor, parse_sweep_spec,
-                                 run_sweep, tune_gains)
+from quadhil.experiments import (PARAM_AXIS, STRATEGIES, VARIATIONS, ExperimentError,
+                                 make_executor, parse_sweep_spec, run_sweep, tune_gains)
+from quadhil.experiments.tune import check_inputs
+from quadhil.experiments.tune_report import summary_lines
 
 # Tests point this at a model of the loop; None flies the firmware ELF under the emulator.
 RUNNER = None
@@ -36,10 +38,30 @@ examples:
   quadhil tune --axis pitch --save               ... and persist it in the emulator's EEPROM
   quadhil tune --axis z --target /dev/ttyUSB0 --budget 60 --save
   quadhil tune --axis pitch --start kp=60,kd=30 --bounds kp=0.1:4
+  quadhil tune --loops pitch,pos_x --axis x      pitch on the pitch step, then pos_x on the x step
+  quadhil tune --axis pitch --robust -j 2        the worst case over the variation set
+  quadhil tune --axis pitch --reference flight.csv --tune kp,kd   match a recorded step
 
 Each cost evaluation is one closed-loop step run on the emulator (the paper's step for the axis);
-the target's current gains are the start and the gains of the other loops. The cost is the
-normalized ITAE (or RMSE) of the response against the ideal step, plus overshoot-weight * O/100."""
+the target's current gains (or --gains FILE's) are the start and the gains of the other loops.
+The cost is the normalized ITAE (or RMSE) of the response against the ideal step, plus
+overshoot-weight * O/100; with --reference, the RMSE (rad or m) to the recorded trace after the
+paper's preprocessing (each onset-aligned, windowed, resampled to 100 Hz) and nothing else.
+
+Several loops (--loops): in sequence (the default) inner loops first, each on its own axis's
+step, then the outer ones on top of them, --axis being the last one's step; or all at once on
+the --axis step (--strategy joint; always with --reference, one recorded step). --budget counts
+candidate gain sets per stage; --size and --window are the --axis step's, the other stages fly
+the paper's step of their axis.
+
+--robust finds each loop's nominal optimum first, then from there minimizes the worst case over
+these variations, on top of --param and the disturbance options, seeded alike for every
+candidate (so the result is never worse in the worst case than the nominal optimum):
+""" + "\n".join(f"  {v.name}: {v.about}" for v in VARIATIONS) + """
+
+Results in OUT: tune.json (SI, units in the keys), history.csv, gains.json (every loop's tuned
+gains, for --gains FILE), and the start and tuned runs of each scenario with their overlay plot.
+A warning names any tuned gain that ended within 5 % of a bound, 5 % of its log2 search range."""
 
 
 def add_experiment_options(p: argparse.ArgumentParser) -> None:
@@ -83,32 +105,50 @@ def register(sub) -> None:
 
     t = sub.add_parser(
         "tune", help="automatic PID tuning in closed loop on the emulator; write to a target",
-        description="Tune one loop's gains with scipy.optimize, each evaluation a closed-loop\n"
-                    "step run on the emulated board, then write the result to the target over\n"
-                    "MSP (QH_SET_GAINS, verified with QH_GAINS) and, with --save, to its EEPROM.",
+        description="Tune loops' gains with scipy.optimize, each evaluation a closed-loop step\n"
+                    "run on the emulated board, then write the result to the target over MSP\n"
+                    "(QH_SET_GAINS, verified with QH_GAINS) and, with --save, to its EEPROM.",
         epilog=TUNE_EPILOG, formatter_class=fmt)
     t.add_argument("--axis", required=True, choices=axes.NAMES, help="step axis to tune on")
     t.add_argument("--loop", help="loop to tune (default: the axis's: " +
                                   ", ".join(f"{n}->{a.loop}" for n, a in axes.AXES.items()) + ")")
+    t.add_argument("--loops", metavar="LOOP,LOOP",
+                   help="several loops, e.g. pitch,pos_x (inner loops are tuned first)")
+    t.add_argument("--strategy", choices=STRATEGIES,
+                   help="several loops: sequential (default: each on its own step, inner "
+                        "first) or joint (all at once on the --axis step)")
+    t.add_argument("--robust", action="store_true",
+                   help="the nominal optimum, then the worst case over "
+                        f"{len(VARIATIONS)} variations of plant and disturbances (below) from "
+                        "there; each candidate flies all of them")
+    t.add_argument("--reference", metavar="CSV",
+                   help="a recorded step of --axis (time column and the axis's column in SI, "
+                        "e.g. pitch_rad): find the gains whose run matches it")
+    t.add_argument("--ref-column", metavar="COL",
+                   help="value column of --reference (default: the axis's state column)")
     t.add_argument("--save", action="store_true", help="persist the result (EEPROM_WRITE)")
     t.add_argument("--no-write", action="store_true",
                    help="tune only: do not write the result to the target")
     t.add_argument("--budget", type=opt.positive_int, default=40,
-                   help="closed-loop runs at most (default 40: 20-40 s on 2 cores)")
+                   help="candidate gain sets per stage at most, each one run (--robust: a "
+                        "nominal and a robust stage, one run per variation); default 40: 20-40 "
+                        "s on 2 cores")
     t.add_argument("--method", choices=["nelder-mead", "de"], default="nelder-mead",
                    help="nelder-mead (default: best for small budgets) or de "
                         "(differential evolution: every generation in parallel)")
-    t.add_argument("--objective", choices=["itae", "rmse"], default="itae",
+    t.add_argument("--objective", choices=["itae", "rmse"],
                    help="error measure against the ideal step (default itae)")
-    t.add_argument("--overshoot-weight", type=float, default=1.0,
+    t.add_argument("--overshoot-weight", type=float,
                    help="cost added per 100 %% overshoot (default 1.0)")
     t.add_argument("--tune", dest="tune_keys", default="kp,ki,kd", metavar="K,K,...",
                    help="gains to tune, comma-separated (default kp,ki,kd)")
     t.add_argument("--start", metavar="K=V,...",
-                   help="starting gains instead of the target's, e.g. kp=60,kd=30")
+                   help="starting gains instead of the target's, e.g. kp=60,kd=30, or "
+                        "pitch.kp=250,pos_x.kd=0.2 with several loops")
     t.add_argument("--bounds", action="append", default=[], metavar="GAIN=LO:HI",
                    help="search range as factors of the protocol.toml default (default kp "
-                        "0.25:4, ki 0.125:4, kd 0.25:4); repeatable")
+                        "0.25:4, ki 0.125:4, kd 0.25:4), for every tuned loop, or "
+                        "LOOP.GAIN=LO:HI for one; repeatable")
     opt.add_out_option(t, "output folder (default: runs/tune-LOOP)")
     t.add_argument("--keep-evals", action="store_true",
                    help="keep every evaluation's log in OUT/evals")
@@ -213,19 +253,41 @@ def parse_bounds(items: list[str]) -> dict[str, tuple[float, float]]:
     return bounds
 
 
+def tune_loops(args) -> tuple[str, ...] | None:
+    """--loop or --loops (None: the axis's loop); the loops are checked by check_inputs."""
+    if args.loop and args.loops:
+        raise CliError("--loop and --loops exclude each other")
+    if args.loop and args.loop not in LOOPS:
+        raise CliError(f"--loop: unknown loop {args.loop!r}; loops are {', '.join(LOOPS)}")
+    if args.loops is not None:
+        return tuple(x.strip() for x in args.loops.split(",") if x.strip())
+    return (args.loop,) if args.loop else None
+
+
+def start_gains(text: str | None) -> dict[str, float]:
+    """--start K=V,... where K is a gain or LOOP.GAIN."""
+    start = opt.parse_assignments([x for x in (text or "").split(",") if x.strip()], "--start")
+    if start:
+        gain_names([k.rpartition(".")[2] for k in start], "--start")
+    return start
+
+
 def cmd_tune(args) -> int:
     keys = gain_names([k.strip() for k in args.tune_keys.split(",") if k.strip()], "--tune")
-    start = opt.parse_assignments([x for x in (args.start or "").split(",") if x.strip()],
-                                  "--start")
-    if start:
-        gain_names(list(start), "--start")
+    start = start_gains(args.start)
     bounds = parse_bounds(args.bounds)
     inputs = run_inputs(args)
     if args.save and args.no_write:
         raise CliError("--save and --no-write exclude each other")
-    loop = args.loop or axes.get(args.axis).loop
-    if loop not in LOOPS:
-        raise CliError(f"--loop: unknown loop {loop!r}; loops are {', '.join(LOOPS)}")
+    if args.ref_column and not args.reference:
+        raise CliError("--ref-column needs --reference")
+    loops = tune_loops(args)
+    tune_kw = dict(loops=loops, strategy=args.strategy, start=start, keys=keys, bounds=bounds,
+                   budget=args.budget, method=args.method, objective=args.objective,
+                   overshoot_weight=args.overshoot_weight, robust=args.robust,
+                   reference=args.reference, ref_column=args.ref_column)
+    # Every check that needs no board, before the target is asked or anything flies.
+    loops = check_inputs(args.axis, **tune_kw)["loops"]
 
     # The runs fly the board image; the start is its gains (a gain file's, the factory's, or
     # the target's). Reading the target first makes an unreachable one fail now, not after.
@@ -240,16 +302,15 @@ def cmd_tune(args) -> int:
                 base = read_gains(c)
             except MspError as e:
                 raise CliError(f"reading gains from {args.target}: {e}", EXIT_TARGET) from None
-    res = tune_gains(args.axis, loop=loop, base_gains=base, start=start, keys=keys,
-                     bounds=bounds, budget=args.budget, method=args.method,
-                     objective=args.objective, overshoot_weight=args.overshoot_weight,
-                     keep_evals=args.keep_evals, board=board, **inputs)
+    res = tune_gains(args.axis, base_gains=base, keep_evals=args.keep_evals, board=board,
+                     **tune_kw, **inputs)
 
     written = saved = False
     if not args.no_write:
         with opt.open_client(args, args.elf) as c:
             try:
-                write_gains(c, loop, res.best)      # QH_SET_GAINS, then verified via QH_GAINS
+                for loop in loops:          # QH_SET_GAINS, then verified via QH_GAINS
+                    write_gains(c, loop, res.best[loop])
                 written = True
                 if args.save:
                     c.request("EEPROM_WRITE")
@@ -260,14 +321,18 @@ def cmd_tune(args) -> int:
         print(json.dumps({**res.to_dict(), "target": None if args.no_write else args.target,
                           "written": written, "saved": saved}, indent=2, default=str))
         return 0
-    print(f"cost {res.start_cost:.4f} -> {res.best_cost:.4f} "
-          f"({res.evaluations} runs, {res.wall_s:.1f} s)")
-    print_gains({f"{loop} was": res.start, f"{loop} now": res.best})
+    print("\n".join(summary_lines(res)))
+    stages = f" over {len(res.stages)} stages" if len(res.stages) > 1 else ""
+    print(f"{res.runs} closed-loop runs{stages} in {res.wall_s:.1f} s")
+    print_gains({f"{lp} {which}": g[lp] for lp in loops
+                 for which, g in (("was", res.start), ("now", res.best))})
     if written:
         print(f"written to {args.target} and verified" + ("; saved to EEPROM" if saved
                                                           else " (not saved: add --save)"))
-    print(f"results: {res.out_dir}/tune.json, history.csv"
-          + (f", {res.plot_path.name}" if res.plot_path else ""))
+    plots = "" if not res.plots else ", tune.png" if len(res.scenarios) == 1 else \
+        f", SCENARIO/tune.png for {len(res.plots)} scenarios"
+    print(f"results: {res.out_dir}/tune.json, history.csv{plots}")
+    print(f"gains:   {res.gain_file} (fly them with --gains {res.gain_file})")
     return 0
 
 

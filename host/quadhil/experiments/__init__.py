@@ -3,8 +3,9 @@
 - parameter sweeps (sweep.py): one closed-loop step run per value of a plant parameter,
   compared with a measured trace or with the run at the parameter's default value, tabulated
   like the paper's Tables 2-5 (trial, coefficient, RMSE, R, O, f_med);
-- automatic gain tuning (tune.py, search.py): scipy.optimize over one loop's gains, each cost
-  evaluation a closed-loop step run (costs.py);
+- automatic gain tuning (tune.py, search.py): scipy.optimize over the gains of one or more
+  loops, in sequence or jointly (cascade.py), each cost evaluation a closed-loop step run
+  (costs.py) or the worst of a variation set (robust.py); its report (tune_report.py);
 - reports of sweeps, tunings and runs (report.py, document.py);
 - the runs themselves (tasks.py), serially, on a local process pool or on a Dask distributed
   cluster (executors.py), with identical results: every run is a deterministic lockstep run
@@ -37,7 +38,10 @@ _EXPORTS = {
     "sweep": ("SweepResult", "SweepRow", "run_sweep", "sweep_rows_equal_key"),
     "tasks": ("RunOutcome", "RunTask", "check_elf", "execute_task", "lockstep_runner",
               "materialize"),
-    "tune": ("METHODS", "TUNE_BOUNDS", "TUNE_KEYS", "TuneResult", "tune_gains"),
+    "tune": ("METHODS", "TUNE_BOUNDS", "TUNE_KEYS", "tune_gains"),
+    "tune_report": ("StageResult", "TuneResult"),
+    "robust": ("VARIATIONS", "Flight"),
+    "cascade": ("STRATEGIES",),
 }
 _HOME = {name: module for module, names in _EXPORTS.items() for name in names}
 __all__ = ["AXIS_LOOP", "GAIN_KEYS", "default_gains", *_HOME]

@@ -1,13 +1,15 @@
-"""The step an experiment flies on an axis, the traces of it in a run log, and its cost against
-the ideal step (what tuning minimizes)."""
+"""The step an experiment flies on an axis, the traces of it in a run log, its cost against the
+ideal step or a recorded trace (what tuning minimizes), and the step-response figures of a run."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
 from quadhil import axes
+from quadhil.analysis import metrics
 from quadhil.analysis.metrics import load_trace, overshoot
 from quadhil.experiments.errors import ExperimentError
 from quadhil.scenario import Disturbances, Scenario, step
@@ -47,14 +49,7 @@ def step_cost(log, axis: str, objective: str = "itae", overshoot_weight: float =
     itae = 2 / W^2 * integral of t |e| dt over the window W (1.0 for a vehicle that never moves);
     rmse = sqrt(mean(e^2)). cost = that + overshoot_weight * O / 100."""
     check_objective(objective)
-    t, y = axis_trace(log, axis)
-    ts, sp = setpoint_trace(log, axis)
-    if len(ts) != len(t) or not np.array_equal(ts, t):
-        sp = np.interp(t, ts, sp)
-    moved = np.nonzero(sp != sp[0])[0]
-    if not len(moved):
-        raise ValueError(f"{log}: the setpoint of {axis} never steps")
-    k = moved[0]
+    t, y, sp, k = _step_traces(log, axis)
     size = sp[-1] - sp[0]
     tau = t[k:] - t[k]
     e = (y[k:] - sp[k:]) / size
@@ -68,6 +63,92 @@ def step_cost(log, axis: str, objective: str = "itae", overshoot_weight: float =
     cost = base + overshoot_weight * os_pct / 100.0
     return {"cost": float(cost) if math.isfinite(cost) else FAIL_COST, "itae": itae,
             "rmse": rms, "overshoot_pct": os_pct}
+
+
+def _step_traces(log, axis: str):
+    """(t, y, setpoint on t's samples, index of the step command)."""
+    t, y = axis_trace(log, axis)
+    ts, sp = setpoint_trace(log, axis)
+    if len(ts) != len(t) or not np.array_equal(ts, t):
+        sp = np.interp(t, ts, sp)
+    moved = np.nonzero(sp != sp[0])[0]
+    if not len(moved):
+        raise ValueError(f"{log}: the setpoint of {axis} never steps")
+    return t, y, sp, moved[0]
+
+
+def si_unit(axis: str) -> str:
+    """The SI unit of an axis's values in a run log, as JSON keys carry it."""
+    return "rad" if axes.get(axis).is_angle else "m"
+
+
+def step_metrics(log, axis: str) -> dict:
+    """The figures of a step run in SI, the unit in each key, from the step command to the end
+    of the run: overshoot, settling time within the axis's band, rise time 10-90 %, final error
+    and RMSE to the ideal step (the setpoint)."""
+    ax, u = axes.get(axis), si_unit(axis)
+    t, y, sp, k = _step_traces(log, axis)
+    start, goal, t_step = float(sp[0]), float(sp[-1]), float(t[k])
+    e = y[k:] - sp[k:]
+    return {"overshoot_pct": overshoot(y[k:], start, goal),
+            "settling_time_s": metrics.settling_time(t, y, goal, ax.settle_band, t_step),
+            f"settling_band_{u}": ax.settle_band,
+            "rise_time_s": metrics.rise_time(t, y, start, goal, t_step),
+            f"final_error_{u}": float(y[-1] - goal), f"rmse_{u}": float(np.sqrt(np.mean(e * e)))}
+
+
+@dataclass(frozen=True)
+class StepJudge:
+    """A run's cost against the ideal step (step_cost)."""
+    objective: str = "itae"
+    overshoot_weight: float = 1.0
+
+    @property
+    def label(self) -> str:
+        return self.objective
+
+    def columns(self, axis: str) -> tuple[str, ...]:
+        return ("itae", "rmse", "overshoot_pct")
+
+    def __call__(self, log, axis: str) -> dict:
+        return step_cost(log, axis, self.objective, self.overshoot_weight)
+
+
+@dataclass(frozen=True)
+class ReferenceJudge:
+    """A run's cost = its RMSE (rad or m) to a recorded trace after the paper's preprocessing
+    (metrics.compare: each onset-aligned, windowed, resampled to 100 Hz), and nothing else."""
+    path: str
+    trace: tuple
+
+    label = "reference"
+
+    def columns(self, axis: str) -> tuple[str, ...]:
+        return (f"ref_rmse_{si_unit(axis)}", "ref_r")
+
+    def __call__(self, log, axis: str) -> dict:
+        target = float(setpoint_trace(log, axis)[1][-1])
+        c = metrics.compare(axis_trace(log, axis), self.trace, axis, target=target)
+        ok = math.isfinite(c.rmse)
+        return {"cost": c.rmse if ok else FAIL_COST, f"ref_rmse_{si_unit(axis)}": c.rmse,
+                "ref_r": c.r}
+
+
+def load_reference(path, axis: str, column: str | None = None) -> ReferenceJudge:
+    """The recorded trace to match: a CSV with a time column and the axis's column (or
+    `column`) in SI units, which must move (the comparison aligns at motion onset)."""
+    col = column or axes.get(axis).column
+    try:
+        trace = load_trace(path, value_col=col)
+    except OSError as e:
+        raise ExperimentError(f"--reference {path}: cannot read: {e.strerror or e}") from None
+    except ValueError as e:         # names the file, line and column
+        raise ExperimentError(f"--reference: {e}") from None
+    try:
+        metrics.prepare(*trace, axis)
+    except ValueError as e:
+        raise ExperimentError(f"--reference {path}: column '{col}': {e}") from None
+    return ReferenceJudge(str(path), trace)
 
 
 def step_scenario(axis: str, size: float | None, window: float | None, seed: int,

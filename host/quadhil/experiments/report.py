@@ -23,6 +23,7 @@ from quadhil.experiments.costs import axis_trace, setpoint_trace, step_cost
 from quadhil.experiments.document import Doc
 from quadhil.experiments.errors import ExperimentError
 from quadhil.experiments.params import fmt_value
+from quadhil.experiments.tune_report import TABLE_NOTE, table_rows
 
 
 # --- inputs ------------------------------------------------------------------------------------
@@ -159,30 +160,35 @@ def sweep_section(doc: Doc, d: Path, assets: _Assets) -> None:
 
 def tune_section(doc: Doc, d: Path, assets: _Assets) -> None:
     m = _read_json(d / "tune.json")
-    doc.h(1, f"{m['loop']} gains tuned on the {m['axis']} step ({d})")
-    doc.p(f"{m['method']} with objective {m['objective']} (+ overshoot penalty), "
-          f"{m['evaluations']} of {m['budget']} closed-loop runs, seed {m['seed']}, "
-          f"{num(m['wall_s'], '.1f')} s on {m.get('executor', '-')}. Cost "
-          f"{num(m['start_cost'], '.4f')} -> {num(m['best_cost'], '.4f')}.")
-    rows = [[k, num(m["start"][k], ".5g"), num(m["best"][k], ".5g"),
-             (f"{num(m['bounds'][k][0], '.4g')} .. {num(m['bounds'][k][1], '.4g')}"
-              if k in m["bounds"] else "fixed")] for k in GAIN_KEYS]
-    doc.table(["gain", "start", "tuned", "bounds"], rows)
-    hist = m.get("history", [])
-    if hist:
-        by_cost = {h["eval"]: h for h in hist}
-        b = min(hist, key=lambda h: (h["cost"], h["eval"]))
-        s = by_cost.get(1, hist[0])
-        doc.table(["run", "cost", "ITAE", "RMSE", "O (%)"],
-                  [["start", num(s["cost"], ".4f"), num(s.get("itae"), ".4f"),
-                    num(s.get("rmse"), ".4f"), num(s.get("overshoot_pct"))],
-                   [f"tuned (eval {b['eval']})", num(b["cost"], ".4f"), num(b.get("itae"), ".4f"),
-                    num(b.get("rmse"), ".4f"), num(b.get("overshoot_pct"))]], {1})
-        doc.img(_cost_plot(hist, assets.path(f"tune-{m['loop']}-cost.png")),
-                "cost per closed-loop run (dots) and best so far (line)")
-    if (d / "tune.png").exists():
-        doc.img(assets.copy(d / "tune.png", f"tune-{m['loop']}.png"),
-                f"{m['axis']} step with the start and the tuned gains")
+    loops = "+".join(m["loops"])
+    doc.h(1, f"{loops} gains tuned on the {m['axis']} step ({d})")
+    cost = f"RMSE to the recorded trace {m['reference']}" if m.get("reference") \
+        else f"objective {m['objective']} (+ overshoot penalty)"
+    if m.get("robust"):
+        cost += (f", the {m['robust']['aggregate']} over the variation set "
+                 f"({m['robust']['described']})")
+    doc.p(f"{m['strategy']} tuning, {m['method']} with {cost}; {m['evaluations']} candidates "
+          f"({m['runs']} closed-loop runs, budget {m['budget']} per stage), seed {m['seed']}, "
+          f"{num(m['wall_s'], '.1f')} s on {m.get('executor', '-')}. Cost on the "
+          f"{m['axis']} step {num(m['start_cost'], '.4f')} -> {num(m['best_cost'], '.4f')}.")
+    bounds = {k: v for st in m["stages"] for k, v in st["bounds"].items()}
+    rows = [[lp, k, num(m["start"][lp][k], ".5g"), num(m["best"][lp][k], ".5g"),
+             (f"{num(bounds[f'{lp}.{k}'][0], '.4g')} .. {num(bounds[f'{lp}.{k}'][1], '.4g')}"
+              if f"{lp}.{k}" in bounds else "fixed")] for lp in m["loops"] for k in GAIN_KEYS]
+    doc.table(["loop", "gain", "start", "tuned", "bounds"], rows)
+    doc.table(*table_rows(m["scenarios"], m["objective"]), note=TABLE_NOTE)
+    if m.get("warnings"):
+        doc.items(m["warnings"])
+    for st in m["stages"]:
+        if st["history"]:
+            name = "+".join(st["loops"])
+            doc.img(_cost_plot(st["history"], assets.path(f"tune-{name}-cost.png")),
+                    f"{name} on the {st['axis']} step: cost per candidate (dots) and best so "
+                    "far (line)")
+    for scenario, png in m.get("plots", {}).items():
+        if (d / png).exists():
+            doc.img(assets.copy(d / png, f"tune-{scenario}.png"),
+                    f"{scenario} step with the start and the tuned gains")
 
 
 def _cost_plot(hist, out: Path) -> Path:

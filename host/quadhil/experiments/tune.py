@@ -1,153 +1,208 @@
-"""Automatic gain tuning: scipy.optimize over one loop's gains on the paper's step for an axis,
-each cost evaluation a closed-loop step run (the search itself is in search.py); the result and
-its files (tune.json, history.csv, start.csv, best.csv, tune.png)."""
+"""Automatic gain tuning: scipy.optimize over the gains of one or more loops, each cost evaluation
+one closed-loop step run per flight (search.py). Several loops are tuned in sequence or jointly
+(cascade.py); a candidate flies the nominal step or a variation set (robust.py); its cost is
+against the ideal step or a recorded trace (costs.py). Then the start and the tuned gains fly
+every scenario once more for the before/after report and its files (tune_report.py)."""
 
 from __future__ import annotations
 
-import csv
-import json
 import math
 import shutil
 import tempfile
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 
+from quadhil.board import gain_file
 from quadhil.board.gains import GAIN_KEYS, default_gains
-from quadhil.experiments.costs import check_axis, check_objective, step_scenario
+from quadhil.experiments import cascade, robust as rb, tune_report
+from quadhil.experiments.costs import (StepJudge, check_axis, check_objective, load_reference,
+                                       step_scenario, TAIL_S)
 from quadhil.experiments.errors import ExperimentError
+from quadhil.experiments.executors import open_batch, run_tasks
 from quadhil.experiments.params import parse_param_overrides
 from quadhil.experiments.search import TunePlan, f32, fly_search
-from quadhil.experiments.tasks import STEP_PERIOD_S, task_elf
+from quadhil.experiments.tasks import STEP_PERIOD_S, RunTask, task_elf
+from quadhil.experiments.tune_report import TuneResult, StageResult
 
 # Default bounds as factors of the protocol.toml default gain, searched in log2 space.
 TUNE_BOUNDS = {"kp": (0.25, 4.0), "ki": (0.125, 4.0), "kd": (0.25, 4.0),
                "i_limit": (0.5, 2.0), "out_limit": (0.5, 2.0)}
 TUNE_KEYS = ("kp", "ki", "kd")
 METHODS = ("nelder-mead", "de")
-HISTORY_COLUMNS = ["eval", "iteration", "cost", "itae", "rmse", "overshoot_pct", "error"]
 
 
-def parse_bounds(items: dict[str, tuple[float, float]] | None, keys) -> dict:
-    b = {k: TUNE_BOUNDS[k] for k in keys}
-    for k, (lo, hi) in (items or {}).items():
-        if k not in keys:
-            raise ExperimentError(f"--bounds {k}: not a tuned gain (tuned: {', '.join(keys)})")
-        if not (0 < lo < hi) or not math.isfinite(hi):
-            raise ExperimentError(f"--bounds {k}={lo:g}:{hi:g}: need 0 < low < high (factors "
-                                  "of the default gain)")
-        b[k] = (lo, hi)
-    return b
+@dataclass(frozen=True)
+class _Stage:
+    """One search: its loops, its step, the flights of every candidate. A robust tuning of a
+    loop is two: the nominal optimum first (kind "nominal", not shown in the before/after
+    table), then the worst case over the variations from there, so that its result is never
+    worse in the worst case than the nominal optimum."""
+    loops: tuple[str, ...]
+    axis: str
+    flights: tuple
+    kind: str = "nominal"           # or "robust"
+    shown: bool = True              # its flights get before/after rows
 
 
 @dataclass
-class TuneResult:
+class _Setup:
+    """A checked tuning, before anything flies."""
     axis: str
-    loop: str
+    loops: tuple[str, ...]
+    strategy: str
+    stages: list[_Stage]
     keys: tuple[str, ...]
+    rel_bounds: dict                # (loop, gain) -> (low, high) factors of the default
+    defaults: dict
+    start: dict                     # every loop's starting gains, as f32
+    judge: object
+    reference: str | None
+    robust: bool
     method: str
-    objective: str
     budget: int
     seed: int
-    bounds: dict                    # gain -> (low, high) absolute
-    start: dict                     # all five gains of the loop
-    best: dict
-    start_cost: float
-    best_cost: float
-    evaluations: int
-    history: list[dict]
+    elf: str | None
+    dt: float
+    board: object
     out_dir: Path
-    start_log: Path | None
-    best_log: Path | None
-    plot_path: Path | None
-    wall_s: float
-    executor: str
+    work_dir: Path
 
     @property
-    def improved(self) -> bool:
-        return self.best_cost < self.start_cost
+    def report_runs(self) -> int:
+        """The start and the result on each shown stage's flights, but the start of the first
+        stage and the result of the last (runs of their searches)."""
+        n = len(self.stages)
+        return sum(len(st.flights) * ((i > 0) + (i < n - 1))
+                   for i, st in enumerate(self.stages) if st.shown)
 
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        for k in ("out_dir", "start_log", "best_log", "plot_path"):
-            d[k] = str(d[k]) if d[k] is not None else None
-        d["keys"] = list(self.keys)
-        d["improved"] = self.improved
-        return d
+    @property
+    def total_runs(self) -> int:
+        return self.budget * sum(len(st.flights) for st in self.stages) + self.report_runs
 
 
 def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = None,
                start: dict | None = None, keys=TUNE_KEYS, bounds: dict | None = None,
-               budget: int = 40, method: str = "nelder-mead", objective: str = "itae",
-               overshoot_weight: float = 1.0, window: float | None = None,
+               budget: int = 40, method: str = "nelder-mead", objective: str | None = None,
+               overshoot_weight: float | None = None, window: float | None = None,
                size: float | None = None, seed: int = 0, fixed: dict | None = None, elf=None,
                executor=None, runner=None, out_dir=None, progress: bool = True, report=print,
-               dt: float = STEP_PERIOD_S, keep_evals: bool = False,
-               disturbances=None, board=None) -> TuneResult:
-    """Tune `keys` of `loop` (default: the axis's loop) on the paper's step for `axis`.
+               dt: float = STEP_PERIOD_S, keep_evals: bool = False, disturbances=None,
+               board=None, loops=None, strategy: str | None = None, robust: bool = False,
+               reference=None, ref_column: str | None = None) -> TuneResult:
+    """Tune `keys` of `loops` (or the one `loop`; default: the axis's loop) on the paper's step.
 
-    base_gains: the gains of every loop as on the target (default protocol.toml); start: the
-    loop's starting gains (default base_gains[loop]). Bounds are factors of the protocol.toml
-    defaults (TUNE_BOUNDS, overridable per gain), searched in log2 space. method
-    "nelder-mead" (default): bounded Nelder-Mead from the start, its initial simplex flown as one
-    parallel batch, then one run at a time - the better use of a small budget; "de":
-    differential_evolution (seeded, deferred updating, every generation flown in parallel) -
-    the better use of many workers. At most `budget` closed-loop runs; the start is always one
-    of them, so the result is never worse than it. board: the emulated board every run flies
-    (default: factory); base_gains are written over it."""
+    base_gains: every loop's gains as on the target (default protocol.toml); start: overrides
+    of the start, {"kp": v} for one loop or {"pitch.kp": v}; bounds: factors of the
+    protocol.toml defaults (TUNE_BOUNDS), {"kd": (lo, hi)} for every loop or {"pitch.kd": ...},
+    searched in log2 space. Several loops: `strategy` "sequential" (inner loops first, each on
+    its own axis's step, --axis the last one's) or "joint" (all on the `axis` step).
+    robust: each loop's nominal optimum first, then from there every candidate flies
+    robust.VARIATIONS and costs its worst case. reference: a recorded trace of the `axis`
+    step; the cost is the RMSE to it (metrics.compare).
+    method "nelder-mead" (default): bounded Nelder-Mead from the start, its initial simplex
+    one parallel batch - the better use of a small budget; "de": differential_evolution
+    (seeded, every generation one parallel batch) - the better use of many workers. At most
+    `budget` candidates per stage; the start is always one of them, so no stage ends worse than
+    it began. board: the emulated board every run flies (default: factory); the gains are
+    written over it."""
     t_start = time.perf_counter()
-    plan = _plan_tune(axis, loop, base_gains, start, keys, bounds, budget, method, objective,
-                      overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
-                      keep_evals, disturbances, board)
-    history, described = fly_search(plan, executor, runner, progress, report)
-    result = _evaluate_tune(plan, history, described, t_start)
-    _write_tune_files(result)
-    return result
+    s = _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, method,
+              objective, overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
+              keep_evals, disturbances, board, robust, reference, ref_column)
+    try:
+        with open_batch(executor, s.total_runs, "tune", progress, report,
+                        _header(s)) as (ex, bar):
+            stages = _fly_stages(s, ex, runner, bar, report)
+            checks = _fly_checks(s, stages, ex, runner, bar)
+            described = ex.describe()
+        return tune_report.finish(s, stages, checks, described, time.perf_counter() - t_start)
+    finally:
+        if not keep_evals:
+            shutil.rmtree(s.work_dir, ignore_errors=True)
 
 
 # --- plan ------------------------------------------------------------------------------------
 
-def _plan_tune(axis, loop, base_gains, start, keys, bounds, budget, method, objective,
-               overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
-               keep_evals, disturbances, board) -> TunePlan:
-    """Every input checked before anything flies."""
+def check_inputs(axis: str, loop=None, loops=None, strategy=None, start=None, keys=TUNE_KEYS,
+                 bounds=None, budget: int = 40, method: str = "nelder-mead", objective=None,
+                 overshoot_weight=None, robust: bool = False, reference=None,
+                 ref_column=None) -> dict:
+    """Every check that needs neither the target's gains nor a run, so that a caller can make
+    them before it asks the target: the loops and their stages, the gains, the budget, the
+    --start values against the firmware's range, the bounds, the recorded trace."""
     ax = check_axis(axis)
     if method not in METHODS:
         raise ExperimentError(f"unknown method {method!r}; use one of {', '.join(METHODS)}")
-    check_objective(objective)
-    defaults = default_gains()
-    loop = loop or ax.loop
-    if loop not in defaults:
-        raise ExperimentError(f"unknown loop {loop!r}; loops are {', '.join(defaults)}")
+    judge = _judge(objective, overshoot_weight, robust, reference)
+    if loop is not None and loops is not None:
+        raise ExperimentError("give the loop or the loops, not both")
+    tuned = cascade.check_loops(loops if loops is not None else (loop or ax.loop,))
+    strategy, stage_axes = cascade.stages(tuned, axis, strategy, one_trace=reference is not None)
     keys = _check_keys(keys)
     if budget < 2:
         raise ExperimentError(f"--budget must be >= 2 runs, got {budget}")
-    if overshoot_weight < 0:
-        raise ExperimentError("--overshoot-weight must be >= 0")
-    start_g, rel, others = _gains(loop, keys, base_gains, start, bounds, defaults)
+    overrides = _start_overrides(tuned, start)
+    rel = parse_bounds(bounds, tuned, keys)
+    defaults = default_gains()
+    for lp in tuned:        # the --start values now; the target's once it has been read
+        given = {k: overrides[(lp, k)] for k in keys if (lp, k) in overrides}
+        _check_start(lp, given, given, rel, defaults[lp])
+    if reference is not None:
+        judge = load_reference(reference, axis, ref_column)
+    return {"loops": tuned, "strategy": strategy, "stage_axes": stage_axes, "keys": keys,
+            "overrides": overrides, "rel": rel, "judge": judge}
+
+
+def _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, method,
+          objective, overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
+          keep_evals, disturbances, board, robust, reference, ref_column) -> _Setup:
+    """Every input checked before anything flies or is written."""
+    c = check_inputs(axis, loop, loops, strategy, start, keys, bounds, budget, method,
+                     objective, overshoot_weight, robust, reference, ref_column)
+    tuned, keys, rel = c["loops"], c["keys"], c["rel"]
+    defaults = default_gains()
+    start_g = _start(defaults, base_gains, c["overrides"])
+    for lp in tuned:
+        _check_start(lp, keys, start_g[lp], rel, defaults[lp])
     fixed = parse_param_overrides(fixed or {})
     elf = task_elf(elf, runner)
-    scenario = step_scenario(axis, size, window, seed, tail=0.0, disturbances=disturbances)
-    out_dir = Path(out_dir or Path("runs") / f"tune-{loop}")
+    stages = []
+    for lps, a in c["stage_axes"]:
+        own = a == axis                     # --size and --window are the --axis step's
+        sc = step_scenario(a, size if own else None, window if own else None, seed,
+                           tail=TAIL_S if reference is not None else 0.0,
+                           disturbances=disturbances)
+        stages.append(_Stage(lps, a, rb.flights(a, sc, fixed, False), shown=not robust))
+        if robust:
+            stages.append(_Stage(lps, a, rb.flights(a, sc, fixed, True), "robust"))
+    out_dir = Path(out_dir or Path("runs") / f"tune-{'-'.join(tuned)}")
     out_dir.mkdir(parents=True, exist_ok=True)
     work = (out_dir / "evals").resolve() if keep_evals \
         else Path(tempfile.mkdtemp(prefix="quadhil-tune-"))
-    return TunePlan(axis, loop, keys, method, objective, overshoot_weight, budget, seed,
-                    defaults[loop], start_g, rel, others, fixed, elf, scenario, dt, out_dir,
-                    work, keep_evals, board)
+    return _Setup(axis, tuned, c["strategy"], stages, keys, rel, defaults, start_g, c["judge"],
+                  None if reference is None else str(reference), robust, method, budget, seed,
+                  elf, dt, board, out_dir, work)
 
 
-def _gains(loop, keys, base_gains, start, bounds, defaults) -> tuple[dict, dict, dict]:
-    """(the loop's start as f32, the bounds as factors of the default, the other loops' gains
-    where they differ from the firmware defaults: only those travel with each run)."""
-    base = {n: dict(g) for n, g in (base_gains or defaults).items()}
-    start_g = {k: f32(v) for k, v in {**defaults[loop], **base.get(loop, {}),
-                                      **(start or {})}.items()}
-    rel = parse_bounds(bounds, keys)
-    _check_start(loop, keys, start_g, rel, defaults[loop])
-    others = {n: g for n, g in base.items()
-              if n != loop and any(f32(g[k]) != f32(defaults[n][k]) for k in GAIN_KEYS)}
-    return start_g, rel, others
+def _judge(objective, overshoot_weight, robust, reference):
+    if reference is None:
+        return StepJudge(check_objective(objective or "itae"),
+                         1.0 if overshoot_weight is None else _weight(overshoot_weight))
+    if robust:
+        raise ExperimentError("--robust and --reference exclude each other: a recorded trace "
+                              "is matched on the one plant that recorded it, not over "
+                              "variations of it")
+    if objective is not None or overshoot_weight is not None:
+        raise ExperimentError("--reference: the cost is the RMSE to the recorded trace and "
+                              "nothing else; drop --objective and --overshoot-weight")
+    return None                     # loaded once the other inputs are checked
+
+
+def _weight(w: float) -> float:
+    if not w >= 0:
+        raise ExperimentError("--overshoot-weight must be >= 0")
+    return w
 
 
 def _check_keys(keys) -> tuple[str, ...]:
@@ -159,72 +214,151 @@ def _check_keys(keys) -> tuple[str, ...]:
     return keys
 
 
+def _names(items: dict | None):
+    """(loop or None, gain, value) of {"kp": v} / {"pitch.kp": v} items."""
+    for name, value in (items or {}).items():
+        lp, dot, k = name.rpartition(".")
+        yield (lp if dot else None), k, value
+
+
+def _start_overrides(loops, start) -> dict:
+    """(loop, gain) -> value of the --start items, each in the range the firmware accepts."""
+    out = {}
+    for lp, k, v in _names(start):
+        if lp is None:
+            if len(loops) > 1:
+                raise ExperimentError(f"--start {k}: {len(loops)} loops are tuned; name the "
+                                      f"loop, e.g. {loops[0]}.{k}")
+            lp = loops[0]
+        try:
+            out[(lp, k)] = gain_file.check_gain(lp, k, v)
+        except gain_file.GainFileError as e:
+            raise ExperimentError(f"--start {e}") from None
+    return out
+
+
+def _start(defaults, base_gains, overrides) -> dict:
+    """Every loop's start as f32: the base gains with the --start overrides."""
+    g = {n: dict(v) for n, v in defaults.items()}
+    for n, v in (base_gains or {}).items():
+        g.setdefault(n, {}).update(v)
+    for (lp, k), v in overrides.items():
+        g[lp][k] = v
+    return {n: {k: f32(x) for k, x in v.items()} for n, v in g.items()}
+
+
+def parse_bounds(items: dict[str, tuple[float, float]] | None, loops, keys) -> dict:
+    """(loop, gain) -> (low, high) factors of the default: TUNE_BOUNDS, then {"kd": ...} for
+    every tuned loop, then {"pitch.kd": ...} for one."""
+    b = {(lp, k): TUNE_BOUNDS[k] for lp in loops for k in keys}
+    named = sorted(_names(items), key=lambda x: x[0] is not None)
+    for lp, k, (lo, hi) in named:
+        where = f"{lp}.{k}" if lp else k
+        if k not in keys or (lp is not None and lp not in loops):
+            raise ExperimentError(f"--bounds {where}: not a tuned gain (tuned: "
+                                  f"{', '.join(keys)} of {', '.join(loops)})")
+        if not (0 < lo < hi) or not math.isfinite(hi):
+            raise ExperimentError(f"--bounds {where}={lo:g}:{hi:g}: need 0 < low < high "
+                                  "(factors of the default gain)")
+        for one in ([lp] if lp else loops):
+            b[(one, k)] = (lo, hi)
+    defaults = default_gains()
+    for (lp, k), (_, hi) in b.items():
+        top, high = gain_file.limits(lp)[k][1], defaults[lp][k] * hi
+        if high > top:
+            raise ExperimentError(f"--bounds {lp}.{k}: the high bound {high:.6g} is above the "
+                                  f"firmware's limit {top:g} {gain_file.units(lp)[k]}")
+    return b
+
+
 def _check_start(loop: str, keys, start: dict, rel: dict, defaults: dict) -> None:
     for k in keys:
-        lo, hi = defaults[k] * rel[k][0], defaults[k] * rel[k][1]
+        lo, hi = defaults[k] * rel[(loop, k)][0], defaults[k] * rel[(loop, k)][1]
         if not lo * (1 - 1e-6) <= start[k] <= hi * (1 + 1e-6):
             raise ExperimentError(f"start {loop}.{k} = {start[k]:.6g} is outside its bounds "
-                                  f"[{lo:.6g}, {hi:.6g}] ({rel[k][0]:g}x to {rel[k][1]:g}x the "
-                                  f"default {defaults[k]:g}); widen them with --bounds")
+                                  f"[{lo:.6g}, {hi:.6g}] ({rel[(loop, k)][0]:g}x to "
+                                  f"{rel[(loop, k)][1]:g}x the default {defaults[k]:g}); "
+                                  "widen them with --bounds")
 
 
-# --- evaluate and write ----------------------------------------------------------------------
-
-def _evaluate_tune(plan: TunePlan, history: list[dict], described: str,
-                   t_start: float) -> TuneResult:
-    """The start (always the first run) and the best run: their logs kept as start.csv and
-    best.csv, plotted together as tune.png; the evaluations' logs dropped unless kept."""
-    first = history[0]
-    best = min(history, key=lambda r: (r["cost"], r["eval"]))
-    start_log = _keep(Path(first["log"]), plan.out_dir / "start.csv", f"{plan.loop} start")
-    best_log = _keep(Path(best["log"]), plan.out_dir / "best.csv", f"{plan.loop} tuned")
-    if not plan.keep_evals:
-        shutil.rmtree(plan.work_dir, ignore_errors=True)
-    best_g = {**plan.start, **{k: best[k] for k in plan.keys}}
-    plot_path = _plot_tune(plan, first, best, start_log, best_log)
-    for rec in history:
-        rec["log"] = None
-    return TuneResult(plan.axis, plan.loop, plan.keys, plan.method, plan.objective, plan.budget,
-                      plan.seed, plan.abs_bounds, plan.start, best_g, first["cost"],
-                      best["cost"], len(history), history, plan.out_dir, start_log, best_log,
-                      plot_path, time.perf_counter() - t_start, described)
+def _header(s: _Setup) -> str:
+    per = f"{s.budget} runs" if not s.robust else \
+        f"{s.budget} runs nominal, then {s.budget} candidates x {len(rb.VARIATIONS)} runs " \
+        "for the worst case over the variation set"
+    what = f" to match {s.reference}" if s.reference else ""
+    if len(s.stages) == 1 or s.robust and len(s.stages) == 2:
+        st = s.stages[0]
+        return (f"tuning {'+'.join(st.loops)} ({', '.join(s.keys)}) on the {st.axis} step{what} "
+                f"with {s.method}, budget {per}")
+    seq = ", then ".join(dict.fromkeys(f"{'+'.join(st.loops)} on the {st.axis} step"
+                                       for st in s.stages))
+    return f"tuning ({', '.join(s.keys)}) {seq}, with {s.method}, budget {per} per loop"
 
 
-def _keep(src: Path, dst: Path, name: str) -> Path | None:
-    """Copy an evaluation's log (and sidecar, renamed `name`) out of the work folder."""
-    if not src.exists():
-        return None
-    shutil.copyfile(src, dst)
-    sidecar = src.with_suffix(".json")
-    if sidecar.exists():
-        meta = json.loads(sidecar.read_text())
-        meta["name"] = name
-        dst.with_suffix(".json").write_text(json.dumps(meta, indent=2, sort_keys=True,
-                                                       default=str) + "\n")
-    return dst
+# --- fly -------------------------------------------------------------------------------------
+
+def travelling(gains: dict, defaults: dict, always=()) -> dict:
+    """The loops whose gains go with a run: those that differ from the firmware defaults, and
+    `always`."""
+    return {n: g for n, g in gains.items()
+            if n in always or any(f32(g[k]) != f32(defaults[n][k]) for k in GAIN_KEYS)}
 
 
-def _plot_tune(plan: TunePlan, first, best, start_log, best_log) -> Path | None:
-    """tune.png: the step with the start and the tuned gains; none if it cannot be drawn."""
-    if not (start_log and best_log):
-        return None
-    from quadhil.analysis.plot import overlay_plot      # matplotlib: only when plotting
-    try:
-        return overlay_plot([(f"start (cost {first['cost']:.3f})", start_log),
-                             (f"tuned (cost {best['cost']:.3f})", best_log)], plan.axis,
-                            plan.out_dir / "tune.png",
-                            title=f"{plan.axis} step: {plan.loop} tuning")
-    except (ValueError, OSError):
-        return None
+def _fly_stages(s: _Setup, ex, runner, bar, report) -> list[StageResult]:
+    """Each stage from the gains the previous one left."""
+    current = {n: dict(g) for n, g in s.start.items()}
+    out = []
+    many = len(s.stages) > 1
+    for i, st in enumerate(s.stages, 1):
+        lps, axis, flights = st.loops, st.axis, st.flights
+        if many:
+            bar.clear()
+            kind = f", worst of {len(flights)} variations" if st.kind == "robust" else ""
+            report(f"stage {i}/{len(s.stages)}: {'+'.join(lps)} on the {axis} step{kind}")
+        others = {n: g for n, g in current.items() if n not in lps}
+        plan = TunePlan(i, lps, tuple((lp, k) for lp in lps for k in s.keys), s.method,
+                        s.budget, s.seed, s.defaults, {lp: dict(current[lp]) for lp in lps},
+                        {p: v for p, v in s.rel_bounds.items() if p[0] in lps},
+                        travelling(others, s.defaults), flights, s.judge, s.elf, s.dt,
+                        s.work_dir / f"stage-{i}" if many else s.work_dir, s.board,
+                        f"{'+'.join(lps)}{' robust' if st.kind == 'robust' else ''}: "
+                        if many else "")
+        history = fly_search(plan, ex, runner, bar, report)
+        stage = tune_report.stage_result(plan, history, st.kind, st.shown)
+        current.update(stage.best)
+        out.append(stage)
+    return out
 
 
-def _write_tune_files(res: TuneResult) -> None:
-    """tune.json (what `quadhil report` reads) and history.csv, one line per evaluation."""
-    (res.out_dir / "tune.json").write_text(json.dumps({"kind": "tune", **res.to_dict()},
-                                                      indent=2, default=str) + "\n")
-    cols = [*HISTORY_COLUMNS[:2], *res.keys, *HISTORY_COLUMNS[2:]]
-    with open(res.out_dir / "history.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(cols)
-        for rec in res.history:
-            w.writerow(["" if rec.get(c) is None else rec[c] for c in cols])
+def _fly_checks(s: _Setup, stages: list[StageResult], ex, runner, bar) -> list[dict]:
+    """Per shown stage, {flight: (start log, tuned log)}: the start of the first stage and the
+    result of the last are runs of their searches; the rest fly now, as one batch."""
+    final = {n: dict(g) for n, g in s.start.items()}
+    for st in stages:
+        final.update(st.best)
+    tasks, checks = [], []
+    for i, (planned, st) in enumerate(zip(s.stages, stages)):
+        if not planned.shown:
+            continue
+        pair = {}
+        for f in planned.flights:
+            logs = []
+            for which, gains, flown in (("start", s.start, st.first if i == 0 else None),
+                                        ("tuned", final,
+                                         st.best_record if i == len(stages) - 1 else None)):
+                if flown is not None:
+                    logs.append(flown["logs"][f.name])
+                    continue
+                name = f"{which}-{f.file_name}"
+                log = str(s.work_dir / "checks" / f"{name}.csv")
+                tasks.append(RunTask(name=name, scenario=f.scenario, log_path=log, elf=s.elf,
+                                     plant_params=dict(f.plant), dt=s.dt, board=s.board,
+                                     gains=travelling(gains, s.defaults, s.loops),
+                                     meta={"kind": "tune-check", "flight": f.name,
+                                           "gains": which}))
+                logs.append(log)
+            pair[f.name] = tuple(logs)
+        checks.append(pair)
+    failed = {t.log_path for t, o in zip(tasks, run_tasks(ex, tasks, runner, bar)) if not o.ok}
+    return [{f: tuple(None if log in failed else log for log in logs)
+             for f, logs in pair.items()} for pair in checks]
