@@ -54,7 +54,12 @@ void Pid::configure(const Gains& g, float dt, float err_lsb, float rate_lsb, flo
   const float unit = pow2(ki_shift);
   ki_ = Term{static_cast<int16_t>(kidt * unit + 0.5f), ki_shift};
   i_limit_ = static_cast<int32_t>(i_limit * unit);
-  integ_ = clamp32(static_cast<int32_t>(old * unit), i_limit_);  // retuning keeps the integrator
+  // Retuning keeps the integrator, clamped in float first: a finer unit can scale it past int32
+  // (a float -> int conversion out of range is undefined; the fuzzer found one).
+  const float kept = old * unit;
+  integ_ = kept >= i_limit_    ? i_limit_
+           : kept <= -i_limit_ ? -i_limit_
+                               : static_cast<int32_t>(kept);
   const float out_limit = g.out_limit / out_lsb + 0.5f;
   out_limit_ = out_limit < INT16_MAX ? static_cast<int16_t>(out_limit) : INT16_MAX;
 }

@@ -116,3 +116,18 @@ TEST_CASE("fixed point stays within one output LSB of a float PID, over random g
   }
   CHECK(worst <= 1);
 }
+
+TEST_CASE("retuning to a much finer integrator unit clamps the kept integrator, sign intact") {
+  // A full integrator under a coarse unit, then a tiny ki and i_limit: the new unit is ~2^20
+  // finer, so the kept value exceeds int32 before the clamp to the new limit.
+  Pid p = make({0.0f, 3000.0f, 0.0f, 900.0f, 1000.0f}, 0.01f);
+  p.update(30000, 0);
+  CHECK(p.integrator() * kLsb == doctest::Approx(900.0f));
+  p.configure({0.0f, 0.001f, 0.0f, 0.002f, 1000.0f}, 0.01f, kLsb, kLsb, kLsb);
+  CHECK(p.integrator() * kLsb == doctest::Approx(0.002f));
+  p.configure({0.0f, 3000.0f, 0.0f, 900.0f, 1000.0f}, 0.01f, kLsb, kLsb, kLsb);
+  p.update(-30000, 0);
+  p.update(-30000, 0);
+  p.configure({0.0f, 0.001f, 0.0f, 0.002f, 1000.0f}, 0.01f, kLsb, kLsb, kLsb);
+  CHECK(p.integrator() * kLsb == doctest::Approx(-0.002f));
+}
