@@ -89,8 +89,7 @@ class ClosedLoop:
             t = self.clock.begin(k)
             vehicle.before_exchange(t, self.dt)
             state = vehicle.state
-            sp = (viewer.override if viewer and viewer.override else None) \
-                or self.sc.setpoint_at(t)
+            sp = (viewer and viewer.override) or self.sc.setpoint_at(t)
             data = viewer.outgoing() if viewer else b""
             if sp != sp_prev:
                 data += request_frame("QH_SETPOINT", sp.msp())
