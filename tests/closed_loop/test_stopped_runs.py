@@ -97,7 +97,9 @@ def test_a_closed_stdout_ends_quietly(tmp_path):
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     p.stdout.close()                # like `| head -1` that has already exited
     _, err = p.communicate(timeout=60)
-    assert (p.returncode, err) == (128 + signal.SIGPIPE, b"")
+    assert p.returncode == 128 + signal.SIGPIPE
+    # Nothing but the board's own warnings (it flies an erased EEPROM).
+    assert all(line.startswith(b"quadhil: warning: ") for line in err.splitlines()), err
 
 
 def test_sigterm_disarms_a_realtime_run_and_marks_its_log(board, tmp_path):

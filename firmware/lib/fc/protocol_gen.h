@@ -9,6 +9,7 @@ constexpr uint32_t kBaud = 115200;
 constexpr uint32_t kMspPayloadMax = 64;
 constexpr uint32_t kHilRateHz = 125;
 constexpr uint32_t kFailsafeMs = 100;
+constexpr uint32_t kMspFrameTimeoutMs = 3;
 
 // Wire scalings: SI = raw * lsb
 constexpr float kLsbAngle = 0.0001f;
@@ -29,6 +30,7 @@ constexpr uint32_t kTelemetryUart = 1UL;
 constexpr uint32_t kMultitype = 2UL;
 constexpr uint32_t kMspReadyMs = 100UL;
 constexpr uint32_t kBootMs = 300UL;
+constexpr uint32_t kLockKey = 19531UL;
 constexpr const char* kHeartbeatSymbol = "qh_tick_count";
 // motor n -> timer number and output channel ('A'..'C')
 constexpr uint8_t kMotorTimer[4] = {3, 3, 4, 3};
@@ -121,6 +123,7 @@ enum class ConfigStatus : uint8_t {
   loaded = 0,
   defaults_bad_checksum = 1,
   defaults_old_layout = 2,
+  defaults_erased = 3,
 };
 
 // Accepted gain ranges (QH_SET_GAINS, EEPROM image)
@@ -179,6 +182,7 @@ enum MspId : uint8_t {
   kMspQhTrajSetPoint = 59,
   kMspQhTrajPoint = 60,
   kMspQhTrajCmd = 61,
+  kMspQhLock = 62,
 };
 
 struct __attribute__((packed)) IdentOut {
@@ -341,8 +345,9 @@ struct __attribute__((packed)) QhTelemetryOut {
   uint8_t setpoint_source;
   uint16_t rc_frames;
   uint16_t rc_bad_frames;
+  uint16_t rx_timeout;
 };
-static_assert(sizeof(QhTelemetryOut) == 54, "QhTelemetryOut layout");
+static_assert(sizeof(QhTelemetryOut) == 56, "QhTelemetryOut layout");
 
 struct __attribute__((packed)) QhConfigOut {
   uint16_t failsafe_ms;
@@ -408,6 +413,18 @@ struct __attribute__((packed)) QhTrajCmdOut {
 };
 static_assert(sizeof(QhTrajCmdOut) == 5, "QhTrajCmdOut layout");
 
+struct __attribute__((packed)) QhLockIn {
+  uint8_t lock;
+  uint16_t key;
+};
+static_assert(sizeof(QhLockIn) == 3, "QhLockIn layout");
+
+struct __attribute__((packed)) QhLockOut {
+  uint8_t locked;
+  uint16_t refused;
+};
+static_assert(sizeof(QhLockOut) == 3, "QhLockOut layout");
+
 // The request payload size of every known id (reads carry none); -1: unknown.
 static constexpr int8_t request_size(uint8_t cmd) {
   switch (cmd) {
@@ -439,6 +456,7 @@ static constexpr int8_t request_size(uint8_t cmd) {
     case kMspQhTrajSetPoint: return sizeof(QhTrajSetPointIn);
     case kMspQhTrajPoint: return sizeof(QhTrajPointIn);
     case kMspQhTrajCmd: return sizeof(QhTrajCmdIn);
+    case kMspQhLock: return sizeof(QhLockIn);
     default: return -1;
   }
 }
