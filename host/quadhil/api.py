@@ -32,8 +32,8 @@ def firmware(env: str = "megaatmega2560") -> Path:
 class EmulatedBoard:
     """The firmware booted under the emulator with its EEPROM in the file `eeprom` (created
     blank if missing: factory defaults), reached over MSP through the same board layer the
-    `quadhil pid` / `quadhil config` commands use. A context manager; the EEPROM file holds what
-    save() wrote once the board is closed."""
+    `quadhil pid` / `quadhil config` commands use. A context manager; save() writes the EEPROM
+    file at once, so run(board=...) flies what was saved."""
 
     def __init__(self, eeprom: str | Path, elf: str | Path | None = None) -> None:
         self.eeprom = Path(eeprom)
@@ -204,7 +204,7 @@ def run(scenario: Scenario, *, board=None, gains: dict[str, dict[str, float]] | 
         out: str | Path | None = None, elf: str | Path | None = None) -> Flight:
     """Fly `scenario` in the emulated closed loop (deterministic lockstep) and return the Flight.
 
-    board: an EmulatedBoard (its EEPROM file as last saved and closed) or a
+    board: an EmulatedBoard (its EEPROM file as last saved) or a
     board.image.BoardImage; default factory gains. gains: loop -> {gain: value} written at boot
     on top of the board's (partial allowed). params: plant parameters (vehicle.plant; e.g.
     kx). source: the state source (protocol enum, e.g. "host"). out: the log's CSV path, or a

@@ -1,0 +1,56 @@
+"""The pytest plugin an installed quadhil registers (entry point pytest11 "quadhil"): fixtures
+for a booted emulated board and for closed-loop flights, and assert_flight, whose failure says
+which metric broke its limit and where the failing run's plot is.
+
+Loaded into every pytest session of an environment with quadhil installed, so it imports
+nothing but pytest until a fixture is used."""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+
+@pytest.fixture
+def emulated_board(tmp_path):
+    """A quadhil.api.EmulatedBoard of the current firmware, booted fresh for the test, its
+    EEPROM in tmp_path (blank: factory defaults)."""
+    from quadhil.api import EmulatedBoard
+    with EmulatedBoard(tmp_path / "eeprom.bin") as board:
+        yield board
+
+
+@pytest.fixture
+def closed_loop(tmp_path):
+    """fly(scenario, **kw) -> quadhil.api.Flight: quadhil.api.run with the log in tmp_path
+    (numbered, so one test may fly the same scenario twice); kw as for run()."""
+    from quadhil import api
+    n = itertools.count(1)
+
+    def fly(scenario, **kw):
+        kw.setdefault("out", tmp_path / f"{next(n):02d}-{scenario.name}.csv")
+        return api.run(scenario, **kw)
+    return fly
+
+
+def assert_flight(flight, *, axis: str | None = None, overshoot_pct: float | None = None,
+                  settling_time_s: float | None = None, rise_time_s: float | None = None,
+                  final_error: float | None = None) -> None:
+    """Each given limit is a maximum of the step response on `axis` (default the scenario's):
+    overshoot in %, settling and rise time in s (a run that never settles or rises fails), and
+    |final error| in the axis's SI unit (rad or m). On failure the step plot is written beside
+    the log and the message names each metric, its value, its limit and the plot."""
+    __tracebackhide__ = True
+    m = flight.metrics(axis)
+    limits = {"overshoot_pct": (overshoot_pct, "%"), "settling_time_s": (settling_time_s, "s"),
+              "rise_time_s": (rise_time_s, "s"), "final_error": (final_error, m.unit)}
+    broken = []
+    for name, (limit, unit) in limits.items():
+        value = getattr(m, name)
+        if limit is not None and (value is None or abs(value) > limit):
+            shown = "never" if value is None else f"{value:.4g}"
+            broken.append(f"{m.axis} {name} = {shown} {unit}, limit {limit:g} {unit}")
+    if broken:
+        png = flight.plot(flight.log.with_suffix(".png"), m.axis)
+        raise AssertionError("; ".join(broken) + f" (run {flight.log}, plot {png})")
