@@ -7,6 +7,8 @@
   loops, in sequence or jointly (cascade.py), each cost evaluation a closed-loop step run
   (costs.py) or the worst of a variation set (robust.py); its report (tune_report.py);
 - reports of sweeps, tunings and runs (report.py, document.py);
+- flight baselines that gate a change (baseline.py, baseline_report.py): metrics of a set of
+  scenarios with tolerances, re-flown and judged by `quadhil check`;
 - the runs themselves (tasks.py), serially, on a local process pool or on a Dask distributed
   cluster (executors.py), with identical results: every run is a deterministic lockstep run
   whose inputs are all in its RunTask, and every metric is computed afterwards, in the calling

@@ -1,0 +1,228 @@
+"""Flight-performance baselines that gate a change: fly a set of scenarios, keep each one's
+metrics with a tolerance, its log's hash and a thinned trace, with the firmware and protocol
+identity; later re-fly them (another ELF, another gain file) and judge every metric.
+
+A baseline file is JSON (FORMAT, VERSION); a metric's "tolerance" may be edited by hand:
+a metric passes while |now - baseline| <= tolerance, a None (never settled, never rose) only
+matches None. Runs fly on an executor; metrics are computed here from the logs."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+from quadhil import __version__, api, axes, scenario
+from quadhil.experiments.errors import ExperimentError
+from quadhil.experiments.executors import opened
+
+FORMAT = "quadhil-flight-baseline"
+VERSION = 1
+HOVER = "hover"
+# The paper's steps (pitch, yaw, z, x) and a hover.
+DEFAULT_SCENARIOS = ("pitch", "yaw", "z", "x", HOVER)
+NAMES = (*axes.NAMES, HOVER)
+STEP_METRICS = ("overshoot_pct", "settling_time_s", "rise_time_s", "final_error")
+HOVER_METRICS = ("max_dev_m", "final_dev_m")
+# Default tolerances: what a firmware change may move a metric before it counts as a regression.
+TOLERANCES = {"overshoot_pct": 2.0, "settling_time_s": 0.2, "rise_time_s": 0.1,
+              "max_dev_m": 0.02, "final_dev_m": 0.02}
+TRACE_EVERY = 5             # rows kept of the log for the baseline's trace: 25 Hz of 125 Hz
+
+BIT_IDENTICAL, WITHIN, REGRESSED = "bit-identical", "within tolerance", "regressed"
+
+
+def scenario_of(name: str) -> scenario.Scenario:
+    if name == HOVER:
+        return scenario.hover()
+    if name not in axes.AXES:
+        raise ExperimentError(f"unknown scenario {name!r}; expected one of {', '.join(NAMES)}")
+    return scenario.step(name)
+
+
+def metric_names(name: str) -> tuple[str, ...]:
+    return HOVER_METRICS if name == HOVER else STEP_METRICS
+
+
+def tolerance(name: str, metric: str) -> float:
+    """final_error's default is half the axis's settling band, in its SI unit."""
+    return axes.get(name).settle_band / 2 if metric == "final_error" else TOLERANCES[metric]
+
+
+def figures(flight: api.Flight, name: str) -> dict[str, float | None]:
+    if name != HOVER:
+        m = flight.metrics(name)
+        return {k: getattr(m, k) for k in STEP_METRICS}
+    dev = np.sqrt(sum((flight[f"{c}_m"] - flight[f"sp_{c}_m"]) ** 2 for c in "xyz"))
+    return {"max_dev_m": float(dev.max()), "final_dev_m": float(dev[-1])}
+
+
+def protocol_sha256() -> str:
+    return hashlib.sha256(resources.files("quadhil").joinpath("protocol.toml").read_bytes()
+                          ).hexdigest()
+
+
+def identity(elf: Path) -> dict:
+    return {"firmware_sha256": hashlib.sha256(Path(elf).read_bytes()).hexdigest(),
+            "protocol_sha256": protocol_sha256(), "quadhil_version": __version__}
+
+
+@dataclass(frozen=True)
+class Job:
+    name: str
+    elf: str
+    board: object           # board.image.BoardImage
+    out: str
+
+
+def fly(job: Job) -> str:
+    """One scenario on a worker; the log's path."""
+    return str(api.run(scenario_of(job.name), board=job.board, elf=job.elf,
+                       out=Path(job.out) / f"{job.name}.csv").log)
+
+
+def fly_all(names, elf: Path, board, out: Path, executor=None) -> dict[str, api.Flight]:
+    jobs = [Job(n, str(elf), board, str(out)) for n in names]
+    with opened(executor) as ex:
+        logs = ex.map(fly, jobs)
+    return {n: api.Flight(log) for n, log in zip(names, logs)}
+
+
+def _trace(flight: api.Flight, name: str) -> dict | None:
+    if name == HOVER:
+        return None
+    col = axes.get(name).column
+    return {"t_s": flight.t[::TRACE_EVERY].tolist(), col: flight[col][::TRACE_EVERY].tolist()}
+
+
+def make(names, elf: Path, board, out: Path, executor=None) -> dict:
+    """The baseline document of flying `names` (scenario names) with this ELF and board image;
+    logs go to `out`."""
+    names = list(dict.fromkeys(names or DEFAULT_SCENARIOS))
+    for n in names:
+        scenario_of(n)
+    flights = fly_all(names, elf, board, out, executor)
+    scenarios = {}
+    for n, f in flights.items():
+        scenarios[n] = {"log_sha256": f.sha256, "trace": _trace(f, n),
+                        "metrics": {k: {"value": v, "tolerance": tolerance(n, k)}
+                                    for k, v in figures(f, n).items()}}
+    return {"format": FORMAT, "version": VERSION, **identity(elf),
+            "gains_source": board.describe(), "scenarios": scenarios}
+
+
+def write(path: Path, doc: dict) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    tmp.replace(path)
+    return path
+
+
+def _number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def load(path: Path) -> dict:
+    """A baseline file, checked: format and version, this protocol, known scenarios and
+    metrics, numeric values and non-negative tolerances; an ExperimentError names the item."""
+    try:
+        doc = json.loads(Path(path).read_text())
+    except OSError as e:
+        raise ExperimentError(f"{path}: cannot read: {e.strerror or e}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ExperimentError(f"{path}: not a JSON baseline ({e})") from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise ExperimentError(f"{path}: not a flight baseline (no \"format\": \"{FORMAT}\")")
+    if doc.get("version") != VERSION:
+        raise ExperimentError(f"{path}: baseline format version {doc.get('version')!r}; this "
+                              f"quadhil reads version {VERSION}")
+    proto = protocol_sha256()
+    if doc.get("protocol_sha256") != proto:
+        raise ExperimentError(f"{path}: made with another protocol.toml (sha256 "
+                              f"{str(doc.get('protocol_sha256'))[:12]}, now {proto[:12]}); "
+                              "make the baseline again")
+    scenarios = doc.get("scenarios")
+    if not isinstance(scenarios, dict) or not scenarios:
+        raise ExperimentError(f"{path}: no scenarios")
+    for name, s in scenarios.items():
+        if name not in NAMES:
+            raise ExperimentError(f"{path}: unknown scenario {name!r}; expected one of "
+                                  f"{', '.join(NAMES)}")
+        ms = s.get("metrics") if isinstance(s, dict) else None
+        if not isinstance(ms, dict):
+            raise ExperimentError(f"{path}: {name}: no metrics")
+        for k, m in ms.items():
+            if k not in metric_names(name):
+                raise ExperimentError(f"{path}: {name}: unknown metric {k!r}; expected one of "
+                                      f"{', '.join(metric_names(name))}")
+            if not isinstance(m, dict) or not (m.get("value") is None or _number(m["value"])) \
+                    or not _number(m.get("tolerance")) or m["tolerance"] < 0:
+                raise ExperimentError(f"{path}: {name}.{k}: expected {{\"value\": number or "
+                                      "null, \"tolerance\": number >= 0}")
+    return doc
+
+
+@dataclass(frozen=True)
+class Row:
+    scenario: str
+    metric: str
+    baseline: float | None
+    now: float | None
+    tolerance: float
+
+    @property
+    def ok(self) -> bool:
+        if self.baseline is None or self.now is None:
+            return self.baseline is None and self.now is None
+        return abs(self.now - self.baseline) <= self.tolerance
+
+
+@dataclass(frozen=True)
+class Verdict:
+    scenario: str
+    status: str             # BIT_IDENTICAL, WITHIN or REGRESSED
+    rows: tuple[Row, ...]
+    log: Path
+    plot: Path | None = None
+
+    @property
+    def regressed(self) -> tuple[Row, ...]:
+        return tuple(r for r in self.rows if not r.ok)
+
+
+def check(doc: dict, elf: Path, board, out: Path, executor=None) -> list[Verdict]:
+    """Re-fly every scenario of a loaded baseline; a verdict per scenario, with an overlay plot
+    (now, desired, the baseline's trace) in `out` for each regressed one."""
+    names = list(doc["scenarios"])
+    flights = fly_all(names, elf, board, out, executor)
+    verdicts = []
+    for n, f in flights.items():
+        base = doc["scenarios"][n]
+        now = figures(f, n)
+        rows = tuple(Row(n, k, m["value"], now[k], m["tolerance"])
+                     for k, m in base["metrics"].items())
+        status = BIT_IDENTICAL if f.sha256 == base.get("log_sha256") else \
+            WITHIN if all(r.ok for r in rows) else REGRESSED
+        plot = _plot(f, n, base.get("trace"), out) if status == REGRESSED else None
+        verdicts.append(Verdict(n, status, rows, f.log, plot))
+    return verdicts
+
+
+def _plot(flight: api.Flight, name: str, trace: dict | None, out: Path) -> Path:
+    from quadhil.analysis.plot import plot_log
+    png = out / f"{name}-regressed.png"
+    if name == HOVER:
+        return plot_log(flight.log, ["x_m", "y_m", "z_m"], png)
+    reference = None
+    if isinstance(trace, dict) and len(trace) == 2:
+        reference = out / f"{name}-baseline.csv"
+        cols = list(trace)
+        rows = zip(*(trace[c] for c in cols))
+        reference.write_text(",".join(cols) + "\n" + "".join(f"{t!r},{y!r}\n" for t, y in rows))
+    return flight.plot(png, name, reference)
