@@ -40,3 +40,11 @@ def test_a_broken_limit_names_the_metric_its_limit_and_the_plot(tmp_path):
     assert "limit 1 %" in line and "settling_time_s" not in line
     png = line.rpartition("plot ")[2].rstrip(")")
     assert png.endswith(".png") and Path(png).is_file()
+
+
+def test_loading_the_plugin_imports_nothing_heavy():
+    code = ("import sys, quadhil.pytest_plugin; "
+            "print(sorted(m for m in ('numpy', 'quadhil.api', 'quadhil.emulator') "
+            "if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert r.stdout.strip() == "[]"

@@ -207,9 +207,9 @@ def run(scenario: Scenario, *, board=None, gains: dict[str, dict[str, float]] | 
     board: an EmulatedBoard (its EEPROM file as last saved) or a
     board.image.BoardImage; default factory gains. gains: loop -> {gain: value} written at boot
     on top of the board's (partial allowed). params: plant parameters (vehicle.plant; e.g.
-    kx). source: the state source (protocol enum, e.g. "host"). out: the log's CSV path, or a
-    directory for <scenario name>.csv (default a new temporary directory). elf: default
-    firmware()."""
+    kx). source: the state source ("hil", "mocap", "onboard"; None leaves the board's). out:
+    the log's CSV path, or a directory for <scenario name>.csv (default a new temporary
+    directory). elf: default firmware()."""
     from quadhil.board.image import factory, from_eeprom
     from quadhil.loop.lockstep import LockstepRun
     if isinstance(board, EmulatedBoard):
