@@ -121,3 +121,5 @@ def test_malformed_files_and_unknown_scenarios_exit_2(made, capsys):
     err = capsys.readouterr().err
     assert "unknown scenario 'loop'" in err and err.count("\n") == 1
     assert not (made / "x.json").exists()
+    assert check(made, "--elf", str(made / "no.elf")) == 2
+    assert "no.elf not found" in capsys.readouterr().err
