@@ -11,6 +11,7 @@ experiments' runner), so a value that is wrongly accepted shows as the base's ou
 import argparse
 import contextlib
 import io
+import json
 
 import pytest
 
@@ -20,6 +21,7 @@ from quadhil.cli import firmware as cf
 from quadhil.cli import options
 from quadhil.cli.values import Number, Vector
 from quadhil.emulator import Emulator
+from quadhil.experiments import baseline as bl
 from quadhil.loop.lockstep import LockstepRun
 
 NOT_UTF8 = "\udcff\udcfe"           # how undecodable bytes in argv reach Python
@@ -44,6 +46,10 @@ def files(tmp_path):
     d["log"].write_text("t_s,pitch_rad,sp_pitch_rad\n0,0,0\n1,0.1,0.2\n2,0.2,0.2\n")
     d["ee8k"] = tmp_path / "ee8k.bin"
     d["ee8k"].write_bytes(b"\xff" * 8192)
+    d["baseline"] = tmp_path / "baseline.json"
+    d["baseline"].write_text(json.dumps({
+        "format": bl.FORMAT, "version": bl.VERSION, "protocol_sha256": bl.protocol_sha256(),
+        "scenarios": {"hover": {"metrics": {"max_dev_m": {"value": 0, "tolerance": 1}}}}}))
     return {k: str(v) for k, v in d.items()}
 
 
@@ -75,6 +81,9 @@ def bases(f) -> dict:
         "tune": (["--axis", "pitch", "--no-write", *ee, "-j", "1", "-q", *out], {}),
         "report": ([f["log"], "--out", f["out"] + ".md"], {"inputs": [["{}"]]}),
         "view": (["--no-browser", *out], {}),
+        "baseline": (["--out", f["out"] + ".json", "-j", "1", *ee],
+                     {"scenarios": [["{}", "--out", f["out"] + ".json", "-j", "1", *ee]]}),
+        "check": ([f["baseline"], "-j", "1", *ee], {"baseline": [["{}", "-j", "1", *ee]]}),
     }
 
 
@@ -121,6 +130,8 @@ EXTRA = {
     "file": ["{dir}", "{missing}", "{bin}"],
     "reference": ["{dir}", "{missing}", "{bin}"],
     "loops": ["wing", ","],
+    "scenarios": ["loop"],
+    "baseline": ["{bin}", "{log}"],
     "inputs": ["{missing}", "{bin}", "{bin}/sub", "{dir}"],
     "action": ["bogus"],
     "axis": ["bogus"],
