@@ -57,17 +57,27 @@ __attribute__((noinline)) void respond(Uart& port, const fc::MspParser& parser,
   }
 }
 
-void drain(Uart& port, fc::MspParser& parser) {
-  if (!port.available()) {
-    if (parser.busy() && parser.expired(millis())) ++stabilizer.counters.rx_timeout;
-    return;
-  }
+__attribute__((noinline)) void drain_bytes(Uart& port, fc::MspParser& parser) {
   const uint32_t now = millis();
   parser.mark(now);
   do {
     const fc::MspParser::Result r = parser.feed(port.read());
     if (r != fc::MspParser::kNone) respond(port, parser, r, now);
   } while (port.available());
+}
+
+__attribute__((noinline)) void expire(fc::MspParser& parser) {
+  if (parser.expired(millis())) ++stabilizer.counters.rx_timeout;
+}
+
+// Every tick, twice: the common case (nothing received, no frame pending) stays a few inline
+// compares; the work is out of line so it does not make this a full call frame.
+inline void drain(Uart& port, fc::MspParser& parser) {
+  if (port.available()) {
+    drain_bytes(port, parser);
+  } else if (parser.busy()) {
+    expire(parser);
+  }
 }
 
 void sample_imu(uint32_t now) {
