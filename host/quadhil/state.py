@@ -1,5 +1,6 @@
 """The vehicle state, in one schema: the order of the state vector the host passes around, each
-component's name, SI unit and wire scaling, and where it comes from in the dynamics core's state.
+component's name and SI unit, and where it comes from in the dynamics core's state (the wire
+scaling of each component is its QH_HIL_STATE field's, in protocol.toml).
 
 The run log's state columns, the HIL frame encoder's field mapping and the conversion from the
 dynamics core all derive from STATE, so the three cannot drift apart."""
@@ -15,16 +16,13 @@ import numpy as np
 class Component:
     name: str
     unit: str           # SI unit as written in the log column name
-    scale: str          # protocol.toml [scale] key of its wire encoding
 
 
 STATE: tuple[Component, ...] = (
-    Component("x", "m", "pos"), Component("y", "m", "pos"), Component("z", "m", "pos"),
-    Component("vx", "mps", "vel"), Component("vy", "mps", "vel"), Component("vz", "mps", "vel"),
-    Component("roll", "rad", "angle"), Component("pitch", "rad", "angle"),
-    Component("yaw", "rad", "angle"),
-    Component("p", "radps", "rate"), Component("q", "radps", "rate"),
-    Component("r", "radps", "rate"),
+    Component("x", "m"), Component("y", "m"), Component("z", "m"),
+    Component("vx", "mps"), Component("vy", "mps"), Component("vz", "mps"),
+    Component("roll", "rad"), Component("pitch", "rad"), Component("yaw", "rad"),
+    Component("p", "radps"), Component("q", "radps"), Component("r", "radps"),
 )
 NAMES = tuple(c.name for c in STATE)
 COLUMNS = [f"{c.name}_{c.unit}" for c in STATE]

@@ -3,6 +3,7 @@ refused with a message that says why, counted, and the lock survives a power cyc
 
 import json
 
+from quadhil import protocol
 from quadhil.cli import main
 
 
@@ -41,4 +42,5 @@ def test_the_refusal_count_is_reported(tmp_path, capsys):
         for _ in range(3):
             with pytest.raises(ErrorFrame):
                 c.request("EEPROM_WRITE")
-        assert c.request("QH_LOCK", {"lock": 2, "key": 0}) == {"locked": 1, "refused": 3}
+        status = protocol.load().enum("lock")["status"]
+        assert c.request("QH_LOCK", {"lock": status, "key": 0}) == {"locked": 1, "refused": 3}

@@ -80,10 +80,14 @@ bool writes_config(uint8_t cmd, const uint8_t* payload) {
 }  // namespace
 
 uint8_t MspHandler::lock(uint8_t cmd, const QhLockIn& in, uint8_t* out) {
-  if (in.lock > 2) return bad_value(cmd, out);
-  if (in.lock < 2) {
+  constexpr uint8_t kStatus = static_cast<uint8_t>(Lock::status);
+  static_assert(static_cast<uint8_t>(Lock::off) < kStatus &&
+                    static_cast<uint8_t>(Lock::on) < kStatus,
+                "the modes that change the lock come before status");
+  if (in.lock > kStatus) return bad_value(cmd, out);
+  if (in.lock < kStatus) {
     if (in.key != kLockKey || fc_.armed()) return refuse(out, cmd);
-    locked_ = in.lock == 1;
+    locked_ = in.lock == static_cast<uint8_t>(Lock::on);
     board_.save_lock(locked_);
   }
   const QhLockOut r = {locked_, fc_.counters.lock_refused};

@@ -100,6 +100,12 @@ enum class Flags : uint8_t {
   trajectory = 6,
 };
 
+enum class Lock : uint8_t {
+  off = 0,
+  on = 1,
+  status = 2,
+};
+
 enum class TrajCmd : uint8_t {
   status = 0,
   start = 1,

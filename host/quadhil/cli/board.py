@@ -67,7 +67,7 @@ def register(sub) -> None:
         opt.add_json_option(p)
 
 
-LOCK_MODES = {"off": 0, "on": 1, "status": 2}
+LOCK_MODES = protocol.load().enum("lock")
 
 
 def cmd_lock(args) -> int:

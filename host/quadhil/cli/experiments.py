@@ -79,6 +79,16 @@ def add_experiment_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--quiet", "-q", action="store_true", help="no progress output on stderr")
 
 
+def add_reference_options(p: argparse.ArgumentParser, what: str, default_column: str,
+                          checked: bool = True) -> None:
+    """--reference and --ref-column, as sweep and tune take them; unchecked, the command reads
+    the file itself and reports what is wrong with it (tune: before it reads the target)."""
+    p.add_argument("--reference", metavar="CSV", help=what,
+                   type=InputFile("--reference") if checked else None)
+    p.add_argument("--ref-column", metavar="COL",
+                   help=f"value column of --reference (default: {default_column})")
+
+
 def register(sub) -> None:
     fmt = argparse.RawDescriptionHelpFormatter
     s = sub.add_parser(
@@ -92,12 +102,9 @@ def register(sub) -> None:
     s.add_argument("--axis", choices=axes.NAMES,
                    help="step axis (default: the parameter's: kx->x, kz->z, cy->pitch, cz->yaw, "
                         "...)")
-    s.add_argument("--reference", metavar="CSV", type=InputFile("--reference"),
-                   help="measured trace or previous run log to compare with (default: the run "
-                        "at the parameter's default value)")
-    s.add_argument("--ref-column", metavar="COL",
-                   help="value column of --reference (default: the axis's state column, else "
-                        "the first non-time column)")
+    add_reference_options(s, "measured trace or previous run log to compare with (default: the "
+                             "run at the parameter's default value)",
+                          "the axis's state column, else the first non-time column")
     opt.add_out_option(s, "output folder (default: runs/sweep-NAME)")
     s.add_argument("--no-plot", action="store_true", help="skip the overlay PNG")
     add_experiment_options(s)
@@ -122,11 +129,9 @@ def register(sub) -> None:
                    help="the nominal optimum, then the worst case over "
                         f"{len(VARIATIONS)} variations of plant and disturbances (below) from "
                         "there; each candidate flies all of them")
-    t.add_argument("--reference", metavar="CSV",
-                   help="a recorded step of --axis (time column and the axis's column in SI, "
-                        "e.g. pitch_rad): find the gains whose run matches it")
-    t.add_argument("--ref-column", metavar="COL",
-                   help="value column of --reference (default: the axis's state column)")
+    add_reference_options(t, "a recorded step of --axis (time column and the axis's column in "
+                             "SI, e.g. pitch_rad): find the gains whose run matches it",
+                          "the axis's state column", checked=False)
     t.add_argument("--save", action="store_true", help="persist the result (EEPROM_WRITE)")
     t.add_argument("--no-write", action="store_true",
                    help="tune only: do not write the result to the target")

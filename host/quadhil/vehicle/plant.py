@@ -63,9 +63,6 @@ class SimPlant:
     def state_vector(self) -> np.ndarray:
         return state.from_dynamics(self.plant.state)
 
-    def wrench_measured(self) -> np.ndarray:
-        return self.plant.wrench_measured
-
 
 def make_plant(sc: Scenario, dt: float, overrides: dict[str, float]) -> SimPlant:
     p = _dynamics.PlantParams()
