@@ -57,6 +57,10 @@ typedef struct qe_config {
 	uint32_t ppm_frame_us;		/* frame period, first falling edge to the next frame's */
 	uint32_t ppm_mark_us;		/* low mark that starts every channel */
 	uint32_t ppm_sync_min_us;	/* a gap longer than this between falling edges ends a frame */
+	/* Intel hex of a bootloader: loaded into the boot section, which becomes the reset vector
+	 * (BOOTRST); elf_path may then be NULL, an erased application (flash 0xFF) */
+	const char *bootloader_hex;
+	int reset_on_open;		/* bridge: opening the pty resets the board, as DTR does */
 } qe_config_t;
 
 typedef struct qe_uart_stats {
@@ -134,6 +138,8 @@ int qe_get_fault(qe_t *e, qe_fault_t *f);
 
 /* Copy of the emulated EEPROM; returns its size. */
 size_t qe_eeprom(const qe_t *e, uint8_t *buf, size_t cap);
+/* Copy of the flash (what a bootloader wrote); returns its size. */
+size_t qe_flash(const qe_t *e, uint8_t *buf, size_t cap);
 
 /* MPU-6050 on TWI 0 at a 7-bit address (0x68; 0x69 with AD0 high), lying flat and still (+1 g on
  * its z axis, 25 deg C) until qe_mpu6050_set. Without one the bus is empty: transfers are NACKed. */

@@ -26,6 +26,7 @@ void qe_bridge_init(qe_t *e)
 {
 	qe_bridge_t *b = &e->bridge;
 	b->pty_master = b->pty_slave = b->listen_fd = b->client_fd = -1;
+	b->slave_open = 0;
 	atomic_init(&b->stop, 0);
 }
 
@@ -52,10 +53,36 @@ static int open_pty(qe_t *e, char *path, size_t len)
 		qe_set_error(e, "cannot open %s: %s", path, strerror(errno));
 		return -1;
 	}
-	/* Raw: a cooked pty would echo the host's bytes back into the UART and rewrite CR/LF. */
+	/* Raw: a cooked pty would echo the host's bytes back into the UART and rewrite CR/LF. The
+	 * master keeps the setting while no slave is open. */
 	cfmakeraw(&t);
 	tcsetattr(b->pty_slave, TCSANOW, &t);
+	/* Not held when an open resets the board: the master's hangup is how an open is seen. */
+	if (b->reset_on_open)
+		close_fd(&b->pty_slave);
 	return 0;
+}
+
+/* The DTR auto-reset of a Mega's USB-serial chip: the master reports POLLHUP while no slave is
+ * open, so the end of a hangup is a tool opening the port. Returns whether a slave is open. */
+static int watch_slave(qe_t *e)
+{
+	qe_bridge_t *b = &e->bridge;
+	if (!b->reset_on_open)
+		return 1;
+	struct pollfd p = { .fd = b->pty_master, .events = 0 };
+	int open = poll(&p, 1, 0) == 0;
+	if (open && !b->slave_open) {
+		/* what the previous tool sent was on the wire before this reset: it must not
+		 * reach the new session's bootloader */
+		uint8_t buf[1024];
+		while (read(b->pty_master, buf, sizeof buf) > 0)
+			;
+		e->uart[0].rx.len = e->uart[0].rx.head = 0;
+		avr_reset(e->avr);
+	}
+	b->slave_open = open;
+	return open;
 }
 
 static int open_tcp(qe_t *e, const char *bind_addr, int port, int *bound)
@@ -107,6 +134,7 @@ void qe_bridge_close(qe_t *e)
 	close_fd(&b->listen_fd);
 	close_fd(&b->pty_slave);
 	close_fd(&b->pty_master);
+	b->slave_open = 0;
 }
 
 void qe_bridge_stop(qe_t *e)
@@ -122,7 +150,10 @@ static void forward_tx(qe_t *e)
 	uint8_t buf[4096];
 	size_t n;
 	while ((n = qe_uart_read(e, 0, buf, sizeof buf))) {
-		if (b->pty_master >= 0 && write(b->pty_master, buf, n) < 0 && errno == EAGAIN) {
+		/* with no slave open, the bytes would wait for the next tool that opens the port */
+		int listening = !b->reset_on_open || b->slave_open;
+		if (b->pty_master >= 0 && listening && write(b->pty_master, buf, n) < 0 &&
+				errno == EAGAIN && b->pty_slave >= 0) {
 			/* the pty is full because no tool reads it: drop the stale bytes */
 			tcflush(b->pty_slave, TCIFLUSH);
 			(void)!write(b->pty_master, buf, n);
@@ -148,8 +179,9 @@ static void serve_fds(qe_t *e, double wait_s)
 	qe_bridge_t *b = &e->bridge;
 	/* host bytes are read only while the AVR keeps up: the kernel then holds back the writer */
 	short in = e->uart[0].rx.len < QE_BACKLOG ? POLLIN : 0;
+	int pty = b->pty_master >= 0 && watch_slave(e) ? b->pty_master : -1;
 	struct pollfd p[3] = {
-		{ .fd = b->pty_master, .events = in },
+		{ .fd = pty, .events = in },
 		{ .fd = b->listen_fd, .events = POLLIN },
 		{ .fd = b->client_fd, .events = in },
 	};
@@ -157,7 +189,7 @@ static void serve_fds(qe_t *e, double wait_s)
 	struct timespec ts = { 0, ns < QE_POLL_NS ? (ns > 0 ? ns : 0) : QE_POLL_NS };
 	if (ppoll(p, 3, &ts, NULL) <= 0)
 		return;
-	if (p[0].revents & POLLIN)
+	if (p[0].revents & POLLIN && !(p[0].revents & POLLHUP))
 		read_host(e, &b->pty_master, 0);
 	if (p[1].revents & POLLIN) {
 		int c = accept4(b->listen_fd, NULL, NULL, SOCK_NONBLOCK | SOCK_CLOEXEC);
@@ -190,12 +222,18 @@ int qe_bridge_run(qe_t *e, double realtime_factor, double wall_s)
 			b->base_cycle = target = e->avr->cycle;
 			b->base_wall = now;
 		}
+		/* a core that cannot keep the pace must still serve the fds every slice: a long
+		 * catch-up run would hold the host's bytes back for all of it */
+		uint64_t slice = QE_POLL_NS * 1e-9 * cps;
+		int behind = target > e->avr->cycle + slice;
+		if (behind)
+			target = e->avr->cycle + slice;
 		int rc = qe_run_to(e, target);
 		forward_tx(e);
 		if (rc)
 			return rc;
 		if (now >= end)
 			return QE_OK;
-		serve_fds(e, end - now);
+		serve_fds(e, behind ? 0 : end - now);
 	}
 }

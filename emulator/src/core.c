@@ -102,13 +102,14 @@ static void free_firmware(elf_firmware_t *fw)
 
 qe_t *qe_open(const qe_config_t *cfg, char *err, size_t errlen)
 {
-	int32_t hb_addr;
+	int32_t hb_addr = -1;
 	qe_logger_install();
-	if (!cfg->elf_path) {
+	if (!cfg->elf_path && !cfg->bootloader_hex) {
 		snprintf(err, errlen, "no firmware ELF given");
 		return NULL;
 	}
-	if (qe_elf_check(cfg->elf_path, cfg->heartbeat_symbol, &hb_addr, err, errlen))
+	if (cfg->elf_path &&
+			qe_elf_check(cfg->elf_path, cfg->heartbeat_symbol, &hb_addr, err, errlen))
 		return NULL;
 
 	qe_t *e = calloc(1, sizeof *e);
@@ -118,7 +119,8 @@ qe_t *qe_open(const qe_config_t *cfg, char *err, size_t errlen)
 	e->raise_on_reset = cfg->raise_on_reset;
 	e->log_level = cfg->log_level;
 	qe_bridge_init(e);
-	if (elf_read_firmware(cfg->elf_path, &e->fw)) {
+	e->bridge.reset_on_open = cfg->reset_on_open;
+	if (cfg->elf_path && elf_read_firmware(cfg->elf_path, &e->fw)) {
 		qe_set_error(e, "simavr could not load %s", cfg->elf_path);
 		goto fail;
 	}
@@ -136,7 +138,8 @@ qe_t *qe_open(const qe_config_t *cfg, char *err, size_t errlen)
 	avr->frequency = QE_F_CPU;
 	avr->custom.data = e;
 	avr_init(avr);
-	avr_load_firmware(avr, &e->fw);
+	if (cfg->elf_path)
+		avr_load_firmware(avr, &e->fw);
 	/* The ELF sets the clock only through a .mmcu section; the board's crystal is 16 MHz. */
 	avr->frequency = QE_F_CPU;
 	avr->sleep = sleep_cb;
@@ -145,7 +148,8 @@ qe_t *qe_open(const qe_config_t *cfg, char *err, size_t errlen)
 	qe_on_reset(e, no_level_polling, NULL);
 	no_level_polling(e, NULL);
 
-	if (qe_uart_init(e) || qe_motors_init(e, cfg->motor_outputs) || qe_ppm_init(e, cfg) ||
+	if ((cfg->bootloader_hex && qe_boot_init(e, cfg->bootloader_hex)) ||
+			qe_uart_init(e) || qe_motors_init(e, cfg->motor_outputs) || qe_ppm_init(e, cfg) ||
 			qe_eeprom_init(e, cfg->eeprom_path) ||
 			(cfg->vcd_path && qe_vcd_init(e, cfg->vcd_path, cfg->vcd_signals)) ||
 			(cfg->gdb_port && qe_gdb_init(e, cfg->gdb_port)))

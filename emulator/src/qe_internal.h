@@ -77,7 +77,9 @@ typedef struct qe_ppm {
 } qe_ppm_t;
 
 typedef struct qe_bridge {
-	int pty_master, pty_slave;		/* the slave is held open so the master never hangs up */
+	int pty_master, pty_slave;		/* the slave is held open so the master never hangs up,
+						 * unless a slave open resets the board */
+	int reset_on_open, slave_open;
 	int listen_fd, client_fd;
 	uint64_t base_cycle;
 	double base_wall;
@@ -90,6 +92,7 @@ struct qe {
 	char err[QE_MSG_LEN];
 	uint64_t target;		/* latest run_to target: the grid qe_step advances on */
 	int raise_on_reset, log_level;
+	uint32_t boot_pc;		/* reset vector in the boot section; 0: no bootloader */
 
 	unsigned event;
 	void (*core_reset)(avr_t *avr);
@@ -176,6 +179,9 @@ void qe_eeprom_free(qe_t *e);
 int qe_vcd_init(qe_t *e, const char *path, const char *signals);
 void qe_vcd_close(qe_t *e);
 int qe_gdb_init(qe_t *e, int port);
+
+/* boot.c */
+int qe_boot_init(qe_t *e, const char *hex_path);
 
 /* bridge.c */
 void qe_bridge_init(qe_t *e);

@@ -135,6 +135,10 @@ int qe_supervise(qe_t *e, int state)
 	if (ev & QE_EV_RESET) {
 		qe_run_reset_hooks(e);
 		count_reset(e, avr->data[QE_MCUSR] & QE_WDRF ? "watchdog reset" : "reset");
+	} else if (avr->pc == 0 && e->boot_pc) {
+		/* the bootloader starting the application: the hand-over, not a fault */
+		if (e->hb_period)
+			heartbeat_restart(e, NULL);
 	} else if (avr->pc == 0 && (state == cpu_Running || state == cpu_Sleeping)) {
 		/* not a reset: peripherals keep running, only the heartbeat gets its boot window */
 		if (e->hb_period)

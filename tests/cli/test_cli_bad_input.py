@@ -59,7 +59,7 @@ def bases(f) -> dict:
     ee = ["--eeprom", f["ee"]]
     return {
         "build": ([], {}),
-        "flash": (["--target", "/dev/null"], {}),
+        "flash": (["--port", "/dev/null"], {}),
         "sim": (out, {}),
         "step": (["pitch", *out], {"axis": [["{}", *out]]}),
         "emu": (ee, {}),
@@ -200,6 +200,7 @@ def no_work(monkeypatch):
         monkeypatch.setattr(Emulator, name, work)
     monkeypatch.setattr(LockstepRun, "__init__", work)
     monkeypatch.setattr(cf, "run_pio", work)
+    monkeypatch.setattr(cf, "flash", work)
     monkeypatch.setattr(ce, "RUNNER", work)
 
 

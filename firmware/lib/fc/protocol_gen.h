@@ -10,6 +10,7 @@ constexpr uint32_t kMspPayloadMax = 64;
 constexpr uint32_t kHilRateHz = 125;
 constexpr uint32_t kFailsafeMs = 100;
 constexpr uint32_t kMspFrameTimeoutMs = 3;
+constexpr uint32_t kBootloaderWindowMs = 900;
 
 // Wire scalings: SI = raw * lsb
 constexpr float kLsbAngle = 0.0001f;

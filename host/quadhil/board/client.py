@@ -19,8 +19,13 @@ RESYNC_S = (protocol.load().raw["link"]["msp_frame_timeout_ms"] + 1) / 1000.0
 
 
 class MspClient:
-    def __init__(self, transport: Transport, timeout: float = 0.5, retries: int = 2) -> None:
+    """settle_s: silence before the first request, e.g. a port open that resets the board
+    waits out its bootloader and boot (settle_s())."""
+
+    def __init__(self, transport: Transport, timeout: float = 0.5, retries: int = 2,
+                 settle_s: float = 0.0) -> None:
         self.t = transport
+        self.settle_s = settle_s
         self.timeout = timeout          # per attempt, in the transport's time (emulated or wall)
         self.retries = retries
         self.matcher = ReplyMatcher()
@@ -52,7 +57,7 @@ class MspClient:
             raise ValueError(f"{name} has no reply; use send()")
         frame = request_frame(name, values)
         if not self.synced:
-            deadline = self.t.now() + RESYNC_S
+            deadline = self.t.now() + max(RESYNC_S, self.settle_s)
             while (left := deadline - self.t.now()) > 0:
                 self.matcher.feed(self.t.read(left))
             self.synced = True
@@ -89,4 +94,12 @@ def open_target(spec: str, timeout: float = 0.5, retries: int = 2, eeprom: Path 
     if "://" not in spec and not Path(spec).exists():
         raise NoSuchPort(f"no such port: {spec} (give a device path, socket://host:port, "
                          f"loop:// or emu)")
-    return MspClient.open(spec, timeout=timeout, retries=retries)
+    # A device may be a Mega that the open just reset: its bootloader must not see a byte.
+    settle = 0.0 if "://" in spec else reset_settle_s()
+    return MspClient.open(spec, timeout=timeout, retries=retries, settle_s=settle)
+
+
+def reset_settle_s() -> float:
+    """A reset board's silence: the bootloader's window, then the firmware's boot."""
+    p = protocol.load()
+    return p.raw["link"]["bootloader_window_ms"] / 1000.0 + p.boot_s

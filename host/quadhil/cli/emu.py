@@ -1,9 +1,12 @@
 """`quadhil emu`: the firmware free-running at real time under the emulator, its MSP port on a
-pty and/or TCP, optionally streaming its clamped rig's load-cell wrench for `quadhil hil`."""
+pty and/or TCP, optionally streaming its clamped rig's load-cell wrench for `quadhil hil`; with
+--bootloader, the board as it ships: the Mega's stk500v2 bootloader at the reset vector, reset by
+every open of the pty, ready for avrdude."""
 
 from __future__ import annotations
 
 import ipaddress
+from pathlib import Path
 
 from quadhil.board import config
 from quadhil.board.image import DEFAULT_EEPROM
@@ -11,7 +14,7 @@ from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
 from quadhil.cli.output import warn
 from quadhil.cli.values import HostPort, IPv4, Number, PtyLink
-from quadhil.emulator import serve_cli
+from quadhil.emulator import BOOTLOADER_HEX, serve_cli
 from quadhil.vehicle.loadcell import ClampedRigStream
 
 LOADCELL_SLICE_S = 0.002        # wall seconds between load-cell readings of the motors
@@ -35,6 +38,14 @@ def register(sub) -> None:
     opt.add_eeprom_option(e, f"EEPROM file (default {DEFAULT_EEPROM})")
     e.add_argument("--pty-link", type=PtyLink("--pty-link"),
                    help="also make this symlink to the pty")
+    b = e.add_argument_group("bootloader")
+    b.add_argument("--bootloader", action="store_true",
+                   help="run the Arduino Mega's stk500v2 bootloader at the boot-section reset "
+                        "vector, as the board's fuses select; opening the pty resets the board")
+    b.add_argument("--erase", action="store_true",
+                   help="with --bootloader: the application flash erased (a board to flash)")
+    b.add_argument("--no-reset", action="store_true",
+                   help="with --bootloader: opening the pty does not reset the board")
     e.add_argument("--loadcell-udp", metavar="HOST:PORT", type=HostPort("--loadcell-udp"),
                    help="stream the clamped rig's load-cell wrench there (for `quadhil hil`)")
     e.set_defaults(func=cmd_emu)
@@ -46,18 +57,30 @@ def cmd_emu(args) -> int:
                        f"binding {args.bind} needs --allow-remote")
     if args.no_pty and args.tcp is None:
         raise CliError("--no-pty needs --tcp: the board must be reachable somehow")
-    elf = opt.elf_path(args)
+    if (args.erase or args.no_reset) and not args.bootloader:
+        raise CliError(f"{'--erase' if args.erase else '--no-reset'} needs --bootloader")
+    if args.erase and args.elf:
+        raise CliError("--erase and --elf exclude each other: the application is erased")
+    elf = None if args.erase else opt.elf_path(args)
     eeprom = opt.emu_eeprom(args.eeprom)
     eeprom.parent.mkdir(parents=True, exist_ok=True)
-    # The firmware's verdict on the image, before serving (a boot costs ~10 ms of wall time).
-    with opt.open_target("emu", 0.5, elf, eeprom) as board:
-        if message := config.not_loaded_warning(board):
-            warn(message)
+    if elf:
+        # The firmware's verdict on the image, before serving (a boot costs ~10 ms of wall time).
+        with opt.open_target("emu", 0.5, elf, eeprom) as board:
+            if message := config.not_loaded_warning(board):
+                warn(message)
     rig = None
     kw = {}
+    if args.bootloader:
+        if not Path(BOOTLOADER_HEX).is_file():
+            raise CliError(f"--bootloader: {BOOTLOADER_HEX} is missing: install the Debian "
+                           f"package arduino-core-avr")
+        # The heartbeat is the ELF's; a flashed image need not have it where the ELF did.
+        kw = {"bootloader_hex": BOOTLOADER_HEX, "reset_on_open": not args.no_reset,
+              "heartbeat_ms": 0}
     if args.loadcell_udp:
         rig = ClampedRigStream(args.loadcell_udp)
-        kw = {"on_slice": rig.on_slice, "slice_s": LOADCELL_SLICE_S}
+        kw |= {"on_slice": rig.on_slice, "slice_s": LOADCELL_SLICE_S}
         print(f"load cell: udp://{rig.address[0]}:{rig.address[1]}", flush=True)
     try:
         return serve_cli(elf, pty=not args.no_pty, tcp_port=args.tcp, bind=args.bind,

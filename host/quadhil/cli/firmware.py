@@ -1,13 +1,17 @@
-"""`quadhil build` and `quadhil flash`: the firmware with PlatformIO."""
+"""`quadhil build` and `quadhil flash`: the firmware with PlatformIO, and written to a board
+through its bootloader with avrdude."""
 
 from __future__ import annotations
 
-import subprocess
 from pathlib import Path
 
+from quadhil.board.client import open_target
+from quadhil.board.flashing import FlashError, flash
+from quadhil.board.msp import MspError
+from quadhil.cli import options as opt
 from quadhil.cli.errors import EXIT_TARGET, CliError
 from quadhil.cli.values import Number, Target
-from quadhil.pio import PioError, run_pio
+from quadhil.pio import run_pio
 
 ENV = "megaatmega2560"
 
@@ -16,10 +20,13 @@ def register(sub) -> None:
     b = sub.add_parser("build", help=f"build the firmware (PlatformIO env {ENV})")
     b.set_defaults(func=cmd_build)
 
-    f = sub.add_parser("flash", help="flash the firmware to a board")
-    f.add_argument("--target", required=True, type=Target("--target"),
-                   help="the board's serial device, e.g. /dev/ttyACM0 (not socket:// or emu: "
-                        "the bootloader needs the device)")
+    f = sub.add_parser("flash", help="write the firmware to a board through its bootloader "
+                                     "(avrdude), then check the board runs it")
+    f.add_argument("--port", "--target", dest="target", required=True, type=Target("--port"),
+                   help="the board's serial device, e.g. /dev/ttyACM0 or the pty of `quadhil "
+                        "emu --bootloader` (not socket:// or emu: the bootloader needs the "
+                        "device)")
+    opt.add_elf_option(f)
     f.add_argument("--timeout", type=Number("--timeout", 0, 3600, lo_open=True, unit="s"),
                    default=120.0, help="give up the upload after this many s (default 120)")
     f.set_defaults(func=cmd_flash)
@@ -32,12 +39,19 @@ def cmd_build(args) -> int:
 
 def cmd_flash(args) -> int:
     if args.target == "emu" or "://" in args.target:
-        raise CliError(f"flash: --target must be a serial device, got {args.target!r}")
+        raise CliError(f"flash: --port must be a serial device, got {args.target!r}")
     if not Path(args.target).exists():
         raise CliError(f"no such port: {args.target} (is the board plugged in?)", EXIT_TARGET)
+    elf = opt.elf_path(args)
     try:
-        run_pio(["run", "-e", ENV, "-t", "upload", "--upload-port", args.target],
-                timeout=args.timeout)
-    except (PioError, subprocess.TimeoutExpired) as e:
-        raise CliError(f"flashing {args.target} failed: {e}", EXIT_TARGET) from None
+        done = flash(elf, args.target, args.timeout)
+    except FlashError as e:
+        raise CliError(str(e), EXIT_TARGET) from None
+    print(f"flashed {elf}: {done.bytes} bytes written and verified in {done.seconds:.2f} s")
+    try:
+        with open_target(args.target, timeout=1.0) as c:
+            ident = c.request("IDENT")
+    except MspError as e:
+        raise CliError(f"flashed, but the board does not answer: {e}", EXIT_TARGET) from None
+    print(f"board runs it: MSP IDENT version {ident['version']}")
     return 0

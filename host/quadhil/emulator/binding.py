@@ -16,6 +16,11 @@ UARTS = 4
 MOTORS = 4
 MPU6050_ADDR = 0x68
 MSG = 256
+FLASH_BYTES = 256 * 1024
+# The Arduino Mega 2560's own bootloader, as Debian's arduino-core-avr ships it (setup.sh installs
+# that package for the firmware build already).
+BOOTLOADER_HEX = ("/usr/share/arduino/hardware/arduino/avr/bootloaders/stk500v2/"
+                  "stk500boot_v2_mega2560.hex")
 EEPROM_BYTES = 4096     # the ATmega2560's; libquademu refuses an image file of another size
 
 OK, FAULT, STOPPED, ERROR = 0, 1, 2, -1
@@ -44,7 +49,8 @@ class Config(C.Structure):
                 ("heartbeat_ms", C.c_double), ("boot_ms", C.c_double),
                 ("raise_on_reset", C.c_int), ("log_level", C.c_int),
                 ("ppm_pin", C.c_char_p), ("ppm_frame_us", C.c_uint32),
-                ("ppm_mark_us", C.c_uint32), ("ppm_sync_min_us", C.c_uint32)]
+                ("ppm_mark_us", C.c_uint32), ("ppm_sync_min_us", C.c_uint32),
+                ("bootloader_hex", C.c_char_p), ("reset_on_open", C.c_int)]
 
 
 class UartStats(C.Structure):
@@ -140,6 +146,7 @@ def load_library() -> C.CDLL:
             ("qe_get_stats", None, [h, C.POINTER(Stats)]),
             ("qe_get_fault", i, [h, C.POINTER(Fault)]),
             ("qe_eeprom", sz, [h, p, sz]),
+            ("qe_flash", sz, [h, p, sz]),
             ("qe_mpu6050_attach", i, [h, i]),
             ("qe_mpu6050_set", i, [h, p, p, d]),
             ("qe_ppm_set", i, [h, p]),

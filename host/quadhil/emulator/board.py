@@ -12,8 +12,8 @@ from typing import Callable, Sequence
 import numpy as np
 
 from quadhil import protocol
-from quadhil.emulator.binding import (FAULT, FAULT_KINDS, MOTORS, MPU6050_ADDR, MSG, OK,
-                                      RC_CHANNELS, STOPPED, UARTS, Config, EmulatorError,
+from quadhil.emulator.binding import (FAULT, FAULT_KINDS, FLASH_BYTES, MOTORS, MPU6050_ADDR,
+                                      MSG, OK, RC_CHANNELS, STOPPED, UARTS, Config, EmulatorError,
                                       Endpoints, Fault, FirmwareCrash, Stats,
                                       default_motor_outputs, load_library)
 
@@ -33,15 +33,19 @@ class Emulator:
     the first advance after start or a reset may take boot_ms.
     mpu6050: attach an MPU-6050 at 0x68 on the I2C bus (else the bus is empty), lying flat and
     still until mpu6050_set().
+    bootloader_hex: Intel hex of a bootloader for the boot section, where every reset starts (the
+    Mega's BOOTRST fuse); elf_path None is then an erased application. reset_on_open: opening
+    serve()'s pty resets the board, as the DTR line of a Mega's USB-serial chip does.
     The RC receiver (protocol.toml [rc]) is off until rc_enable().
     """
 
-    def __init__(self, elf_path: str | os.PathLike, eeprom_path: str | os.PathLike | None = None,
+    def __init__(self, elf_path: str | os.PathLike | None, eeprom_path: str | os.PathLike | None = None,
                  motor_outputs: Sequence[str] | None = None, vcd_path: str | os.PathLike | None = None,
                  vcd_signals: Sequence[str] | None = None, gdb_port: int | None = None, *,
                  heartbeat_symbol: str | None = None, heartbeat_ms: float = 50.0,
                  boot_ms: float = 1000.0, raise_on_reset: bool = False, log_level: int = 2,
-                 mpu6050: bool = False):
+                 mpu6050: bool = False, bootloader_hex: str | os.PathLike | None = None,
+                 reset_on_open: bool = False):
         lib = load_library()
         self._lib = lib
         self._h = None
@@ -50,7 +54,9 @@ class Emulator:
             raise EmulatorError(f"motor_outputs needs {MOTORS} entries, got {outputs!r}")
         cfg = Config()
         lib.qe_config_init(C.byref(cfg))
-        cfg.elf_path = os.fsencode(elf_path)
+        cfg.elf_path = os.fsencode(elf_path) if elf_path is not None else None
+        cfg.bootloader_hex = os.fsencode(bootloader_hex) if bootloader_hex is not None else None
+        cfg.reset_on_open = int(reset_on_open)
         cfg.eeprom_path = os.fsencode(eeprom_path) if eeprom_path is not None else None
         cfg.motor_outputs = ",".join(outputs).encode()
         cfg.vcd_path = os.fsencode(vcd_path) if vcd_path is not None else None
@@ -68,7 +74,7 @@ class Emulator:
         self._h = lib.qe_open(C.byref(cfg), err, MSG)
         if not self._h:
             raise EmulatorError(err.value.decode(errors="replace"))
-        self.elf_path = Path(elf_path)
+        self.elf_path = Path(elf_path) if elf_path is not None else None
         self.frequency = lib.qe_frequency(self._h)
         self._mot = np.zeros(MOTORS)
         self._mot_p = self._mot.ctypes.data
@@ -201,6 +207,12 @@ class Emulator:
     def eeprom(self) -> bytes:
         buf = C.create_string_buffer(8192)
         n = self._lib.qe_eeprom(self._handle(), buf, len(buf))
+        return buf.raw[:n]
+
+    def flash(self) -> bytes:
+        """The 256 KB flash as it is now (what a bootloader's self-programming wrote)."""
+        buf = C.create_string_buffer(FLASH_BYTES)
+        n = self._lib.qe_flash(self._handle(), buf, len(buf))
         return buf.raw[:n]
 
     @property
