@@ -16,6 +16,7 @@ class AvrBoard : public fc::Board {
   uint16_t stack_free() override;  // as of the last completed watch_stack() sweep
   void watch_stack();               // once per tick
   uint8_t reset_cause() override;
+  uint32_t build_hash() override;  // build_hash.cpp
   void save_config(const fc::Config& c) override;
   void save_lock(bool locked) override;
 

@@ -12,6 +12,8 @@ import time
 import numpy as np
 import pytest
 
+from quadhil.board import build_hash
+from quadhil.board.client import open_target
 from quadhil.pio import pio_env, repo_root
 from test_realtime import free_udp_port
 
@@ -58,7 +60,9 @@ def test_quadhil_flash_an_erased_board_then_hover(erased_board, elf, tmp_path):
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert "written and verified" in r.stdout
-    assert "board runs it" in r.stdout
+    want, slot = build_hash.of_elf(elf)
+    assert slot == want != 0                # the build wrote the digest of its own image
+    assert f"build {want:08x}" in r.stdout  # and the board reports it
     hover(link, udp, tmp_path)
 
 
@@ -69,9 +73,9 @@ def test_pio_upload_to_an_erased_board(erased_board, elf):
                        env=pio_env(), capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
     assert "bytes of flash verified" in r.stdout + r.stderr
-    from quadhil.board.client import open_target
     with open_target(str(link), timeout=1.0) as c:
         assert c.request("IDENT")["version"] > 0
+        assert c.request("QH_BOARD_INFO")["build_hash"] == build_hash.of_elf(elf)[0]
 
 
 def test_a_port_where_no_bootloader_answers_exits_3_in_bounded_time(elf):

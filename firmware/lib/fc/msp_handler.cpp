@@ -286,7 +286,8 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       return lock(cmd, decode<QhLockIn>(payload), out);
     case kMspQhBoardInfo: {
       const QhBoardInfoOut r = {board_.reset_cause(), static_cast<uint8_t>(fc_.config_status()),
-                                kConfigVersion, board_.stack_free(), kTickHz};
+                                kConfigVersion, board_.stack_free(), kTickHz,
+                                board_.build_hash()};
       return reply(out, cmd, r);
     }
   }

@@ -17,6 +17,7 @@ class Board {
   virtual uint16_t i2c_errors() = 0;
   virtual uint16_t stack_free() = 0;                // bytes the stack has never reached
   virtual uint8_t reset_cause() = 0;                // MCUSR at boot
+  virtual uint32_t build_hash() = 0;                // the digest of the running flash image
   virtual void save_config(const Config& c) = 0;    // EEPROM_WRITE, QH_TRAJ_CMD save
   virtual void save_lock(bool locked) = 0;          // QH_LOCK, kept beside the config
 

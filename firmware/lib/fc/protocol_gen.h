@@ -376,8 +376,9 @@ struct __attribute__((packed)) QhBoardInfoOut {
   uint8_t config_version;
   uint16_t stack_free;
   uint16_t tick_hz;
+  uint32_t build_hash;
 };
-static_assert(sizeof(QhBoardInfoOut) == 7, "QhBoardInfoOut layout");
+static_assert(sizeof(QhBoardInfoOut) == 11, "QhBoardInfoOut layout");
 
 struct __attribute__((packed)) QhTrajSetPointIn {
   uint8_t index;

@@ -28,6 +28,7 @@ struct FakeBoard : fc::Board {
   uint16_t i2c_errors() override { return 3; }
   uint16_t stack_free() override { return 4321; }
   uint8_t reset_cause() override { return 0x08; }
+  uint32_t build_hash() override { return 0x1234abcdUL; }
   void save_config(const fc::Config& c) override {
     ++saves;
     saved = c;
@@ -454,7 +455,7 @@ TEST_CASE("EEPROM_WRITE saves the current config, not while armed") {
   CHECK(b.board.saves == 1);
 }
 
-TEST_CASE("QH_BOARD_INFO: reset cause, config status and version, stack, tick rate") {
+TEST_CASE("QH_BOARD_INFO: reset cause, config status and version, stack, tick rate, build") {
   Bench b;
   fc::Config c;
   fc::config_defaults(c);
@@ -465,6 +466,7 @@ TEST_CASE("QH_BOARD_INFO: reset cause, config status and version, stack, tick ra
   CHECK(+i.config_version == fc::kConfigVersion);
   CHECK(+i.stack_free == 4321);
   CHECK(+i.tick_hz == kTickHz);
+  CHECK(i.build_hash == 0x1234abcdUL);
 }
 
 TEST_CASE("SET_RAW_RC: no reply, values <= 900 ignored, lapses 125 ms after the last frame") {

@@ -5,11 +5,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from quadhil.board import build_hash
 from quadhil.board.client import open_target
 from quadhil.board.flashing import FlashError, flash
 from quadhil.board.msp import MspError
 from quadhil.cli import options as opt
-from quadhil.cli.errors import EXIT_TARGET, CliError
+from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, CliError
+from quadhil.cli.output import warn
 from quadhil.cli.values import Number, Target
 from quadhil.pio import run_pio
 
@@ -44,14 +46,26 @@ def cmd_flash(args) -> int:
         raise CliError(f"no such port: {args.target} (is the board plugged in?)", EXIT_TARGET)
     elf = opt.elf_path(args)
     try:
+        build_hash.of_elf(elf)
+    except build_hash.BuildHashError as e:
+        raise CliError(f"--elf: {elf}: {e}") from None
+    try:
         done = flash(elf, args.target, args.timeout)
     except FlashError as e:
         raise CliError(str(e), EXIT_TARGET) from None
     print(f"flashed {elf}: {done.bytes} bytes written and verified in {done.seconds:.2f} s")
+    want, slot = build_hash.of_elf(elf)
     try:
         with open_target(args.target, timeout=1.0) as c:
             ident = c.request("IDENT")
+            runs = c.request("QH_BOARD_INFO")["build_hash"]
     except MspError as e:
         raise CliError(f"flashed, but the board does not answer: {e}", EXIT_TARGET) from None
-    print(f"board runs it: MSP IDENT version {ident['version']}")
+    if slot != want:
+        warn(f"{elf} carries no build hash (not built by `quadhil build`): the board answers "
+             f"IDENT, but which image it runs cannot be confirmed")
+    elif runs != want:
+        raise CliError(f"the board runs build {runs:08x}, not the flashed {want:08x}",
+                       EXIT_FAIL)
+    print(f"board runs it: MSP IDENT version {ident['version']}, build {runs:08x}")
     return 0
