@@ -16,6 +16,7 @@ add_library(quademu SHARED
   src/debug.c
   src/bridge.c
   src/boot.c
+  src/adc.c
 )
 set_target_properties(quademu PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
 target_include_directories(quademu PUBLIC include)

@@ -155,6 +155,10 @@ int qe_mpu6050_set(qe_t *e, const double gyro_radps[3], const double accel_mps2[
 int qe_ppm_set(qe_t *e, const uint16_t us[QE_PPM_CHANNELS]);
 int qe_ppm_enable(qe_t *e, int on);
 
+/* A battery on ADC channel 0-15 through a divider (battery volts per pin volt): `volts` with
+ * no load, sagging linearly by `sag_v` at full throttle on all motors. None until set. */
+int qe_battery_set(qe_t *e, int channel, double divider, double volts, double sag_v);
+
 /* Free-running bridge of UART0: a pty and/or a TCP server (port 0 picks one). */
 int qe_bridge_open(qe_t *e, int pty, const char *bind_addr, int tcp_port, qe_endpoints_t *out);
 /* Run paced at realtime_factor x real time for about wall_s seconds, then return QE_OK. */

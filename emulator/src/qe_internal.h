@@ -76,6 +76,12 @@ typedef struct qe_ppm {
 	uint32_t late_max;
 } qe_ppm_t;
 
+typedef struct qe_battery {
+	avr_irq_t *adc;			/* ADC_IRQ_COUNT IRQs; NULL until a battery is set */
+	int channel;
+	double divider, volts, sag_v;	/* battery V per pin V; open-circuit V; drop at full load */
+} qe_battery_t;
+
 typedef struct qe_bridge {
 	int pty_master, pty_slave;		/* the slave is held open so the master never hangs up,
 						 * unless a slave open resets the board */
@@ -119,6 +125,7 @@ struct qe {
 	int edge_capture;
 	qe_mpu6050_t mpu;
 	qe_ppm_t ppm;
+	qe_battery_t battery;
 
 	char *eeprom_path;
 	uint8_t *eeprom_saved;		/* contents last written to the file */

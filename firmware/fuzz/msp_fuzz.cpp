@@ -19,6 +19,8 @@ struct FuzzBoard : fc::Board {
   uint16_t i2c_errors() override { return 0; }
   uint16_t stack_free() override { return 1000; }
   uint8_t reset_cause() override { return 1; }
+  uint32_t build_hash() override { return 0; }
+  uint8_t vbat() override { return 0; }
   void save_config(const fc::Config& c) override {
     uint8_t image[fc::kConfigImageSize];
     fc::config_serialize(c, image);

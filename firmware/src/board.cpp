@@ -5,6 +5,8 @@
 #include <avr/wdt.h>
 #include <string.h>
 
+#include "battery.h"
+
 namespace {
 
 constexpr uint8_t kPaint = 0xC5;
@@ -56,6 +58,8 @@ uint16_t AvrBoard::stack_free() {
 }
 
 uint8_t AvrBoard::reset_cause() { return mcusr_at_boot; }
+
+uint8_t AvrBoard::vbat() { return battery::vbat(); }
 
 void AvrBoard::raw_imu(proto::RawImuOut& out) {
   int16_t acc[3], gyro[3];

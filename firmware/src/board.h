@@ -17,6 +17,7 @@ class AvrBoard : public fc::Board {
   void watch_stack();               // once per tick
   uint8_t reset_cause() override;
   uint32_t build_hash() override;  // build_hash.cpp
+  uint8_t vbat() override;         // battery.h
   void save_config(const fc::Config& c) override;
   void save_lock(bool locked) override;
 

@@ -10,10 +10,12 @@
 #include <avr/sleep.h>
 #include <avr/wdt.h>
 
+#include "battery.h"
 #include "board.h"
 #include "complementary_filter.h"
 #include "esc_output.h"
 #include "imu.h"
+#include "loop_timer.h"
 #include "msp_handler.h"
 #include "rc_capture.h"
 #include "scheduler.h"
@@ -34,6 +36,7 @@ EscOutput esc;
 fc::MspParser usb_parser, radio_parser;
 uint8_t radio_uart = 0;  // the USART radio is open on, 0: none
 uint32_t last_tick = 0, last_imu_tick = 0;
+LoopTimer loop_timer;
 
 void open_radio(uint8_t n) {
   radio.end();
@@ -110,8 +113,10 @@ void on_tick(uint32_t tick) {
   const uint32_t now = millis();
   poll_rc(now);
   stabilizer.tick(now);
-  if (stabilizer.source() != proto::Source::hil && imu.present() &&
-      tick - last_imu_tick >= kImuEveryTicks) {
+  // While HIL states stream, the IMU is not used and its I2C time stays out of the HIL period;
+  // without them, a board on the desk shows its readings (RAW_IMU) like a real one.
+  if (imu.present() && tick - last_imu_tick >= kImuEveryTicks &&
+      (stabilizer.source() != proto::Source::hil || !stabilizer.hil_streaming(now))) {
     last_imu_tick = tick;
     sample_imu(now);
   }
@@ -157,6 +162,7 @@ void setup() {
   open_radio(config.sys.telemetry_uart);
   scheduler_begin();
   rc_capture::begin();
+  battery::begin();
   set_sleep_mode(SLEEP_MODE_IDLE);
   wdt_enable(WDTO_250MS);
 }
@@ -164,5 +170,7 @@ void setup() {
 void loop() {
   last_tick = wait_for_tick();
   wdt_reset();
+  loop_timer.lap(stabilizer.counters.loop_us);
+  battery::poll(last_tick);
   on_tick(last_tick);
 }

@@ -15,7 +15,7 @@ import pytest
 from quadhil.board import build_hash
 from quadhil.board.client import open_target
 from quadhil.pio import pio_env, repo_root
-from test_realtime import free_udp_port
+from test_realtime import emu_on_pty, free_udp_port
 
 QUADHIL = [sys.executable, "-m", "quadhil.cli"]
 
@@ -23,22 +23,10 @@ QUADHIL = [sys.executable, "-m", "quadhil.cli"]
 @pytest.fixture
 def erased_board(tmp_path):
     """`quadhil emu --bootloader --erase`: its pty link and load-cell port."""
-    link = tmp_path / "board"
     udp = free_udp_port()
-    emu = subprocess.Popen([*QUADHIL, "emu", "--bootloader", "--erase", "--pty-link", str(link),
-                            "--loadcell-udp", f"127.0.0.1:{udp}",
-                            "--eeprom", str(tmp_path / "ee.bin"), "--duration", "120"],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        for _ in range(100):
-            if link.exists():
-                break
-            time.sleep(0.1)
-        assert link.exists(), "emulator did not publish its pty"
+    with emu_on_pty(tmp_path, "--bootloader", "--erase", "--loadcell-udp", f"127.0.0.1:{udp}",
+                    "--duration", "120") as link:
         yield link, udp
-    finally:
-        emu.terminate()
-        emu.wait(timeout=10)
 
 
 def hover(link, udp, out):

@@ -8,6 +8,7 @@ import subprocess
 import sys
 import time
 import urllib.request
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -20,19 +21,30 @@ def free_udp_port():
     return port
 
 
-def test_realtime_hil_hover_against_free_running_emulator(elf, tmp_path):
+@contextmanager
+def emu_on_pty(tmp_path, *args):
+    """`quadhil emu ARGS` on a pty linked at tmp_path/board (its EEPROM beside it): the link,
+    once published; the emulator stops on exit."""
     link = tmp_path / "board"
-    udp = free_udp_port()
-    emu = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "emu", "--elf", str(elf),
-                            "--pty-link", str(link), "--loadcell-udp", f"127.0.0.1:{udp}",
-                            "--eeprom", str(tmp_path / "ee.bin"), "--duration", "30"],
-                           stdout=subprocess.PIPE, text=True)
+    emu = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "emu", "--pty-link", str(link),
+                            "--eeprom", str(tmp_path / "ee.bin"), *args],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        for _ in range(50):
+        for _ in range(100):
             if link.exists():
                 break
             time.sleep(0.1)
         assert link.exists(), "emulator did not publish its pty"
+        yield link
+    finally:
+        emu.terminate()
+        emu.wait(timeout=10)
+
+
+def test_realtime_hil_hover_against_free_running_emulator(elf, tmp_path):
+    udp = free_udp_port()
+    with emu_on_pty(tmp_path, "--elf", str(elf), "--loadcell-udp", f"127.0.0.1:{udp}",
+                    "--duration", "30") as link:
         hil = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "hil", "--target", str(link),
                                 "--loadcell", f"udp://127.0.0.1:{udp}", "--window", "3",
                                 "--out", str(tmp_path), "--view", "--no-browser"],
@@ -44,9 +56,6 @@ def test_realtime_hil_hover_against_free_running_emulator(elf, tmp_path):
         out, err = hil.communicate(timeout=60)
         assert hil.returncode == 0, err
         assert "overruns" in out
-    finally:
-        emu.terminate()
-        emu.wait(timeout=10)
     rows = list(csv.DictReader(open(tmp_path / "hil-hover.csv")))
     assert len(rows) == 375
     z = np.array([float(row["z_m"]) for row in rows])

@@ -127,7 +127,7 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       const uint8_t f = fc_.flags(now_ms);
       const uint32_t boxes = f & (1u << static_cast<uint8_t>(Flags::armed) |
                                   1u << static_cast<uint8_t>(Flags::hil_active));
-      const StatusOut r = {fc_.counters.cycle_us, board_.i2c_errors(),
+      const StatusOut r = {fc_.counters.loop_us, board_.i2c_errors(),
                            static_cast<uint16_t>(fc_.imu_present() ? kSensorAcc : 0), boxes, 0};
       return reply(out, cmd, r);
     }
@@ -159,7 +159,7 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       return reply(out, cmd, r);
     }
     case kMspAnalog: {
-      const AnalogOut r = {};  // no battery or current sensing on this board
+      const AnalogOut r = {board_.vbat(), 0, 0, 0};  // no current sensing on this board
       return reply(out, cmd, r);
     }
     case kMspPid: {

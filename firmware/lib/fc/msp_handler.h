@@ -18,6 +18,7 @@ class Board {
   virtual uint16_t stack_free() = 0;                // bytes the stack has never reached
   virtual uint8_t reset_cause() = 0;                // MCUSR at boot
   virtual uint32_t build_hash() = 0;                // the digest of the running flash image
+  virtual uint8_t vbat() = 0;                       // battery voltage, 0.1 V (0: not read yet)
   virtual void save_config(const Config& c) = 0;    // EEPROM_WRITE, QH_TRAJ_CMD save
   virtual void save_lock(bool locked) = 0;          // QH_LOCK, kept beside the config
 

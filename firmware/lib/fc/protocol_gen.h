@@ -32,6 +32,10 @@ constexpr uint32_t kMultitype = 2UL;
 constexpr uint32_t kMspReadyMs = 100UL;
 constexpr uint32_t kBootMs = 300UL;
 constexpr uint32_t kLockKey = 19531UL;
+constexpr uint32_t kVbatAdc = 0UL;
+constexpr uint32_t kVbatRTopOhm = 33000UL;
+constexpr uint32_t kVbatRBottomOhm = 10000UL;
+constexpr uint32_t kVbatEveryMs = 100UL;
 constexpr const char* kHeartbeatSymbol = "qh_tick_count";
 // motor n -> timer number and output channel ('A'..'C')
 constexpr uint8_t kMotorTimer[4] = {3, 3, 4, 3};

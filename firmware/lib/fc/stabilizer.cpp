@@ -262,8 +262,7 @@ uint8_t Stabilizer::flags(uint32_t now_ms) const {
   using proto::Flags;
   const bool position = mode() == proto::Mode::position;
   return static_cast<uint8_t>(armed_ << static_cast<uint8_t>(Flags::armed) |
-                              link_.fresh(now_ms, config_.sys.failsafe_ms)
-                                  << static_cast<uint8_t>(Flags::hil_active) |
+                              hil_streaming(now_ms) << static_cast<uint8_t>(Flags::hil_active) |
                               failsafe_ << static_cast<uint8_t>(Flags::failsafe) |
                               position << static_cast<uint8_t>(Flags::position_mode) |
                               imu_present_ << static_cast<uint8_t>(Flags::imu_present) |

@@ -89,6 +89,10 @@ class Stabilizer {
   bool armed() const { return armed_; }
   bool imu_present() const { return imu_present_; }
   uint8_t flags(uint32_t now_ms) const;  // proto::Flags bits
+  // HIL states arrive (the hil_active flag): none older than the failsafe period
+  bool hil_streaming(uint32_t now_ms) const {
+    return link_.fresh(now_ms, config_.sys.failsafe_ms);
+  }
   uint32_t hil_age_ms(uint32_t now_ms) const { return link_.age_ms(now_ms); }
 
   Counters counters = {};

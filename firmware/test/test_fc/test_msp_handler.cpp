@@ -29,6 +29,7 @@ struct FakeBoard : fc::Board {
   uint16_t stack_free() override { return 4321; }
   uint8_t reset_cause() override { return 0x08; }
   uint32_t build_hash() override { return 0x1234abcdUL; }
+  uint8_t vbat() override { return 111; }
   void save_config(const fc::Config& c) override {
     ++saves;
     saved = c;
@@ -251,11 +252,13 @@ TEST_CASE("failsafe: silence > failsafe_ms disarms, sets the flag, needs a fresh
   const uint8_t hil_bit = 1 << static_cast<uint8_t>(Flags::hil_active);
   CHECK((b.fc.flags(b.now) & failsafe_bit) != 0);
   CHECK((b.fc.flags(b.now) & hil_bit) == 0);
+  CHECK_FALSE(b.fc.hil_streaming(b.now));
   b.fc.tick(b.now + 50);
   CHECK(b.fc.counters.failsafe_count == 1);  // once per loss
   CHECK(refused(b.arm(1), kMspQhArm));
   b.hil();
   CHECK((b.fc.flags(b.now) & hil_bit) != 0);
+  CHECK(b.fc.hil_streaming(b.now));
   CHECK(as<QhArmOut>(b.arm(1)).armed == 1);
   CHECK((b.fc.flags(b.now) & failsafe_bit) == 0);
 }
@@ -277,9 +280,10 @@ TEST_CASE("the failsafe period is the configured one") {
 
 TEST_CASE("STATUS: cycle time, i2c errors, sensors, ARM and HIL boxes") {
   Bench b;
-  b.fc.record_cycle(321);
+  b.fc.record_cycle(321);      // the control law's time is not the loop's
+  b.fc.counters.loop_us = 1004;
   StatusOut s = as<StatusOut>(b.send(kMspStatus));
-  CHECK(+s.cycle_time == 321);
+  CHECK(+s.cycle_time == 1004);
   CHECK(+s.i2c_errors == 3);
   CHECK(+s.sensors == 0);
   CHECK(+s.flags == 0);
@@ -294,12 +298,14 @@ TEST_CASE("STATUS: cycle time, i2c errors, sensors, ARM and HIL boxes") {
   CHECK(as<StatusOut>(b.send(kMspStatus)).sensors == 1);
 }
 
-TEST_CASE("RAW_IMU comes from the board; ANALOG is zeros; BOX: ARM on AUX1 high") {
+TEST_CASE("RAW_IMU and ANALOG's vbat come from the board; BOX: ARM on AUX1 high") {
   Bench b;
   const RawImuOut r = as<RawImuOut>(b.send(kMspRawImu));
   CHECK(+r.acc[2] == 512);
   CHECK(+r.gyro[0] == 4);
-  CHECK(as<AnalogOut>(b.send(kMspAnalog)).vbat == 0);
+  const AnalogOut a = as<AnalogOut>(b.send(kMspAnalog));
+  CHECK(+a.vbat == 111);
+  CHECK(+a.amperage == 0);
   const BoxOut box = as<BoxOut>(b.send(kMspBox));
   CHECK(+box.box[0] == 1 << 2);  // MultiWii: bits 0-2 = AUX1 low, mid, high
   CHECK(+box.box[1] == 0);

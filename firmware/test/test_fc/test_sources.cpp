@@ -30,6 +30,7 @@ struct NoBoard : fc::Board {
   uint16_t stack_free() override { return 0; }
   uint8_t reset_cause() override { return 0; }
   uint32_t build_hash() override { return 0; }
+  uint8_t vbat() override { return 0; }
   void save_config(const fc::Config&) override {}
   void save_lock(bool) override {}
 };

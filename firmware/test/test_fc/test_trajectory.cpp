@@ -44,6 +44,7 @@ struct FakeBoard : fc::Board {
   uint16_t stack_free() override { return 1000; }
   uint8_t reset_cause() override { return 1; }
   uint32_t build_hash() override { return 0; }
+  uint8_t vbat() override { return 0; }
   void save_config(const fc::Config& c) override {
     ++saves;
     fc::config_write(c, [this](uint16_t i, uint8_t b) { eeprom[i] = b; });

@@ -16,8 +16,14 @@ from quadhil.cli.output import warn
 from quadhil.cli.values import HostPort, IPv4, Number, PtyLink
 from quadhil.emulator import BOOTLOADER_HEX, serve_cli
 from quadhil.vehicle.loadcell import ClampedRigStream
+from quadhil.vehicle.sensors import ImuModel
 
 LOADCELL_SLICE_S = 0.002        # wall seconds between load-cell readings of the motors
+# The MPU-6050 on a desk: white noise of the order of the chip's datasheet figures (its gyro's
+# 0.005 deg/s/sqrt(Hz) and accelerometer's 400 ug/sqrt(Hz) over its default bandwidth).
+DESK_NOISE = (0.002, 0.04)      # rad/s, m/s^2
+AT_REST = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0))   # rates, acc, level
+SLICE_S = 0.01                  # wall seconds between IMU samples set without a load cell
 DAY_S = 24 * 3600.0
 
 
@@ -46,6 +52,13 @@ def register(sub) -> None:
                    help="with --bootloader: the application flash erased (a board to flash)")
     b.add_argument("--no-reset", action="store_true",
                    help="with --bootloader: opening the pty does not reset the board")
+    e.add_argument("--seed", type=Number("--seed", 0, 2**64 - 1, integer=True), default=0,
+                   help="seed of the IMU's noise (default 0)")
+    e.add_argument("--vbat", type=Number("--vbat", 0, 25.5, unit="V"), default=12.6,
+                   help="battery voltage with the motors stopped, read by the firmware on its "
+                        "divider (default 12.6: a charged 3S pack)")
+    e.add_argument("--vbat-sag", type=Number("--vbat-sag", 0, 25.5, unit="V"), default=1.0,
+                   help="its drop at full throttle on all motors (default 1)")
     e.add_argument("--loadcell-udp", metavar="HOST:PORT", type=HostPort("--loadcell-udp"),
                    help="stream the clamped rig's load-cell wrench there (for `quadhil hil`)")
     e.set_defaults(func=cmd_emu)
@@ -69,23 +82,29 @@ def cmd_emu(args) -> int:
         with opt.open_target("emu", 0.5, elf, eeprom) as board:
             if message := config.not_loaded_warning(board):
                 warn(message)
-    rig = None
-    kw = {}
+    kw = {"mpu6050": True, "battery": (args.vbat, args.vbat_sag)}
     if args.bootloader:
         if not Path(BOOTLOADER_HEX).is_file():
             raise CliError(f"--bootloader: {BOOTLOADER_HEX} is missing: install the Debian "
                            f"package arduino-core-avr")
         # The heartbeat is the ELF's; a flashed image need not have it where the ELF did.
-        kw = {"bootloader_hex": BOOTLOADER_HEX, "reset_on_open": not args.no_reset,
-              "heartbeat_ms": 0}
-    if args.loadcell_udp:
-        rig = ClampedRigStream(args.loadcell_udp)
-        kw |= {"on_slice": rig.on_slice, "slice_s": LOADCELL_SLICE_S}
+        kw |= {"bootloader_hex": BOOTLOADER_HEX, "reset_on_open": not args.no_reset,
+               "heartbeat_ms": 0}
+    rig = ClampedRigStream(args.loadcell_udp) if args.loadcell_udp else None
+    if rig:
         print(f"load cell: udp://{rig.address[0]}:{rig.address[1]}", flush=True)
+    imu = ImuModel(*DESK_NOISE, seed=args.seed)
+
+    def on_slice(emu):
+        emu.mpu6050_set(*imu.measure(*AT_REST), imu.temp_c)
+        if rig:
+            rig.on_slice(emu)
+
     try:
         return serve_cli(elf, pty=not args.no_pty, tcp_port=args.tcp, bind=args.bind,
                          realtime_factor=args.speed, duration=args.duration,
-                         pty_link=args.pty_link, eeprom_path=str(eeprom), **kw)
+                         pty_link=args.pty_link, eeprom_path=str(eeprom), on_slice=on_slice,
+                         slice_s=LOADCELL_SLICE_S if rig else SLICE_S, **kw)
     finally:
         if rig:
             rig.close()

@@ -150,6 +150,7 @@ def load_library() -> C.CDLL:
             ("qe_mpu6050_attach", i, [h, i]),
             ("qe_mpu6050_set", i, [h, p, p, d]),
             ("qe_ppm_set", i, [h, p]),
+            ("qe_battery_set", i, [h, i, d, d, d]),
             ("qe_ppm_enable", i, [h, i]),
             ("qe_bridge_open", i, [h, i, C.c_char_p, i, C.POINTER(Endpoints)]),
             ("qe_bridge_run", i, [h, d, d]),

@@ -36,6 +36,7 @@ class Emulator:
     bootloader_hex: Intel hex of a bootloader for the boot section, where every reset starts (the
     Mega's BOOTRST fuse); elf_path None is then an erased application. reset_on_open: opening
     serve()'s pty resets the board, as the DTR line of a Mega's USB-serial chip does.
+    battery: (volts, sag_v) of battery_set(), else no battery (the firmware reads 0 V).
     The RC receiver (protocol.toml [rc]) is off until rc_enable().
     """
 
@@ -45,7 +46,7 @@ class Emulator:
                  heartbeat_symbol: str | None = None, heartbeat_ms: float = 50.0,
                  boot_ms: float = 1000.0, raise_on_reset: bool = False, log_level: int = 2,
                  mpu6050: bool = False, bootloader_hex: str | os.PathLike | None = None,
-                 reset_on_open: bool = False):
+                 reset_on_open: bool = False, battery: tuple[float, float] | None = None):
         lib = load_library()
         self._lib = lib
         self._h = None
@@ -88,6 +89,8 @@ class Emulator:
         self._mpu_set = lib.qe_mpu6050_set
         if mpu6050:
             self.mpu6050_attach()
+        if battery:
+            self.battery_set(*battery)
 
     # -- lifetime --------------------------------------------------------------------------
     def close(self) -> None:
@@ -203,6 +206,14 @@ class Emulator:
     def rc_enable(self, on: bool = True) -> None:
         """Start the PPM signal (set_rc first) or stop it: a signal loss, the line idles high."""
         self._check(self._lib.qe_ppm_enable(self._handle(), int(on)))
+
+    def battery_set(self, volts: float, sag_v: float = 0.0) -> None:
+        """The flight battery on the board's divider (protocol.toml board.vbat_*): `volts` with
+        the motors stopped, `sag_v` less at full throttle on all four."""
+        b = protocol.load().board
+        divider = (b["vbat_r_top_ohm"] + b["vbat_r_bottom_ohm"]) / b["vbat_r_bottom_ohm"]
+        self._check(self._lib.qe_battery_set(self._handle(), b["vbat_adc"], divider, volts,
+                                             sag_v))
 
     def eeprom(self) -> bytes:
         buf = C.create_string_buffer(8192)
