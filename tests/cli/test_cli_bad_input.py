@@ -101,8 +101,9 @@ def kind_values(kind, f) -> list[str]:
         "pty_link": [f["bin"], f["dir"], f["missing"] + "/link"],
         "target": [f["dir"], f["bin"], "socket://127.0.0.1:99999", "socket://127.0.0.1",
                    "socket://127.0.0.1:x"],
+        # f["log"]: a CSV with other columns than a replay's
         "loadcell": ["udp://127.0.0.1:99999", "udp://127.0.0.1", "replay:" + f["missing"],
-                     "replay:" + f["dir"], "replay:" + f["bin"], f["dir"]],
+                     "replay:" + f["dir"], "replay:" + f["bin"], "replay:" + f["log"], f["dir"]],
         "host_port": ["127.0.0.1", "127.0.0.1:0", "127.0.0.1:99999", "127.0.0.1:x"],
         "name": ["a/b", "..", "x" * 200, "tab\there"],
         "address": ["999.0.0.1", "host.invalid", "::1"],

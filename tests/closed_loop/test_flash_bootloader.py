@@ -31,7 +31,8 @@ def erased_board(tmp_path):
 
 def hover(link, udp, out):
     hil = subprocess.run([*QUADHIL, "hil", "--target", str(link), "--loadcell",
-                          f"udp://127.0.0.1:{udp}", "--window", "3", "--out", str(out)],
+                          f"udp://127.0.0.1:{udp}", "--duration", "3", "--yes", "--out",
+                          str(out)],
                          capture_output=True, text=True, timeout=90)
     assert hil.returncode == 0, hil.stderr
     rows = list(csv.DictReader(open(out / "hil-hover.csv")))

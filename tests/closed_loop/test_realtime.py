@@ -3,6 +3,7 @@ on a pty, streaming its clamped rig's load-cell wrench over UDP, and `quadhil hi
 loop at 125 Hz against it."""
 
 import csv
+import json
 import socket
 import subprocess
 import sys
@@ -11,6 +12,7 @@ import urllib.request
 from contextlib import contextmanager
 
 import numpy as np
+import pytest
 
 
 def free_udp_port():
@@ -46,7 +48,7 @@ def test_realtime_hil_hover_against_free_running_emulator(elf, tmp_path):
     with emu_on_pty(tmp_path, "--elf", str(elf), "--loadcell-udp", f"127.0.0.1:{udp}",
                     "--duration", "30") as link:
         hil = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "hil", "--target", str(link),
-                                "--loadcell", f"udp://127.0.0.1:{udp}", "--window", "3",
+                                "--loadcell", f"udp://127.0.0.1:{udp}", "--window", "3", "--yes",
                                 "--out", str(tmp_path), "--view", "--no-browser"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         url = hil.stdout.readline().split("live view:")[-1].strip()
@@ -64,3 +66,28 @@ def test_realtime_hil_hover_against_free_running_emulator(elf, tmp_path):
     assert abs(np.median(fz) + 1.2 * 9.80665) < 0.5
     assert np.max(np.abs(z)) < 0.10
     assert any(row["fw_hil_frames"] for row in rows), "no firmware telemetry came back"
+
+
+def test_hil_step_prints_metrics_compares_with_a_reference_and_plots(elf, tmp_path):
+    target = np.radians(15.0)
+    t = np.arange(0, 3.0, 0.01)
+    ref = np.where(t < 1.0, 0.0, target * (1 - np.exp(-np.clip(t - 1.0, 0, None) / 0.15)))
+    np.savetxt(tmp_path / "ref.csv", np.column_stack([t, ref]), delimiter=",",
+               header="t_s,pitch_rad", comments="")
+    udp = free_udp_port()
+    with emu_on_pty(tmp_path, "--elf", str(elf), "--loadcell-udp", f"127.0.0.1:{udp}",
+                    "--duration", "30") as link:
+        hil = subprocess.run([sys.executable, "-m", "quadhil.cli", "hil", "--target", str(link),
+                              "--loadcell", f"udp://127.0.0.1:{udp}", "--axis", "pitch",
+                              "--duration", "3", "--reference", str(tmp_path / "ref.csv"),
+                              "--yes", "--json", "--out", str(tmp_path)],
+                             capture_output=True, text=True, timeout=90)
+    assert hil.returncode == 0, hil.stderr
+    s = json.loads(hil.stdout)
+    assert s["steps"] == 375 and s["rate_hz"] == 125
+    assert s["axis"] == "pitch" and s["target"] == pytest.approx(target, abs=1e-4)  # wire lsb
+    assert abs(s["final_error"]) < np.radians(1.5), s     # the step was flown and held
+    assert s["settling_time_s"] is not None
+    assert s["vs_reference"]["rmse"] < np.radians(5), s["vs_reference"]
+    assert (tmp_path / "hil-step-pitch.png").stat().st_size > 10_000
+    assert s["plot"] == str(tmp_path / "hil-step-pitch.png")

@@ -23,8 +23,10 @@ class FakeCell:
         self.silent_after = silent_after
         self.t0 = time.monotonic()
         self.last = None
+        self.reads = 0
 
     def read(self):
+        self.reads += 1
         now = time.monotonic()
         if self.silent_after is None or now - self.t0 < self.silent_after:
             w = np.array([0, 0, -1.2 * 9.80665, 0, 0, 0]) + self.noise * self.rng.standard_normal(6)
@@ -64,6 +66,23 @@ def test_no_arming_without_a_stable_tare(board, tmp_path):
     run = RealtimeRun(board, FakeCell(noise=2.0), scenario.hover(1.0), tmp_path / "a.csv")
     with pytest.raises(HilError, match="not at rest"):
         run.run()
+    assert not armed(board)
+
+
+def test_the_confirmation_comes_after_the_tare_and_a_refusal_never_arms(board, tmp_path):
+    cell = FakeCell(noise=0.01)
+    asked = []
+
+    def refuse(target):
+        asked.append((target, cell.reads, armed(board)))
+        raise KeyboardInterrupt("not confirmed")
+
+    run = RealtimeRun(board, cell, scenario.hover(1.0), tmp_path / "c.csv", confirm=refuse)
+    with pytest.raises(KeyboardInterrupt):
+        run.run()
+    (target, reads, was_armed), = asked
+    assert target == board.t.name
+    assert reads >= run.tare_samples and not was_armed      # tared, not yet armed
     assert not armed(board)
 
 

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -11,6 +12,7 @@ from quadhil import protocol
 from quadhil.cli import options as opt
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, CliError
 from quadhil.cli.output import progress_printer
+from quadhil.cli.run import finish, load_reference, step_metrics
 from quadhil.cli.values import InputFile, LoadCell, Number
 from quadhil.loop.realtime import HilError, RealtimeRun
 from quadhil.vehicle import loadcell
@@ -30,9 +32,19 @@ def register(sub) -> None:
     h.add_argument("--axis", default=opt.HOVER, choices=opt.RUN_AXES,
                    help="a hover (default) or the paper's step on this axis")
     opt.add_step_options(h)
+    h.add_argument("--duration", type=Number("--duration", 0, opt.MAX_FLIGHT_S, lo_open=True,
+                                              unit="s"),
+                   help="s flown after arming, the step's lead included (default: a 10 s hover, "
+                        "or the step's lead and window); instead of --window")
+    h.add_argument("--reference", metavar="CSV", type=InputFile("--reference"),
+                   help="measured or reference trace of the step: overlaid and compared")
+    h.add_argument("--yes", action="store_true",
+                   help="arm without asking (scripts); otherwise a terminal must confirm")
     h.add_argument("--name", help="run name (default: from the scenario)")
     opt.add_dof_option(h)
-    opt.add_out_option(h, "folder for the run log (default: runs)", default="runs")
+    opt.add_out_option(h, "folder for the run log and plot (default: runs)", default="runs")
+    h.add_argument("--no-plot", action="store_true", help="skip the PNG")
+    opt.add_json_option(h)
     opt.add_view_options(h)
     h.set_defaults(func=cmd_hil)
 
@@ -70,20 +82,62 @@ def open_loadcell(spec: str, calibration: str | None):
         raise CliError(f"--loadcell {spec}: {e}", EXIT_TARGET) from None
 
 
+def scenario_of(args):
+    """The run's scenario: --duration sets how long it flies after arming."""
+    if args.duration is not None and args.window is not None:
+        raise CliError("--duration and --window both set the run's length: give one")
+    hover = args.axis == opt.HOVER and args.duration is not None
+    window = args.duration if hover else args.window
+    scenario = opt.build_scenario(args.axis, size=args.size, window=window, name=args.name,
+                                  dof=args.dof)
+    if args.duration is not None and scenario.step_axis:
+        lead = scenario.schedule[1][0]
+        if args.duration <= lead:
+            raise CliError(f"--duration must exceed the step's {lead:g} s lead, got "
+                           f"{args.duration:g}")
+        scenario = scenario.with_(duration=args.duration)
+    return scenario
+
+
+def confirmation(args):
+    """Asked once the load cell is tared, right before the motors arm: on a terminal, unless
+    --yes; without a terminal only --yes arms."""
+    def confirm(target: str) -> None:
+        if args.yes:
+            return
+        if not sys.stdin.isatty():
+            raise CliError("hil arms the motors: confirm on a terminal, or pass --yes")
+        try:
+            answer = input(f"arm the motors on {target}? props off or vehicle clamped, load "
+                           "cell tared [y/N] ")
+        except EOFError:                # the terminal closed: no answer is no
+            answer = ""
+        if answer.strip().lower() not in ("y", "yes"):
+            raise CliError("not armed: the run was not confirmed", EXIT_FAIL)
+    return confirm
+
+
+def summarize(result, scenario) -> dict:
+    return {"log": str(result.log), "steps": result.steps,
+            "rate_hz": 1 / protocol.load().step_period_s, "overruns": result.overruns,
+            "jitter_us": {k: round(v) for k, v in result.jitter_us.items()}} \
+        | step_metrics(result.log, scenario)
+
+
 def cmd_hil(args) -> int:
     if args.target == "emu":
         raise CliError("hil needs a board running in real time: start `quadhil emu --pty-link "
                        "PATH --loadcell-udp HOST:PORT` and give --target PATH --loadcell "
                        "udp://HOST:PORT")
-    scenario = opt.build_scenario(args.axis, size=args.size, window=args.window,
-                                  name=args.name, dof=args.dof)
+    scenario = scenario_of(args)
+    reference = load_reference(args, scenario)
     source = open_loadcell(args.loadcell, args.calibration)
     channel = opt.live_channel(args, scenario=scenario.name, target=args.target)
     view = None
     try:
         with opt.open_target(args.target, args.timeout) as client:
             run = RealtimeRun(client, source, scenario, Path(args.out) / f"hil-{scenario.name}.csv",
-                              tare_max_std=args.tare_max_std,
+                              tare_max_std=args.tare_max_std, confirm=confirmation(args),
                               progress=progress_printer(scenario.name), live=channel)
             view = opt.attach_view(args, channel)
             result = run.run()
@@ -93,9 +147,5 @@ def cmd_hil(args) -> int:
         source.close()
         if view:
             view.close()
-    rate_hz = 1 / protocol.load().step_period_s
-    print(f"log:      {result.log}\n"
-          f"steps:    {result.steps} at {rate_hz:g} Hz, {result.overruns} overruns\n"
-          f"jitter:   mean {result.jitter_us['mean']:.0f} us, p99 {result.jitter_us['p99']:.0f} us, "
-          f"max {result.jitter_us['max']:.0f} us")
+    finish(args, summarize(result, scenario), result.log, scenario, reference)
     return 0

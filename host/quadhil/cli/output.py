@@ -67,7 +67,7 @@ def comparison_lines(row: dict, indent: str = "") -> list[str]:
 
 
 def format_summary(s: dict) -> str:
-    """The text form of a lockstep run's summary (run.summarize), values in display units."""
+    """The text form of a run's summary (run.summarize, hil.summarize), values in display units."""
     lines = [f"log:            {s['log']}"]
     if "source" in s:
         lines.append(f"source:         {s['source']}")
@@ -83,9 +83,15 @@ def format_summary(s: dict) -> str:
                   + f" (band +-{axis.display(axis.settle_band):g} {axis.unit})"]
     if "vs_reference" in s:
         lines += ["vs reference:"] + comparison_lines(s["vs_reference"], "  ")
-    share = ", ".join(f"{k} {100 * v:.0f}%" for k, v in s["wall_share"].items())
-    lines += [f"emulated:       {s['sim_s']:.2f} s in {s['wall_s']:.2f} s wall "
-              f"= {s['realtime_factor']:.1f}x real time ({share})",
-              f"uart0:          {s['uart0']['in']} B in, {s['uart0']['out']} B out, "
-              f"{s['uart0']['dropped']} dropped"]
+    if "sim_s" in s:
+        share = ", ".join(f"{k} {100 * v:.0f}%" for k, v in s["wall_share"].items())
+        lines += [f"emulated:       {s['sim_s']:.2f} s in {s['wall_s']:.2f} s wall "
+                  f"= {s['realtime_factor']:.1f}x real time ({share})",
+                  f"uart0:          {s['uart0']['in']} B in, {s['uart0']['out']} B out, "
+                  f"{s['uart0']['dropped']} dropped"]
+    if "jitter_us" in s:
+        j = s["jitter_us"]
+        lines += [f"steps:          {s['steps']} at {s['rate_hz']:g} Hz, {s['overruns']} overruns",
+                  f"jitter:         mean {j['mean']:.0f} us, p99 {j['p99']:.0f} us, "
+                  f"max {j['max']:.0f} us"]
     return "\n".join(lines)

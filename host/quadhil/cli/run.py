@@ -103,7 +103,6 @@ def flight(args):
 
 
 def summarize(result, scenario) -> dict:
-    from quadhil.analysis import metrics
     summary = {"log": str(result.log), "sim_s": round(result.sim_s, 3),
                "wall_s": round(result.wall_s, 3),
                "realtime_factor": round(result.realtime_factor, 2),
@@ -112,24 +111,54 @@ def summarize(result, scenario) -> dict:
     if "source" in result.telemetry:
         summary["source"] = SOURCE_NAMES.get(result.telemetry["source"],
                                              result.telemetry["source"])
-    if scenario.step_axis:
-        axis = axes.get(scenario.step_axis)
-        t, y = metrics.load_trace(result.log, value_col=axis.column)
-        _, target = metrics.load_trace(result.log, value_col=axis.setpoint_column)
-        start, goal = target[0], target[-1]
-        step_t = next(t0 for t0, _ in scenario.schedule if t0 > 0)
-        settled = metrics.settling_time(t, y, goal, axis.settle_band, step_t)
-        # SI values; "unit" names the unit of target, final_error and settling_band.
-        summary.update(axis=axis.name, unit=axis.column.rpartition("_")[2], target=float(goal),
-                       final_error=float(y[-1] - goal),
-                       overshoot_pct=round(metrics.overshoot(y[t >= step_t], start, goal), 2),
-                       settling_time_s=None if settled is None else round(settled, 3),
-                       settling_band=axis.settle_band)
-    return summary
+    return summary | step_metrics(result.log, scenario)
+
+
+def step_metrics(log, scenario) -> dict:
+    """A step run's response from its log (SI values; "unit" names the unit of target,
+    final_error and settling_band); {} for a run without a step."""
+    if not scenario.step_axis:
+        return {}
+    from quadhil.analysis import metrics
+    axis = axes.get(scenario.step_axis)
+    t, y = metrics.load_trace(log, value_col=axis.column)
+    _, target = metrics.load_trace(log, value_col=axis.setpoint_column)
+    start, goal = target[0], target[-1]
+    step_t = next(t0 for t0, _ in scenario.schedule if t0 > 0)
+    settled = metrics.settling_time(t, y, goal, axis.settle_band, step_t)
+    return dict(axis=axis.name, unit=axis.column.rpartition("_")[2], target=float(goal),
+                final_error=float(y[-1] - goal),
+                overshoot_pct=round(metrics.overshoot(y[t >= step_t], start, goal), 2),
+                settling_time_s=None if settled is None else round(settled, 3),
+                settling_band=axis.settle_band)
+
+
+def load_reference(args, scenario):
+    """--reference's trace, checked before any run; None without one."""
+    if not args.reference:
+        return None
+    if not scenario.step_axis:
+        raise CliError("--reference compares step responses: give a step axis")
+    from quadhil.analysis import metrics
+    return metrics.load_trace(args.reference, axis=scenario.step_axis)
+
+
+def finish(args, summary: dict, log: Path, scenario, reference) -> None:
+    """A run's comparison with --reference and its plot added to `summary`, then printed."""
+    if reference is not None:
+        from quadhil.analysis import metrics
+        run = metrics.load_trace(log, axis=scenario.step_axis)
+        summary["vs_reference"] = metrics.compare(run, reference, scenario.step_axis,
+                                                  target=summary["target"]).to_row()
+    if scenario.step_axis and not args.no_plot:
+        from quadhil.analysis.plot import step_plot
+        png = step_plot(log, scenario.step_axis, log.with_suffix(".png"),
+                        reference=args.reference)
+        summary["plot"] = str(png)
+    print(json.dumps(summary, indent=2) if args.json else format_summary(summary))
 
 
 def cmd_sim(args) -> int:
-    from quadhil.analysis import metrics
     scenario = opt.build_scenario(args.axis, size=args.size, window=args.window,
                                   schedule=args.schedule, name=args.name, dof=args.dof,
                                   seed=args.seed, disturbances=opt.disturbances(args))
@@ -137,23 +166,9 @@ def cmd_sim(args) -> int:
     fly = flight(args)
     if len(sources) > 1:
         return compare_sources(args, fly, scenario, sources)
-    reference = None
-    if args.reference:
-        if not scenario.step_axis:
-            raise CliError("--reference compares step responses: give a step axis")
-        reference = metrics.load_trace(args.reference, axis=scenario.step_axis)
+    reference = load_reference(args, scenario)
     result = fly(scenario, sources[0])
-    summary = summarize(result, scenario)
-    if reference is not None:
-        run = metrics.load_trace(result.log, axis=scenario.step_axis)
-        summary["vs_reference"] = metrics.compare(run, reference, scenario.step_axis,
-                                                  target=summary["target"]).to_row()
-    if scenario.step_axis and not args.no_plot:
-        from quadhil.analysis.plot import step_plot
-        png = step_plot(result.log, scenario.step_axis, result.log.with_suffix(".png"),
-                        reference=args.reference)
-        summary["plot"] = str(png)
-    print(json.dumps(summary, indent=2) if args.json else format_summary(summary))
+    finish(args, summarize(result, scenario), result.log, scenario, reference)
     return 0
 
 

@@ -49,7 +49,8 @@ class RealtimeRun:
     def __init__(self, client: MspClient, source: loadcell.LoadCellSource,
                  scenario: Scenario, log_path: str | Path, rate_hz: float | None = None,
                  tare_samples: int = 100, tare_max_std: float = 0.2,
-                 telemetry_hz: float = 10.0, progress=None, live=None) -> None:
+                 telemetry_hz: float = 10.0, progress=None, live=None,
+                 confirm=None) -> None:
         self.proto = protocol.load()
         self.c = client
         self.source = source
@@ -63,6 +64,7 @@ class RealtimeRun:
         self.progress = progress
         self.live = live
         self.log_path = Path(log_path)
+        self.confirm = confirm      # confirm(target name) before arming; raises to refuse
 
     def _check_target(self) -> dict:
         ident = self.c.request("IDENT")
@@ -87,6 +89,8 @@ class RealtimeRun:
         info = self._check_target()
         rig = LoadCellRig(self._tare(), self.sc.free_dof,
                           check_stale=not isinstance(self.source, loadcell.ReplaySource))
+        if self.confirm:
+            self.confirm(self.c.t.name)
         self.log = log = runlog.RunLog(self.log_path, {
             "kind": "realtime", "target": self.c.t.name, "scenario": self.sc.name,
             "board": info, "step_axis": self.sc.step_axis, "period_s": self.period})

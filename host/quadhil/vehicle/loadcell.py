@@ -32,6 +32,8 @@ from typing import Callable, Protocol
 import numpy as np
 import numpy.typing as npt
 
+from quadhil.loop.runlog import WRENCH_COLUMNS
+
 __all__ = [
     "LoadCellSource",
     "Tare",
@@ -280,14 +282,21 @@ class LineStreamSource:
             self._serial.close()
 
 
+RUN_LOG_WRENCH = tuple(WRENCH_COLUMNS)
+REPLAY_LAYOUTS = ("t + 6 values (7 columns, an optional header), or a run log's t_s and "
+                  + ",".join(RUN_LOG_WRENCH))
+
+
 class ReplaySource:
-    """A recorded CSV file: rows of t [s] and six values (volts or wrench), t non-decreasing.
+    """A recorded CSV file: rows of t [s] and six values (volts or wrench), t non-decreasing; or
+    a run log (runlog.py), whose t_s and wrench columns fx_N..mz_Nm are replayed.
 
     A first line that is not numeric is taken as a header; lines starting with '#' are
     comments. read() returns the last row at or before the replay time ``t0 + clock()`` (the
     first row before it, the last after the end), where t0 is the file's first time and
     ``clock`` returns seconds since the replay started (default: the host's monotonic clock;
     pass e.g. ``lambda: plant.time`` to replay in lockstep). The timestamp is the row's t.
+    Any other layout is a ValueError naming the expected columns.
     """
 
     def __init__(
@@ -298,15 +307,38 @@ class ReplaySource:
         clock: Callable[[], float] | None = None,
     ):
         convert = _Channels(units, calibration)
-        with open(path, encoding="utf-8") as f:
-            lines = [ln for ln in f if ln.strip() and not ln.lstrip().startswith("#")]
-        if lines and not _is_numeric_row(lines[0]):
-            lines = lines[1:]
+        try:
+            with open(path, encoding="utf-8") as f:
+                lines = [(n, ln) for n, ln in enumerate(f, 1)
+                         if ln.strip() and not ln.lstrip().startswith("#")]
+        except UnicodeDecodeError:
+            raise ValueError(f"{path}: not a text CSV; expected {REPLAY_LAYOUTS}") from None
+        pick, width = list(range(7)), 7
+        if lines and not _is_numeric_row(lines[0][1]):
+            header = [c.strip() for c in lines.pop(0)[1].split(",")]
+            if len(header) != 7 and set(("t_s",) + RUN_LOG_WRENCH) <= set(header):
+                if units != "wrench":
+                    raise ValueError(f"{path}: a run log holds a wrench, not volts: drop "
+                                     "--calibration")
+                pick = [header.index(c) for c in ("t_s",) + RUN_LOG_WRENCH]
+                width = len(header)
+            elif len(header) != 7:
+                shown = ",".join(header[:8]) + (",..." if len(header) > 8 else "")
+                raise ValueError(f"{path}: {len(header)} columns ({shown}); expected "
+                                 f"{REPLAY_LAYOUTS}")
         if not lines:
             raise ValueError(f"{path}: no data rows")
-        table = np.loadtxt(lines, delimiter=",", ndmin=2)
-        if table.shape[1] != 7:
-            raise ValueError(f"{path}: rows need 7 columns (t + 6 values), found {table.shape[1]}")
+        table = np.empty((len(lines), 7))
+        for i, (n, line) in enumerate(lines):
+            fields = line.split(",")
+            if len(fields) != width:
+                raise ValueError(f"{path}: line {n} has {len(fields)} columns; expected "
+                                 f"{REPLAY_LAYOUTS}")
+            try:
+                table[i] = [float(fields[j]) for j in pick]
+            except ValueError:
+                raise ValueError(f"{path}: line {n}: not numbers: {line.strip()[:60]!r}") \
+                    from None
         if not np.all(np.isfinite(table)) or np.any(np.diff(table[:, 0]) < 0):
             raise ValueError(f"{path}: values must be finite and t non-decreasing")
         self.t = table[:, 0]
