@@ -2,8 +2,8 @@
 # One idempotent set-up for a fresh Debian/Ubuntu machine, then an optional action:
 #   scripts/setup.sh            set up only
 #   scripts/setup.sh sim [...]  set up, then `quadhil sim [...]` (the emulated closed loop)
-#   scripts/setup.sh test [...] set up, then the whole test suite (pytest, which also runs the
-#                               firmware's host-side tests and the MSP fuzzer)
+#   scripts/setup.sh test [...] set up, then the whole test suite on every core (pytest, which also
+#                               runs the firmware's host-side tests and the MSP fuzzer)
 # A second run with nothing changed only checks stamps and takes a few seconds.
 set -euo pipefail
 
@@ -101,6 +101,8 @@ action=${1:-}
 case "$action" in
   "") say "ready. Activate with: source .venv/bin/activate" ;;
   sim) exec "$VENV/bin/quadhil" sim "$@" ;;
-  test) exec "$PY" -m pytest "$@" ;;
+  # one worker per core, a test file per worker at a time (module fixtures are built once);
+  # tests/conftest.py runs the wall-clock-paced modules alone
+  test) exec "$PY" -m pytest -n auto --dist loadfile "$@" ;;
   *) die "unknown action '$action' (use: sim, test, or nothing)" ;;
 esac

@@ -6,6 +6,8 @@ use the project's own core dir (where the offline tool-scons lives) and must not
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import os
 import shutil
 import subprocess
@@ -65,11 +67,28 @@ def _pio_executable() -> str:
     return found
 
 
+@contextlib.contextmanager
+def _one_at_a_time():
+    """PlatformIO keeps per-project state (.pio/build, its checksums): two runs at once in one
+    repository (two terminals, parallel tests) would rebuild over each other, so they take turns."""
+    folder = repo_root() / PIO_STATE_DIR
+    folder.mkdir(parents=True, exist_ok=True)
+    with open(folder / "run.lock", "a") as lock:
+        try:
+            fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            print("waiting for another PlatformIO run in this repository to finish",
+                  file=sys.stderr, flush=True)
+            fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+
+
 def run_pio(args, check: bool = True, **kwargs) -> subprocess.CompletedProcess:
-    """Run `pio *args` in the repository root; extra kwargs go to subprocess.run."""
+    """Run `pio *args` in the repository root, one at a time; extra kwargs go to subprocess.run."""
     cmd = [_pio_executable(), *map(str, args)]
     kwargs.setdefault("cwd", repo_root())
-    result = subprocess.run(cmd, env=pio_env(), **kwargs)
+    with _one_at_a_time():
+        result = subprocess.run(cmd, env=pio_env(), **kwargs)
     if check and result.returncode != 0:
         message = f"command failed (exit {result.returncode}): pio {' '.join(cmd[1:])}"
         output = result.stderr or result.stdout or ""  # None unless the caller captured it

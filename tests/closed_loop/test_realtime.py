@@ -10,6 +10,9 @@ import time
 import urllib.request
 
 import numpy as np
+import pytest
+
+pytestmark = pytest.mark.realtime  # paced by the wall clock: runs alone (tests/conftest.py)
 
 
 def free_udp_port():

@@ -13,6 +13,8 @@ from quadhil import scenario
 from quadhil.emulator import Emulator
 from quadhil.loop.realtime import HilError, RealtimeRun
 
+pytestmark = pytest.mark.realtime  # paced by the wall clock: runs alone (tests/conftest.py)
+
 
 class FakeCell:
     """A load cell at hover thrust with chosen noise, that can go silent."""

@@ -126,6 +126,6 @@ def test_accelerations_match_kane(model, record_property):
         ).ravel()
         got = np.concatenate([ang_acc, acc])
         worst = max(worst, np.max(np.abs(got - expected)) / max(1.0, np.max(np.abs(expected))))
-    record_property("kane_max_relative_disagreement", worst)
+    record_property("kane_max_relative_disagreement", float(worst))
     print(f"\nlargest disagreement with the sympy KanesMethod derivation: {worst:.3e} (relative)")
     assert worst < 1e-12

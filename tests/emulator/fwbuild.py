@@ -3,6 +3,7 @@ those already newer than their sources. Used by the test session and the benchma
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 from pathlib import Path
@@ -33,7 +34,7 @@ def build(name: str) -> Path:
     if not shutil.which("avr-gcc"):
         raise RuntimeError("avr-gcc is not installed (Debian: gcc-avr avr-libc)")
     OUT.mkdir(parents=True, exist_ok=True)
-    tmp = elf.with_suffix(".tmp")
+    tmp = elf.with_suffix(f".{os.getpid()}.tmp")  # parallel test workers may build it at once
     subprocess.run(["avr-gcc", f"-mmcu={mcu}", "-Os", "-Wall", "-Wextra", "-Werror", *flags,
                     "-o", str(tmp), str(SRC / src)], check=True)
     tmp.replace(elf)

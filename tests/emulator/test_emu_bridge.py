@@ -14,6 +14,8 @@ import serial
 
 from quadhil.emulator import Emulator, EmulatorError, serve_cli
 
+pytestmark = pytest.mark.realtime  # paced by the wall clock: runs alone (tests/conftest.py)
+
 
 @pytest.fixture
 def served(fw, tmp_path):

@@ -6,10 +6,14 @@ import socket
 import threading
 import time
 
+import pytest
+
 from quadhil import protocol
 from quadhil.board.client import MspClient
 from quadhil.emulator import Emulator
 from quadhil.pio import firmware_elf_path
+
+pytestmark = pytest.mark.realtime  # paced by the wall clock: runs alone (tests/conftest.py)
 
 
 def test_the_next_client_gets_its_reply_after_a_half_frame(tmp_path):
