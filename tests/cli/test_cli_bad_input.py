@@ -104,6 +104,8 @@ def kind_values(kind, f) -> list[str]:
         "loadcell": ["udp://127.0.0.1:99999", "udp://127.0.0.1", "replay:" + f["missing"],
                      "replay:" + f["dir"], "replay:" + f["bin"], f["dir"]],
         "host_port": ["127.0.0.1", "127.0.0.1:0", "127.0.0.1:99999", "127.0.0.1:x"],
+        "dask_address": ["notaurl", "tcp://127.0.0.1", "tcp://127.0.0.1:99999",
+                         "http://127.0.0.1:8786"],
         "name": ["a/b", "..", "x" * 200, "tab\there"],
         "address": ["999.0.0.1", "host.invalid", "::1"],
     }.get(kind, [])

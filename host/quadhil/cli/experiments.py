@@ -13,7 +13,7 @@ from quadhil.board.msp import MspError
 from quadhil.cli import options as opt
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError
 from quadhil.cli.output import print_gains, say
-from quadhil.cli.values import InputFile, Number
+from quadhil.cli.values import DaskAddress, InputFile, Number
 from quadhil.experiments import (PARAM_AXIS, STRATEGIES, VARIATIONS, ExperimentError,
                                  make_executor, parse_sweep_spec, run_sweep, tune_gains)
 from quadhil.experiments.tune import check_inputs
@@ -73,7 +73,7 @@ def add_experiment_options(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("parallel runs")
     g.add_argument("--jobs", "-j", type=opt.positive_int, metavar="N",
                    help="local worker processes (default: all cores; 1 = serial, in-process)")
-    g.add_argument("--dask", metavar="ADDRESS",
+    g.add_argument("--dask", metavar="ADDRESS", type=DaskAddress("--dask"),
                    help="run on this Dask distributed scheduler, e.g. tcp://host:8786 "
                         "(workers need quadhil installed)")
     g.add_argument("--quiet", "-q", action="store_true", help="no progress output on stderr")

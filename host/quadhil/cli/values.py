@@ -248,6 +248,22 @@ class HostPort(Checked):
         return host_port(text, self.option)
 
 
+class DaskAddress(Checked):
+    """A Dask scheduler: [tcp|tls]://HOST:PORT or HOST:PORT (tcp), a port 1-65535."""
+    kind = "dask_address"
+    SCHEMES = ("tcp", "tls")
+
+    def __call__(self, text: str) -> str:
+        scheme, sep, rest = text.partition("://")
+        if not sep:
+            scheme, rest = "tcp", text
+        if scheme not in self.SCHEMES:
+            raise CliError(f"{self.option}: expected tcp://HOST:PORT or tls://HOST:PORT, got "
+                           f"{text!r}")
+        host, port = host_port(rest, self.option)
+        return f"{scheme}://{host}:{port}"
+
+
 class Target(Checked):
     """A board: `emu`, a pyserial URL (socket://HOST:PORT checked), or a serial device. A
     device path that does not exist is left to the opening (an unreachable target, exit 3);
