@@ -165,8 +165,6 @@ def corpus(action: argparse.Action, f) -> list[str]:
         values = number_values(t)
     elif isinstance(t, Vector):
         values = vector_values(t)
-    elif t is options.positive_int:
-        values = ["0", "-1", "nan", "1.5", "1e308"]
     else:
         assert t is None or hasattr(t, "kind"), \
             f"{action.dest}: give it a type from quadhil.cli.values (plain {t} takes nan, inf)"

@@ -77,10 +77,8 @@ def test_cli_sweep_errors(argv, match, code, capsys, monkeypatch, tmp_path):
 
 
 def test_cli_jobs_must_be_positive(capsys):
-    with pytest.raises(SystemExit) as e:
-        cli_main(["sweep", "kx=1,2", "--jobs", "0"])
-    assert e.value.code == 2
-    assert "argument --jobs/-j: must be >= 1, got 0" in capsys.readouterr().err
+    assert cli_main(["sweep", "kx=1,2", "--jobs", "0"]) == 2
+    assert "--jobs must be >= 1, got 0" in capsys.readouterr().err
 
 
 def test_cli_sweep_failed_run_exit_code(tmp_path, monkeypatch, capsys):

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from quadhil.cli import options as opt
 from quadhil.cli.errors import EXIT_FAIL
-from quadhil.cli.values import InputFile, OutputDir, OutputFile
+from quadhil.cli.values import InputFile, Number, OutputDir, OutputFile
 from quadhil.experiments import baseline as bl, baseline_report as report
 from quadhil.experiments.executors import make_executor
 
@@ -51,7 +51,7 @@ def add_flight_options(p: argparse.ArgumentParser, logs: str) -> None:
     opt.add_elf_option(p)
     opt.add_board_image_options(p)
     p.add_argument("--logs", metavar="DIR", type=OutputDir("--logs"), help=logs)
-    p.add_argument("-j", "--jobs", type=opt.positive_int,
+    p.add_argument("-j", "--jobs", type=Number("--jobs", lo=1, integer=True),
                    help="parallel runs (default: all cores)")
 
 

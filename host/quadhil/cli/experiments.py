@@ -71,7 +71,7 @@ def add_experiment_options(p: argparse.ArgumentParser) -> None:
     opt.add_plant_options(p)
     opt.add_json_option(p)
     g = p.add_argument_group("parallel runs")
-    g.add_argument("--jobs", "-j", type=opt.positive_int, metavar="N",
+    g.add_argument("--jobs", "-j", type=Number("--jobs", lo=1, integer=True), metavar="N",
                    help="local worker processes (default: all cores; 1 = serial, in-process)")
     g.add_argument("--dask", metavar="ADDRESS", type=DaskAddress("--dask"),
                    help="run on this Dask distributed scheduler, e.g. tcp://host:8786 "
@@ -135,7 +135,7 @@ def register(sub) -> None:
     t.add_argument("--save", action="store_true", help="persist the result (EEPROM_WRITE)")
     t.add_argument("--no-write", action="store_true",
                    help="tune only: do not write the result to the target")
-    t.add_argument("--budget", type=opt.positive_int, default=40,
+    t.add_argument("--budget", type=Number("--budget", lo=1, integer=True), default=40,
                    help="candidate gain sets per stage at most, each one run (--robust: a "
                         "nominal and a robust stage, one run per variation); default 40: 20-40 "
                         "s on 2 cores")

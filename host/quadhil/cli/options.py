@@ -65,17 +65,6 @@ def parse_assignments(items: list[str], what: str) -> dict[str, float]:
     return out
 
 
-def positive_int(text: str) -> int:
-    """An argparse type: a whole number >= 1."""
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
-    return v
-
-
 def add_out_option(p: argparse.ArgumentParser, help: str, default: str | None = None,
                    file: bool = False) -> None:
     """--out: a folder (a file with file=True) that can be written."""
