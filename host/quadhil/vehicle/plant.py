@@ -64,8 +64,8 @@ class SimPlant:
         return state.from_dynamics(self.plant.state)
 
 
-def make_plant(sc: Scenario, dt: float, overrides: dict[str, float]) -> SimPlant:
-    p = _dynamics.PlantParams()
+def set_body_params(p: _dynamics.PlantParams, overrides: dict[str, float]) -> None:
+    """PARAM_PATHS values into p's body, validated."""
     body = p.body
     for name, value in overrides.items():
         if name not in PARAM_PATHS:
@@ -79,6 +79,11 @@ def make_plant(sc: Scenario, dt: float, overrides: dict[str, float]) -> SimPlant
             setattr(body, attr, v)
     body.validate()
     p.body = body
+
+
+def make_plant(sc: Scenario, dt: float, overrides: dict[str, float]) -> SimPlant:
+    p = _dynamics.PlantParams()
+    set_body_params(p, overrides)
     d = sc.disturbances
     sensor = p.sensor
     sensor.noise_std = np.full(6, d.loadcell_noise)
