@@ -15,6 +15,8 @@ import json
 
 import pytest
 
+from quadhil import state
+
 from quadhil.cli import build_parser, main
 from quadhil.cli import experiments as ce
 from quadhil.cli import firmware as cf
@@ -23,6 +25,7 @@ from quadhil.cli.values import Number, Vector
 from quadhil.emulator import Emulator
 from quadhil.experiments import baseline as bl
 from quadhil.loop.lockstep import LockstepRun
+from quadhil.loop.runlog import MOTOR_COLUMNS
 
 NOT_UTF8 = "\udcff\udcfe"           # how undecodable bytes in argv reach Python
 TOO_LONG = "9" * 5000
@@ -44,6 +47,11 @@ def files(tmp_path):
     d["dir"].mkdir()
     d["bin"].write_bytes(b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR\xff\xfe\x00")
     d["log"].write_text("t_s,pitch_rad,sp_pitch_rad\n0,0,0\n1,0.1,0.2\n2,0.2,0.2\n")
+    d["flight"] = tmp_path / "flight.csv"
+    cols = ["t_s", *state.COLUMNS, *MOTOR_COLUMNS]
+    d["flight"].write_text(",".join(cols) + "\n" + "".join(
+        f"{0.008 * (k + 1):g}," + ",".join(["0"] * 12) + ",1000,1000,1000,1000\n"
+        for k in range(60)))
     d["ee8k"] = tmp_path / "ee8k.bin"
     d["ee8k"].write_bytes(b"\xff" * 8192)
     d["baseline"] = tmp_path / "baseline.json"
@@ -81,6 +89,10 @@ def bases(f) -> dict:
         "tune": (["--axis", "pitch", "--no-write", *ee, "-j", "1", "-q", *out], {}),
         "report": ([f["log"], "--out", f["out"] + ".md"], {"inputs": [["{}"]]}),
         "view": (["--no-browser", *out], {}),
+        "identify": ([f["flight"], "--params", "kx,mass", *out],
+                     {"flight": [["{}", "--params", "kx", *out]]}),
+        "verify": ([f["log"], "--axis", "pitch", *out],
+                   {"measured": [["{}", "--axis", "pitch", *out]]}),
         "baseline": (["--out", f["out"] + ".json", "-j", "1", *ee],
                      {"scenarios": [["{}", "--out", f["out"] + ".json", "-j", "1", *ee]]}),
         "check": ([f["baseline"], "-j", "1", *ee], {"baseline": [["{}", "-j", "1", *ee]]}),
@@ -134,6 +146,10 @@ EXTRA = {
     "baseline": ["{bin}", "{log}"],
     "inputs": ["{missing}", "{bin}", "{bin}/sub", "{dir}"],
     "action": ["bogus"],
+    "flight": ["{log}"],
+    "params": ["kq", ","],
+    "identify": ["kq", ","],
+    "sweep": ["kx=nan", "kx=", "kq=1", "kx=1,inf", "=1"],
     "axis": ["bogus"],
     "method": ["bogus"],
     "objective": ["bogus"],
