@@ -12,7 +12,7 @@ import pytest
 from quadhil.cli import main
 from quadhil.experiments.costs import step_scenario
 from quadhil.loop.lockstep import LockstepRun
-from conftest import HIDDEN
+from ident_logs import HIDDEN
 
 
 def quadhil(*argv):
@@ -130,3 +130,15 @@ def test_a_hil_log_over_the_emulated_pty_gives_back_the_rigs_body(elf, tmp_path)
     truth = {"cy": 0.165, "iyy": 0.0112, "mass": 1.2}
     for name, v in truth.items():
         assert abs(p["parameters"][name]["value"] / v - 1) < 0.02, (name, p["parameters"][name])
+
+
+def test_verify_with_identify_flies_the_identified_plant_closer_to_the_measurement(z_log,
+                                                                                   tmp_path):
+    r = quadhil("verify", z_log, "--axis", "z", "--window", "4", "--identify", "mass,kz",
+                "--json", "--out", tmp_path)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    rmse = {row["trial"]: row["rmse"] for row in out["rows"]}
+    assert rmse["identified"] < rmse["default"]
+    assert out["best"] == "identified"
+    assert abs(out["identified"]["mass"]["value"] / HIDDEN["mass"] - 1) < 0.01

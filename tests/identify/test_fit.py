@@ -4,13 +4,13 @@ measured for each log (docs/identify.md), and what a log cannot determine is fla
 import pytest
 
 from quadhil.identify import fit, flightlog, replay
-from conftest import HIDDEN
+from ident_logs import HIDDEN
 
 
-def run(path, names, kind=None):
+def run(path, names, kind=None, segment_s=replay.SEGMENT_S):
     """Fit `names` from the defaults; the other hidden parameters are known (given)."""
     log = flightlog.load(path)
-    rp = replay.Replay(log, log.input_kind(kind), 1.0)
+    rp = replay.Replay(log, log.input_kind(kind), segment_s)
     known = {k: v for k, v in HIDDEN.items() if k not in names}
     return fit.identify(rp, names, {**replay.defaults(), **known})
 
@@ -38,7 +38,8 @@ def test_the_wrench_of_a_sim_log_recovers_every_body_parameter(sim_log):
 
 def test_a_motion_capture_log_with_noisy_states_recovers_drag_and_mass(mocap_log):
     names = ["kx", "ky", "kz", "mass", "cy"]
-    res = run(mocap_log, names)
+    # Noisy segment starts: longer segments average the noise out (docs/identify.md).
+    res = run(mocap_log, names, segment_s=1.0)
     assert res.kind == "motors"
     err = errors(res, HIDDEN)
     tol = {"kx": 0.05, "ky": 0.05, "kz": 0.05, "mass": 0.01, "cy": 0.05}

@@ -55,8 +55,8 @@ def register(sub) -> None:
                    help="start value of a fitted parameter (default: the model's); repeatable")
     i.add_argument("--input", choices=flightlog.INPUTS,
                    help="what to replay (default: motors when the log has them, else wrench)")
-    i.add_argument("--segment", type=SEGMENT, default=1.0,
-                   help="s of open-loop replay from each logged state (default 1)")
+    i.add_argument("--segment", type=SEGMENT, default=replay.SEGMENT_S,
+                   help=f"s of open-loop replay from each logged state (default {replay.SEGMENT_S:g})")
     opt.add_dof_option(i)
     i.add_argument("--axis", choices=axes.NAMES,
                    help="axis of the closed-loop table (default: the log's step axis); a log "

@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from quadhil import axes
 from quadhil.analysis import metrics
 from quadhil.experiments.costs import axis_trace, step_scenario
 from quadhil.loop.lockstep import LockstepRun
@@ -66,14 +65,14 @@ def confirm(log_csv: Path, meta: dict, scenario: Scenario, axis: str,
     """Fly `scenario` once per runs[label] (parameter values), with the gains the log's sidecar
     records, and compare each with the log on `axis`."""
     gains = meta.get("gains") if isinstance(meta.get("gains"), dict) else None
-    target = scenario.setpoint_at(scenario.duration)
-    goal = target.z if axis == "z" else getattr(target, axis, None)
+    # Overshoot needs a step: the commanded final value when the scenario steps this axis.
+    goal = getattr(scenario.setpoint_at(scenario.duration), axis) \
+        if scenario.step_axis == axis else None
     logged = axis_trace(log_csv, axis)
     logs, comparisons = {}, {}
     for label, values in runs.items():
         path = out_dir / f"confirm-{label}.csv"
         LockstepRun(elf, scenario, path, plant_params=body_overrides(values), gains=gains).run()
         logs[label] = path
-        comparisons[label] = metrics.compare(axis_trace(path, axis), logged, axis,
-                                             target=goal if axis in axes.AXES else None)
+        comparisons[label] = metrics.compare(axis_trace(path, axis), logged, axis, target=goal)
     return Confirmation(axis, logs, comparisons)

@@ -6,11 +6,13 @@ from the first's optimum, by each component's own residual RMS there (so a noisy
 less, as in a maximum-likelihood fit), with the soft-L1 loss that discounts outlying rows.
 
 Uncertainty comes from the Jacobian at the optimum: covariance s^2 (J^T J)^-1 in the
-singular-value basis. A direction whose singular value is below FLAT_RATIO of the largest is
+singular-value basis, or where larger the sandwich estimate clustered by segment (a segment's
+errors are correlated with each other). A direction whose singular value is below FLAT_RATIO of the largest is
 flat - the log does not constrain it - and a parameter that loads on it gets an infinite
 interval; a parameter whose 95 % half-width exceeds REL_LIMIT of its estimate is not determined
-either. Both are reported as not identifiable, never silently returned. The residuals of a
-replay are correlated in time, so the intervals are a lower bound on the true uncertainty."""
+either. Both are reported as not identifiable, never silently returned. The intervals cover
+noise, not bias: in a closed loop the inputs answer the process noise, which biases an
+output-error fit (docs/identify.md)."""
 
 from __future__ import annotations
 
@@ -22,13 +24,15 @@ from scipy.optimize import least_squares
 
 from quadhil.identify.replay import DRAG, Replay
 
-FLAT_RATIO = 1e-6       # singular value / largest: below, a flat direction
+FLAT_RATIO = 1e-9       # singular value / largest: below, numerically null
+FLAT_SIGMA = 1.0        # a direction whose relative std exceeds this is flat
 FLAT_LOADING = 0.1      # a parameter is in a flat direction when it loads more than this on it
 REL_LIMIT = 0.5         # 95 % half-width / |estimate| above which a parameter is not determined
 Z95 = 1.959964
 BOUNDS = (1e-2, 1e2)    # relative to the start value (drag may also go to zero)
 CHANNEL_FLOOR = 1e-7    # the smallest residual RMS a channel is weighted by (the log's digits)
 PENALTY = 1e3           # the residual of a candidate the dynamics refuse
+DIFF_STEP = 1e-6        # relative step of the finite-difference Jacobian
 
 
 @dataclass
@@ -95,13 +99,33 @@ def identify(replay: Replay, names: list[str], start: dict[str, float],
         except ValueError:      # not physical (inertias off the triangle): a step to refuse
             return np.full(size, PENALTY)
 
+    def jac(theta):
+        """Forward differences, backward where the forward step is not physical (an inertia
+        at the triangle inequality), so the Jacobian never sees the penalty."""
+        f0 = replay.residuals(values(theta))
+        out = np.empty((f0.size, len(theta)))
+        for j in range(len(theta)):
+            h = DIFF_STEP * max(1.0, abs(theta[j]))
+            for step in (h, -h):
+                x = theta.copy()
+                x[j] += step
+                if not lower[j] <= x[j] <= upper[j]:
+                    continue
+                try:
+                    out[:, j] = (replay.residuals(values(x)) - f0) / step
+                    break
+                except ValueError:
+                    continue
+            else:
+                out[:, j] = 0.0
+        return out
+
+    kw = dict(bounds=(lower, upper), jac=jac, x_scale="jac", method="trf")
     rms_before = _rms(replay.errors(values(np.ones(len(names)))))
-    first = least_squares(fun, np.ones(len(names)), bounds=(lower, upper), diff_step=1e-6,
-                          x_scale="jac", method="trf")
+    first = least_squares(fun, np.ones(len(names)), **kw)
     replay.weights = 1.0 / np.maximum(_rms(replay.errors(values(first.x))), CHANNEL_FLOOR)
-    res = least_squares(fun, first.x, bounds=(lower, upper), diff_step=1e-6, x_scale="jac",
-                        loss=loss, f_scale=f_scale, method="trf")
-    est, corr, flat = _uncertainty(res, names, p0)
+    res = least_squares(fun, first.x, loss=loss, f_scale=f_scale, **kw)
+    est, corr, flat = _uncertainty(res, names, p0, np.repeat(replay.segment_ids, 12))
     starts = dict(zip(names, p0))
     estimates = [Estimate(n, starts[n], *est[n]) for n in names]
     warnings = [f"{e.name} is not identifiable from this log ({e.reason}); it keeps a value "
@@ -115,22 +139,37 @@ def identify(replay: Replay, names: list[str], start: dict[str, float],
                      replay.kind, res.message, warnings)
 
 
+def _clustered(bread: np.ndarray, jac: np.ndarray, fun: np.ndarray,
+               groups: np.ndarray) -> np.ndarray:
+    """The sandwich covariance with the segments as clusters: a segment's errors grow from one
+    start, so they are correlated with each other and not with another segment's."""
+    ids, inverse = np.unique(groups, return_inverse=True)
+    scores = np.zeros((len(ids), jac.shape[1]))
+    np.add.at(scores, inverse, jac * fun[:, None])
+    meat = scores.T @ scores * len(ids) / max(1, len(ids) - 1)
+    return bread @ meat @ bread
+
+
 def _rms(errors: np.ndarray) -> np.ndarray:
     return np.sqrt(np.mean(errors ** 2, axis=0))
 
 
-def _uncertainty(res, names: list[str], p0: np.ndarray):
+def _uncertainty(res, names: list[str], p0: np.ndarray, groups: np.ndarray):
     """Per parameter (value, sigma, identifiable, reason), the correlation matrix and the flat
-    directions, from the (loss-modified) Jacobian at the optimum."""
+    directions, from the (loss-modified) Jacobian at the optimum. groups[i]: the segment of
+    residual i, the cluster of the robust covariance."""
     n = len(names)
     m = res.fun.size
     s2 = 2.0 * res.cost / max(1, m - n)
     _, sv, vt = np.linalg.svd(res.jac, full_matrices=False)
-    flat_dirs = [i for i in range(n) if sv[i] <= FLAT_RATIO * sv[0]] if sv[0] > 0 else \
-        list(range(n))
+    flat_dirs = [i for i in range(n) if sv[i] <= FLAT_RATIO * sv[0]
+                 or np.sqrt(s2) > FLAT_SIGMA * sv[i]]
     good = [i for i in range(n) if i not in flat_dirs]
     v = vt.T
-    cov = (v[:, good] / sv[good] ** 2) @ v[:, good].T * s2       # relative units
+    bread = (v[:, good] / sv[good] ** 2) @ v[:, good].T
+    cov = bread * s2                                            # relative units
+    robust = _clustered(bread, res.jac, res.fun, groups)
+    sd_robust = np.sqrt(np.clip(np.diag(robust), 0, None))
     unconstrained = set()
     flat = []
     for i in flat_dirs:
@@ -138,7 +177,7 @@ def _uncertainty(res, names: list[str], p0: np.ndarray):
         unconstrained |= set(load)
         flat.append({"ratio": float(sv[i] / sv[0]) if sv[0] > 0 else 0.0, "loadings": load})
     value = res.x * p0
-    sigma = np.sqrt(np.clip(np.diag(cov), 0, None)) * p0
+    sigma = np.maximum(np.sqrt(np.clip(np.diag(cov), 0, None)), sd_robust) * p0
     out = {}
     for j, name in enumerate(names):
         if name in unconstrained:

@@ -24,6 +24,9 @@ DRAG = tuple(n for n in PARAMS if n[0] in "kc" and n != "kt")
 # weighs each component by its own residual, see fit.py).
 SCALES = np.array([0.01] * 3 + [0.02] * 3 + [0.005] * 3 + [0.02] * 3)
 ANGLES = slice(6, 9)
+# s of open-loop replay per segment: of 0.5, 1 and 2 s on a noisy closed-loop flight, 0.5 s
+# gave the smallest errors (docs/identify.md).
+SEGMENT_S = 0.5
 
 
 def canonical(name: str) -> str:
@@ -81,6 +84,11 @@ class Replay:
     @property
     def segments(self) -> int:
         return len(self.starts)
+
+    @property
+    def segment_ids(self) -> np.ndarray:
+        """The segment of each predicted row."""
+        return np.searchsorted(self.starts, np.flatnonzero(self.predicted), side="right") - 1
 
     def simulate(self, values: dict[str, float]) -> np.ndarray:
         if self.kind == "motors":

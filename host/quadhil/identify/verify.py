@@ -36,7 +36,7 @@ class Verification:
 def verify(measured: Path, axis: str, out_dir: Path, elf: str, ref_column: str | None = None,
            identify: list[str] | None = None, sweep: SweepSpec | None = None,
            size: float | None = None, window: float | None = None, html: bool = False,
-           segment_s: float = 1.0, executor=None) -> Verification:
+           segment_s: float = replay.SEGMENT_S, executor=None) -> Verification:
     measured = Path(measured)
     ref = load_reference(measured, axis, ref_column).trace
     log = flightlog.load(measured) if identify else None
