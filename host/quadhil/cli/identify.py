@@ -187,11 +187,8 @@ def cmd_verify(args) -> int:
     if args.json:
         print(json.dumps(json.loads(res.files["json"].read_text()), indent=2))
         return 0
-    rows = [(t, k, c) for t, k, c, _ in res.rows]
-    header, body = report.comparison_table(rows)
-    widths = [max(len(r[i]) for r in [header] + body) for i in range(len(header))]
-    for r in [header] + body:
-        print("  ".join(c.ljust(w) for c, w in zip(r, widths)))
+    for line in report.aligned(*report.comparison_table([(t, k, c) for t, k, c, _ in res.rows])):
+        print(line)
     print(f"best:     {res.best[0]} ({res.best[1]})")
     print(f"report:   {res.files['markdown']}")
     return 0

@@ -24,9 +24,10 @@ class Confirmation:
     logs: dict[str, Path]                   # label -> run log
     comparisons: dict[str, object]          # label -> metrics.Comparison against the log
 
-    def table(self, markdown: bool = False) -> str:
-        rows = [(label, "-", c) for label, c in self.comparisons.items()]
-        return metrics.sweep_table(rows, markdown=markdown, reference_label="Log")
+    @property
+    def rows(self) -> list:
+        """(trial, coefficient, Comparison) rows of the paper's table."""
+        return [(label, "-", c) for label, c in self.comparisons.items()]
 
 
 def scenario_from_sidecar(meta: dict) -> Scenario | None:

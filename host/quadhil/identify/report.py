@@ -46,10 +46,8 @@ def flat_text(fit: FitResult) -> list[str]:
 
 
 def text(fit: FitResult, confirmation=None) -> str:
-    header = ["parameter", "start", "estimate", "95 % interval", "identifiable"]
-    rows = estimate_rows(fit)
-    widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
-    lines = ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in [header] + rows]
+    lines = aligned(["parameter", "start", "estimate", "95 % interval", "identifiable"],
+                    estimate_rows(fit))
     lines.append(f"replay:   {fit.kind}, {fit.segments} segments, {fit.nfev} evaluations, "
                  f"{fit.wall_s:.1f} s")
     lines.append("state RMS before -> after: " + ", ".join(
@@ -59,9 +57,15 @@ def text(fit: FitResult, confirmation=None) -> str:
     lines += [f"flat direction: {t}" for t in flat_text(fit)]
     lines += [f"warning: {w}" for w in fit.warnings]
     if confirmation is not None:
-        lines += ["", f"closed loop with the firmware, {confirmation.axis} trace against the log:",
-                  confirmation.table()]
+        lines += ["", f"closed loop with the firmware, {confirmation.axis} trace against the log:"]
+        lines += aligned(*comparison_table(confirmation.rows))
     return "\n".join(lines)
+
+
+def aligned(header: list[str], rows: list[list[str]]) -> list[str]:
+    """A table as text lines, columns padded."""
+    widths = [max(len(r[i]) for r in [header] + rows) for i in range(len(header))]
+    return ["  ".join(c.ljust(w) for c, w in zip(r, widths)).rstrip() for r in [header] + rows]
 
 
 def as_json(fit: FitResult, confirmation=None, files: dict | None = None) -> dict:
@@ -92,9 +96,9 @@ def residual_plot(replay: Replay, before: dict, after: dict, out_png: Path) -> P
     for label, values, style in (("start", before, dict(color="0.6")),
                                  ("identified", after, dict(color="C0"))):
         e = replay.errors(values)
-        for i, ax in enumerate(axs.T.ravel()):
+        for i, ax in enumerate(axs.ravel()):
             ax.plot(t, e[:, i], lw=0.8, label=label, **style)
-    for i, ax in enumerate(axs.T.ravel()):
+    for i, ax in enumerate(axs.ravel()):
         ax.set_title(f"{state.COLUMNS[i]} error", fontsize=9)
         ax.grid(alpha=0.3)
     axs[0, 0].legend(fontsize=8)
@@ -109,7 +113,8 @@ def document(fit: FitResult, log: Path, plots: list[tuple[Path, str]],
     doc = Doc(f"Identification: {log.name}")
     doc.p(f"Replay of the logged {fit.kind} through the dynamics, {fit.segments} segments, "
           f"{fit.nfev} evaluations in {fit.wall_s:.1f} s. Intervals from the Jacobian at the "
-          "optimum; the replay's errors are correlated in time, so they are lower bounds.")
+          "optimum, clustered by segment; they cover the noise, not the bias a closed loop "
+          "gives an output-error fit.")
     doc.table(["Parameter", "Start", "Estimate", "95 % interval", "Identifiable"],
               estimate_rows(fit))
     pairs = correlated_pairs(fit)
@@ -125,7 +130,7 @@ def document(fit: FitResult, log: Path, plots: list[tuple[Path, str]],
                zip(state.COLUMNS, fit.rms_before, fit.rms_after)])
     if confirmation is not None:
         doc.h(1, f"Closed loop with the firmware ({confirmation.axis})")
-        rows = [(k, "-", c) for k, c in confirmation.comparisons.items()]
+        rows = confirmation.rows
         best = min(range(len(rows)), key=lambda i: rows[i][2].rmse)
         doc.table(*comparison_table(rows), bold={best})
     for path, caption in plots:
