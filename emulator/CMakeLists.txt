@@ -15,6 +15,7 @@ add_library(quademu SHARED
   src/eeprom.c
   src/debug.c
   src/bridge.c
+  src/profile.c
 )
 set_target_properties(quademu PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
 target_include_directories(quademu PUBLIC include)

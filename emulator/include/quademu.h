@@ -19,6 +19,7 @@ extern "C" {
 #define QE_MOTORS 4
 #define QE_PPM_CHANNELS 8
 #define QE_MSG_LEN 256
+#define QE_PROFILE_NAME 128
 
 typedef struct qe qe_t;
 
@@ -92,6 +93,20 @@ typedef struct qe_endpoints {
 	int tcp_port;			/* bound port, 0 if no TCP server */
 } qe_endpoints_t;
 
+typedef struct qe_profile_fn {
+	char name[QE_PROFILE_NAME];	/* the ELF's symbol (C++ names mangled), or "(unattributed)" */
+	uint32_t addr;			/* byte address of its first instruction */
+	uint32_t size;			/* bytes of code charged to it, vector slots included */
+	int32_t vector;			/* the interrupt vector it handles; -1 none, -2 several */
+} qe_profile_fn_t;
+
+typedef struct qe_profile_count {
+	uint64_t cycles;		/* executing its code; a handler's include the interrupt entry */
+	uint64_t isr_cycles;		/* of those, inside an interrupt */
+	uint64_t calls;			/* entries at its first instruction from other code */
+	uint64_t interrupts;		/* times the core entered it as an interrupt handler */
+} qe_profile_count_t;
+
 /* Defaults for everything but elf_path. */
 void qe_config_init(qe_config_t *cfg);
 
@@ -148,6 +163,15 @@ int qe_mpu6050_set(qe_t *e, const double gyro_radps[3], const double accel_mps2[
  * line stays idle high. */
 int qe_ppm_set(qe_t *e, const uint16_t us[QE_PPM_CHANNELS]);
 int qe_ppm_enable(qe_t *e, int on);
+
+/* Cycle profiler of the lockstep calls: every cycle not asleep is charged to the function of the
+ * ELF's symbol table it ran in. Counters accumulate from the first enable on; disabled (the
+ * default) the run loop is the plain one. Not with the GDB server, not in the bridge. */
+int qe_profile_enable(qe_t *e, int on);
+/* The rows, by address, the last being the unattributed code; return the row count (copies at
+ * most cap), 0 before the first enable. */
+size_t qe_profile_functions(const qe_t *e, qe_profile_fn_t *out, size_t cap);
+size_t qe_profile_counts(const qe_t *e, qe_profile_count_t *out, size_t cap);
 
 /* Free-running bridge of UART0: a pty and/or a TCP server (port 0 picks one). */
 int qe_bridge_open(qe_t *e, int pty, const char *bind_addr, int tcp_port, qe_endpoints_t *out);

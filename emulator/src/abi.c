@@ -14,7 +14,7 @@ static const struct {
 	const char *name;
 	long value;
 } abi[] = {
-	CONST(QE_UARTS), CONST(QE_MOTORS), CONST(QE_PPM_CHANNELS), CONST(QE_MSG_LEN),
+	CONST(QE_UARTS), CONST(QE_MOTORS), CONST(QE_PPM_CHANNELS), CONST(QE_MSG_LEN), CONST(QE_PROFILE_NAME),
 	SIZE(qe_config_t),
 	FIELD(qe_config_t, elf_path), FIELD(qe_config_t, eeprom_path),
 	FIELD(qe_config_t, motor_outputs), FIELD(qe_config_t, vcd_path),
@@ -37,6 +37,12 @@ static const struct {
 	FIELD(qe_fault_t, message),
 	SIZE(qe_endpoints_t),
 	FIELD(qe_endpoints_t, pty), FIELD(qe_endpoints_t, tcp_port),
+	SIZE(qe_profile_fn_t),
+	FIELD(qe_profile_fn_t, name), FIELD(qe_profile_fn_t, addr), FIELD(qe_profile_fn_t, size),
+	FIELD(qe_profile_fn_t, vector),
+	SIZE(qe_profile_count_t),
+	FIELD(qe_profile_count_t, cycles), FIELD(qe_profile_count_t, isr_cycles),
+	FIELD(qe_profile_count_t, calls), FIELD(qe_profile_count_t, interrupts),
 };
 
 long qe_abi(const char *name)

@@ -115,6 +115,7 @@ qe_t *qe_open(const qe_config_t *cfg, char *err, size_t errlen)
 	e->hb_addr = hb_addr;
 	if (hb_addr >= 0)
 		e->hb_symbol = strdup(cfg->heartbeat_symbol);
+	e->elf_path = strdup(cfg->elf_path);
 	e->raise_on_reset = cfg->raise_on_reset;
 	e->log_level = cfg->log_level;
 	qe_bridge_init(e);
@@ -171,6 +172,8 @@ void qe_close(qe_t *e)
 	}
 	qe_uart_free(e);
 	free_firmware(&e->fw);
+	qe_profile_free(e);
+	free(e->elf_path);
 	free(e->hb_symbol);
 	free(e);
 }
@@ -201,17 +204,13 @@ static void arm_boundary(qe_t *e, uint64_t target)
 		avr_cycle_timer_register(e->avr, target - e->avr->cycle, boundary_cb, e);
 }
 
-int qe_run_to(qe_t *e, uint64_t target)
+/* Inlined once per run function, so the profiler costs nothing per instruction when it is off. */
+static inline __attribute__((always_inline)) void run_loop(qe_t *e, uint64_t target,
+		int (*run)(avr_t *))
 {
-	if (e->fault.kind)
-		return QE_FAULT;
 	avr_t *avr = e->avr;
-	double t0 = qe_wall_now();
-	if (target > e->target)
-		e->target = target;
-	arm_boundary(e, target);
 	while (avr->cycle < target) {
-		int state = avr_run(avr);
+		int state = run(avr);
 		/* pc 0 outside a reset is a jump through a NULL pointer or off the end of the code */
 		if (__builtin_expect(e->event || avr->pc == 0 ||
 				(state != cpu_Running && state != cpu_Sleeping), 0)) {
@@ -220,7 +219,21 @@ int qe_run_to(qe_t *e, uint64_t target)
 			arm_boundary(e, target);
 		}
 	}
-	avr_cycle_timer_cancel(avr, boundary_cb, e);
+}
+
+int qe_run_to(qe_t *e, uint64_t target)
+{
+	if (e->fault.kind)
+		return QE_FAULT;
+	double t0 = qe_wall_now();
+	if (target > e->target)
+		e->target = target;
+	arm_boundary(e, target);
+	if (qe_profiling(e))
+		run_loop(e, target, qe_profiled_run);
+	else
+		run_loop(e, target, avr_run);
+	avr_cycle_timer_cancel(e->avr, boundary_cb, e);
 	int rc = qe_eeprom_sync(e);
 	e->wall_s += qe_wall_now() - t0;
 	if (rc)

@@ -22,6 +22,7 @@ enum {
 	QE_EV_HANG = 1 << 2,
 };
 
+typedef struct qe_profile qe_profile_t;
 typedef void (*qe_reset_hook_t)(qe_t *e, void *param);
 
 typedef struct qe_bytes {		/* a growable ring of bytes */
@@ -87,6 +88,7 @@ typedef struct qe_bridge {
 struct qe {
 	avr_t *avr;
 	elf_firmware_t fw;
+	char *elf_path;
 	char err[QE_MSG_LEN];
 	uint64_t target;		/* latest run_to target: the grid qe_step advances on */
 	int raise_on_reset, log_level;
@@ -124,6 +126,7 @@ struct qe {
 
 	avr_vcd_t *vcd;
 	qe_bridge_t bridge;
+	qe_profile_t *prof;		/* NULL until the profiler is first enabled */
 };
 
 static inline qe_t *qe_of(avr_t *avr) { return avr ? avr->custom.data : NULL; }
@@ -176,6 +179,12 @@ void qe_eeprom_free(qe_t *e);
 int qe_vcd_init(qe_t *e, const char *path, const char *signals);
 void qe_vcd_close(qe_t *e);
 int qe_gdb_init(qe_t *e, int port);
+
+/* profile.c */
+int qe_profiling(const qe_t *e);
+/* avr_run() with every cycle charged to the profile */
+int qe_profiled_run(avr_t *avr);
+void qe_profile_free(qe_t *e);
 
 /* bridge.c */
 void qe_bridge_init(qe_t *e);

@@ -61,6 +61,7 @@ def bases(f) -> dict:
         "build": ([], {}),
         "flash": (["--target", "/dev/null"], {}),
         "sim": (out, {}),
+        "profile": (["--out", f["out"] + ".json"], {}),
         "step": (["pitch", *out], {"axis": [["{}", *out]]}),
         "emu": (ee, {}),
         "hil": (["--target", "socket://127.0.0.1:9", "--loadcell", "udp://127.0.0.1:0", *out],

@@ -16,6 +16,7 @@ UARTS = 4
 MOTORS = 4
 MPU6050_ADDR = 0x68
 MSG = 256
+PROFILE_NAME = 128
 EEPROM_BYTES = 4096     # the ATmega2560's; libquademu refuses an image file of another size
 
 OK, FAULT, STOPPED, ERROR = 0, 1, 2, -1
@@ -68,11 +69,21 @@ class Endpoints(C.Structure):
     _fields_ = [("pty", C.c_char * 128), ("tcp_port", C.c_int)]
 
 
+class ProfileFn(C.Structure):
+    _fields_ = [("name", C.c_char * PROFILE_NAME), ("addr", C.c_uint32), ("size", C.c_uint32),
+                ("vector", C.c_int32)]
+
+
+class ProfileCount(C.Structure):
+    _fields_ = [(n, C.c_uint64) for n in ("cycles", "isr_cycles", "calls", "interrupts")]
+
+
 # quademu.h's name of every mirror; a field named like a Python keyword carries a trailing "_".
 STRUCTS = {"qe_config_t": Config, "qe_uart_stats_t": UartStats, "qe_stats_t": Stats,
-           "qe_fault_t": Fault, "qe_endpoints_t": Endpoints}
+           "qe_fault_t": Fault, "qe_endpoints_t": Endpoints, "qe_profile_fn_t": ProfileFn,
+           "qe_profile_count_t": ProfileCount}
 CONSTANTS = {"QE_UARTS": UARTS, "QE_MOTORS": MOTORS, "QE_PPM_CHANNELS": RC_CHANNELS,
-             "QE_MSG_LEN": MSG}
+             "QE_MSG_LEN": MSG, "QE_PROFILE_NAME": PROFILE_NAME}
 
 
 def check_abi(lib: C.CDLL, structs: dict = STRUCTS, constants: dict = CONSTANTS) -> None:
@@ -148,6 +159,9 @@ def load_library() -> C.CDLL:
             ("qe_bridge_run", i, [h, d, d]),
             ("qe_bridge_stop", None, [h]),
             ("qe_bridge_close", None, [h]),
+            ("qe_profile_enable", i, [h, i]),
+            ("qe_profile_functions", sz, [h, p, sz]),
+            ("qe_profile_counts", sz, [h, p, sz]),
         ]:
             try:
                 fn = getattr(so, name)

@@ -14,7 +14,8 @@ import numpy as np
 from quadhil import protocol
 from quadhil.emulator.binding import (FAULT, FAULT_KINDS, MOTORS, MPU6050_ADDR, MSG, OK,
                                       RC_CHANNELS, STOPPED, UARTS, Config, EmulatorError,
-                                      Endpoints, Fault, FirmwareCrash, Stats,
+                                      Endpoints, Fault, FirmwareCrash, ProfileCount,
+                                      ProfileFn, Stats,
                                       default_motor_outputs, load_library)
 
 _EDGE_RING = 256
@@ -226,6 +227,33 @@ class Emulator:
             "ppm_frames": s.ppm_frames,
             "ppm_late_max_cycles": s.ppm_late_max,
         }
+
+    # -- profiler ------------------------------------------------------------------------
+    def profile_enable(self, on: bool = True) -> None:
+        """Charge every cycle the lockstep calls run to the firmware function it ran in (the
+        ELF's symbols), interrupts to their handlers. Counters accumulate from the first enable;
+        off (the default) the run loop is the plain one."""
+        self._check(self._lib.qe_profile_enable(self._handle(), int(on)))
+
+    def profile_functions(self) -> list[dict]:
+        """The profile's rows by address, the last one the code no symbol covers: name (as in
+        the ELF), addr and size in bytes, vector (the interrupt it handles; -1 none, -2 several).
+        Empty before profile_enable()."""
+        h = self._handle()
+        n = self._lib.qe_profile_functions(h, None, 0)
+        rows = (ProfileFn * n)()
+        self._lib.qe_profile_functions(h, rows, n)
+        return [{"name": r.name.decode(errors="replace"), "addr": r.addr, "size": r.size,
+                 "vector": r.vector} for r in rows]
+
+    def profile_counts(self) -> np.ndarray:
+        """Counters so far, one row per profile_functions() row: cycles, isr_cycles, calls,
+        interrupts (uint64)."""
+        h = self._handle()
+        n = self._lib.qe_profile_counts(h, None, 0)
+        out = np.zeros((n, len(ProfileCount._fields_)), dtype=np.uint64)
+        self._lib.qe_profile_counts(h, out.ctypes.data, n)
+        return out
 
     # -- free-running ----------------------------------------------------------------------
     def serve(self, pty: bool = True, tcp_port: int | None = None, bind: str = "127.0.0.1",

@@ -1,0 +1,77 @@
+"""`quadhil profile`: a scenario flown under the emulator with its cycle profiler on; every
+cycle charged to the firmware function it ran in, the flat profile per HIL period printed and
+written as JSON."""
+
+from __future__ import annotations
+
+import json
+import tempfile
+from pathlib import Path
+
+from quadhil import protocol
+from quadhil.analysis.profile import PeriodProfile, format_table
+from quadhil.cli import options as opt
+from quadhil.cli.errors import CliError
+from quadhil.cli.run import parse_sources
+from quadhil.cli.values import Number
+from quadhil.loop.lockstep import LockstepRun
+
+TOP = Number("--top", 1, 10000, integer=True)
+
+
+def register(sub) -> None:
+    p = sub.add_parser("profile", help="the firmware's cycle profile per HIL period under the "
+                                       "emulator: function, cycles mean/max, share, calls")
+    p.add_argument("--axis", default="x", choices=opt.RUN_AXES,
+                   help="the paper's step on this axis (default x: the HIL configuration, "
+                        "position mode), or a hover")
+    opt.add_step_options(p)
+    p.add_argument("--source", help="state source set on the board before arming: "
+                                    f"{', '.join(protocol.load().enum('source'))} (default: "
+                                    "the board's config)")
+    p.add_argument("--top", type=TOP, default=25,
+                   help="functions printed, the most cycles first (default 25; the JSON has all)")
+    opt.add_dof_option(p)
+    opt.add_plant_options(p)
+    opt.add_board_image_options(p)
+    opt.add_out_option(p, "JSON file of the profile (default runs/profile-SCENARIO.json)",
+                       file=True)
+    opt.add_json_option(p)
+    p.set_defaults(func=cmd_profile)
+
+
+def profile_run(elf, scenario, log: Path, **run_options) -> dict:
+    """Fly scenario with the profiler on from boot; the profile of its flight's HIL periods."""
+    def sample(r) -> None:
+        s = r.emu.stats()
+        prof.sample(r.emu.profile_counts(), s["cycles"], s["sleep_cycles"])
+
+    run = LockstepRun(elf, scenario, log, on_step=sample, **run_options)
+    run.emu.profile_enable()
+    prof = PeriodProfile(run.emu.profile_functions())
+    run.run()
+    return prof.report({"scenario": scenario.name, "firmware": str(elf),
+                        "firmware_sha256": run.log.meta["firmware_sha256"],
+                        "period_cycles": round(run.dt * run.emu.frequency)})
+
+
+def cmd_profile(args) -> int:
+    scenario = opt.build_scenario(args.axis, size=args.size, window=args.window, dof=args.dof,
+                                  seed=args.seed, disturbances=opt.disturbances(args))
+    source = parse_sources(args.source)
+    if len(source) > 1:
+        raise CliError("--source: profile flies one run: give a single source")
+    elf = opt.elf_path(args)
+    params, board = opt.plant_params(args), opt.board_image(args)
+    out = Path(args.out) if args.out else Path("runs") / f"profile-{scenario.name}.json"
+    with tempfile.TemporaryDirectory(prefix="quadhil-profile-") as tmp:
+        report = profile_run(elf, scenario, Path(tmp) / "run.csv", plant_params=params,
+                             board=board, source=source[0])
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(report, indent=1) + "\n")
+    if args.json:
+        print(json.dumps(report, indent=1))
+    else:
+        print(format_table(report, args.top))
+        print(f"profile: {out}")
+    return 0
