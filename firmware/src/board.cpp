@@ -40,15 +40,19 @@ extern "C" void early_init() {
 // Scanning the whole painted region at once takes ~2 ms, longer than the HIL latency budget:
 // a few bytes per tick keep the high-water mark current (a sweep of 6 KB every ~1.5 s) and
 // never stall a control cycle.
+// The pointers live in registers for the scan and are stored once.
 void AvrBoard::watch_stack() {
-  if (!deepest_) deepest_ = cursor_ = painted_top;
-  if (cursor_ >= deepest_) cursor_ = &_end;
-  for (uint8_t i = 0; i < kScanPerTick && cursor_ < deepest_; ++i, ++cursor_) {
-    if (*cursor_ != kPaint) {
-      deepest_ = cursor_;
+  const uint8_t* deepest = deepest_ ? deepest_ : painted_top;
+  const uint8_t* cursor = deepest_ ? cursor_ : painted_top;
+  if (cursor >= deepest) cursor = &_end;
+  for (uint8_t i = 0; i < kScanPerTick && cursor < deepest; ++i, ++cursor) {
+    if (*cursor != kPaint) {
+      deepest = cursor;
       break;
     }
   }
+  deepest_ = deepest;
+  cursor_ = cursor;
 }
 
 uint16_t AvrBoard::stack_free() {

@@ -72,7 +72,7 @@ __attribute__((noinline)) void expire(fc::MspParser& parser) {
 
 // Every tick, twice: the common case (nothing received, no frame pending) stays a few inline
 // compares; the work is out of line so it does not make this a full call frame.
-inline void drain(Uart& port, fc::MspParser& parser) {
+__attribute__((always_inline)) inline void drain(Uart& port, fc::MspParser& parser) {
   if (port.available()) {
     drain_bytes(port, parser);
   } else if (parser.busy()) {
@@ -128,19 +128,21 @@ void on_tick(uint32_t tick) {
 }
 
 // Sleeps until the next tick and returns its count. The check runs with interrupts off, and
-// sei's one-instruction delay means a tick arriving after it still wakes the sleep.
+// sei's one-instruction delay means a tick arriving after it still wakes the sleep. Every
+// interrupt (each serial byte) passes through this loop, so it compares the counter's low byte
+// only: the watchdog (250 ms) resets the board long before 256 ticks could go unseen. The sleep
+// enable bit stays set (setup()): this is the firmware's only sleep instruction.
 uint32_t wait_for_tick() {
+  const uint8_t seen = static_cast<uint8_t>(last_tick);
   for (;;) {
     cli();
-    const uint32_t tick = qh_tick_count;
-    if (tick != last_tick) {
+    if (*reinterpret_cast<volatile uint8_t*>(&qh_tick_count) != seen) {
+      const uint32_t tick = qh_tick_count;
       sei();
       return tick;
     }
-    sleep_enable();
     sei();
     sleep_cpu();
-    sleep_disable();
   }
 }
 
@@ -158,6 +160,7 @@ void setup() {
   scheduler_begin();
   rc_capture::begin();
   set_sleep_mode(SLEEP_MODE_IDLE);
+  sleep_enable();
   wdt_enable(WDTO_250MS);
 }
 

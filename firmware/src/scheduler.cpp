@@ -9,7 +9,34 @@ extern "C" {
 volatile uint32_t qh_tick_count __attribute__((used)) = 0;
 }
 
-ISR(TIMER2_COMPA_vect) { ++qh_tick_count; }
+// Every millisecond, so by hand: +1 on the low byte, carried into the next only when a byte
+// wraps, with one scratch register. The compiler's version saves six registers (~55 cycles per
+// tick; this ~20).
+ISR(TIMER2_COMPA_vect, ISR_NAKED) {
+  asm volatile(
+      "push r24\n\t"
+      "in r24, __SREG__\n\t"
+      "push r24\n\t"
+      "lds r24, qh_tick_count\n\t"
+      "inc r24\n\t"
+      "sts qh_tick_count, r24\n\t"
+      "brne 1f\n\t"
+      "lds r24, qh_tick_count+1\n\t"
+      "inc r24\n\t"
+      "sts qh_tick_count+1, r24\n\t"
+      "brne 1f\n\t"
+      "lds r24, qh_tick_count+2\n\t"
+      "inc r24\n\t"
+      "sts qh_tick_count+2, r24\n\t"
+      "brne 1f\n\t"
+      "lds r24, qh_tick_count+3\n\t"
+      "inc r24\n\t"
+      "sts qh_tick_count+3, r24\n"
+      "1:\tpop r24\n\t"
+      "out __SREG__, r24\n\t"
+      "pop r24\n\t"
+      "reti\n\t" ::: "memory");
+}
 
 void scheduler_begin() {
   TCCR1A = TCCR1B = 0;
