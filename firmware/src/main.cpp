@@ -61,6 +61,12 @@ __attribute__((noinline)) void drain_bytes(Uart& port, fc::MspParser& parser) {
   const uint32_t now = millis();
   parser.mark(now);
   do {
+    if (parser.in_payload()) {  // most bytes: straight from the ring into the frame
+      const uint8_t* run;
+      const uint8_t n = port.peek(run);
+      port.skip(parser.feed_payload(run, n));
+      continue;
+    }
     const fc::MspParser::Result r = parser.feed(port.read());
     if (r != fc::MspParser::kNone) respond(port, parser, r, now);
   } while (port.available());

@@ -20,6 +20,16 @@ class Uart {
     rx_tail_ = static_cast<uint8_t>((rx_tail_ + 1) & (kRxSize - 1));
     return c;
   }
+  // The received bytes from the oldest on, up to the ring's end: their count, p at the first.
+  // skip(n) then consumes n of them.
+  uint8_t peek(const uint8_t*& p) const {
+    const uint8_t head = rx_head_, tail = rx_tail_;
+    // the interrupt stores a byte before it advances the head: read the bytes after the head
+    asm volatile("" ::: "memory");
+    p = const_cast<const uint8_t*>(rx_) + tail;
+    return static_cast<uint8_t>(head >= tail ? head - tail : kRxSize - tail);
+  }
+  void skip(uint8_t n) { rx_tail_ = static_cast<uint8_t>((rx_tail_ + n) & (kRxSize - 1)); }
   uint8_t tx_free() const {
     return static_cast<uint8_t>((tx_tail_ - tx_head_ - 1) & (kTxSize - 1));
   }

@@ -15,6 +15,11 @@ class MspParser {
 
   Result feed(uint8_t b);
   void reset() { state_ = kIdle; }
+  // Payload bytes in bulk, as if fed one at a time (they never complete a frame, the checksum
+  // byte does): while a payload is being read, takes up to n of p and returns how many it took.
+  // The receive path spends most of its bytes here instead of a call and a state test each.
+  bool in_payload() const { return state_ == kPayload; }
+  uint8_t feed_payload(const uint8_t* p, uint8_t n);
 
   // A request whose bytes stop for more than kMspFrameTimeoutMs mid-frame (its sender went
   // away) is dropped, so the next sender's first frame is read from its start. mark() stamps

@@ -2,6 +2,7 @@
 #include <doctest.h>
 #include <string.h>
 
+#include <algorithm>
 #include <vector>
 
 #include "msp_encoder.h"
@@ -32,6 +33,50 @@ int count(const std::vector<MspParser::Result>& r, MspParser::Result what) {
 }
 
 }  // namespace
+
+TEST_CASE("payload bytes in bulk parse exactly as one at a time") {
+  // frames of every payload size, garbage between them, bad checksums; chunks of 1..9 bytes
+  std::vector<uint8_t> stream;
+  for (uint8_t size = 0; size <= proto::kMspPayloadMax; ++size) {
+    std::vector<uint8_t> payload(size);
+    for (uint8_t i = 0; i < size; ++i) payload[i] = static_cast<uint8_t>(i * 37 + size);
+    std::vector<uint8_t> f = request(static_cast<uint8_t>(size + 100), payload);
+    if (size % 5 == 3) f.back() ^= 0x55;
+    stream.insert(stream.end(), f.begin(), f.end());
+    if (size % 7 == 2) stream.insert(stream.end(), {'$', 'M', 1, '$'});
+  }
+  for (uint8_t chunk = 1; chunk <= 9; ++chunk) {
+    MspParser one, bulk;
+    std::vector<MspParser::Result> want, got;
+    std::vector<std::vector<uint8_t>> want_frames, got_frames;
+    for (uint8_t b : stream) {
+      want.push_back(one.feed(b));
+      if (want.back() == MspParser::kFrame) {
+        want_frames.emplace_back(one.payload(), one.payload() + one.size());
+      }
+    }
+    for (size_t i = 0; i < stream.size();) {
+      if (bulk.in_payload()) {
+        const uint8_t n = static_cast<uint8_t>(std::min<size_t>(chunk, stream.size() - i));
+        const uint8_t took = bulk.feed_payload(stream.data() + i, n);
+        REQUIRE(took >= 1);
+        REQUIRE(took <= n);
+        got.insert(got.end(), took, MspParser::kNone);
+        i += took;
+        continue;
+      }
+      CHECK(bulk.feed_payload(stream.data() + i, 1) == 0);
+      got.push_back(bulk.feed(stream[i++]));
+      if (got.back() == MspParser::kFrame) {
+        got_frames.emplace_back(bulk.payload(), bulk.payload() + bulk.size());
+      }
+    }
+    CHECK(got == want);
+    CHECK(got_frames == want_frames);
+    CHECK(count(want, MspParser::kFrame) > 40);
+    CHECK(count(want, MspParser::kBadCrc) > 5);
+  }
+}
 
 TEST_CASE("encoder writes MultiWii's layout and XOR checksum") {
   uint8_t out[fc::kMspFrameMax];
