@@ -41,10 +41,10 @@ void Uart::write(const uint8_t* p, uint8_t n) {
 }
 
 ISR(USART0_RX_vect) { usb.on_rx(UDR0); }
-ISR(USART0_UDRE_vect) { usb.on_udre(); }
+ISR(USART0_UDRE_vect) { usb.on_udre(UDR0, UCSR0B); }
 ISR(USART1_RX_vect) { radio.on_rx(UDR1); }
-ISR(USART1_UDRE_vect) { radio.on_udre(); }
+ISR(USART1_UDRE_vect) { radio.on_udre(UDR1, UCSR1B); }
 ISR(USART2_RX_vect) { radio.on_rx(UDR2); }
-ISR(USART2_UDRE_vect) { radio.on_udre(); }
+ISR(USART2_UDRE_vect) { radio.on_udre(UDR2, UCSR2B); }
 ISR(USART3_RX_vect) { radio.on_rx(UDR3); }
-ISR(USART3_UDRE_vect) { radio.on_udre(); }
+ISR(USART3_UDRE_vect) { radio.on_udre(UDR3, UCSR3B); }

@@ -44,17 +44,21 @@ class Uart {
       rx_head_ = next;
     }
   }
-  __attribute__((always_inline)) void on_udre() {
-    const uint8_t tail = tx_tail_;
-    if (tail != tx_head_) {  // empty when write() re-enabled the interrupt as the last byte left
-      regs_[kUdr] = tx_[tail];
-      tx_tail_ = static_cast<uint8_t>((tail + 1) & (kTxSize - 1));
+  // udr, ucsrb: this USART's registers, so the interrupt addresses them directly. The head
+  // cannot move while the interrupt runs: read once.
+  __attribute__((always_inline)) void on_udre(volatile uint8_t& udr, volatile uint8_t& ucsrb) {
+    uint8_t tail = tx_tail_;
+    const uint8_t head = tx_head_;
+    if (tail != head) {  // empty when write() re-enabled the interrupt as the last byte left
+      udr = tx_[tail];
+      tail = static_cast<uint8_t>((tail + 1) & (kTxSize - 1));
+      tx_tail_ = tail;
     }
-    if (tx_tail_ == tx_head_) regs_[kB] &= static_cast<uint8_t>(~_BV(UDRIE0));
+    if (tail == head) ucsrb &= static_cast<uint8_t>(~_BV(UDRIE0));
   }
 
  private:
-  static constexpr uint8_t kB = 1, kC = 2, kUbrrL = 4, kUbrrH = 5, kUdr = 6;  // from UCSRnA
+  static constexpr uint8_t kB = 1, kC = 2, kUbrrL = 4, kUbrrH = 5;  // from UCSRnA
 
   volatile uint8_t* regs_ = nullptr;  // UCSRnA of the open USART
   volatile uint8_t rx_head_ = 0, rx_tail_ = 0, tx_head_ = 0, tx_tail_ = 0;
