@@ -40,11 +40,51 @@ void Uart::write(const uint8_t* p, uint8_t n) {
   regs_[kB] |= _BV(UDRIE0);  // the interrupt sends it
 }
 
-ISR(USART0_RX_vect) { usb.on_rx(UDR0); }
+// One interrupt per received byte: the byte goes into the ring unless it is full (then it is
+// lost, and its frame's checksum will say so). By hand, with four scratch registers: the
+// compiler's version also saves r0, r1 and RAMPZ (68 cycles a byte with entry and exit, this
+// about 50).
+#define QH_RX_ISR(n, port)                                                              \
+  ISR(USART##n##_RX_vect, ISR_NAKED) {                                                 \
+    asm volatile(                                                                      \
+        "push r24\n\t"                                                                  \
+        "in r24, __SREG__\n\t"                                                          \
+        "push r24\n\t"                                                                  \
+        "push r25\n\t"                                                                  \
+        "push r30\n\t"                                                                  \
+        "push r31\n\t"                                                                  \
+        "lds r25, %[udr]\n\t"                                                           \
+        "lds r30, %[head]\n\t"                                                          \
+        "mov r24, r30\n\t"                                                              \
+        "inc r24\n\t"                                                                   \
+        "andi r24, %[mask]\n\t"                                                         \
+        "lds r31, %[tail]\n\t"                                                          \
+        "cp r24, r31\n\t"                                                               \
+        "breq 1f\n\t"                                                                   \
+        "ldi r31, 0\n\t"                                                                \
+        "subi r30, lo8(-(%[rx]))\n\t"                                                   \
+        "sbci r31, hi8(-(%[rx]))\n\t"                                                   \
+        "st Z, r25\n\t"                                                                 \
+        "sts %[head], r24\n"                                                            \
+        "1:\tpop r31\n\t"                                                              \
+        "pop r30\n\t"                                                                   \
+        "pop r25\n\t"                                                                   \
+        "pop r24\n\t"                                                                   \
+        "out __SREG__, r24\n\t"                                                         \
+        "pop r24\n\t"                                                                   \
+        "reti\n\t" ::[udr] "i"(&UDR##n),                                                \
+        [head] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kHead),             \
+        [tail] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTail),             \
+        [rx] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kRx),                 \
+        [mask] "M"(UartLayout::kRxMask)                                                \
+        : "memory");                                                                   \
+  }
+
+QH_RX_ISR(0, usb)
+QH_RX_ISR(1, radio)
+QH_RX_ISR(2, radio)
+QH_RX_ISR(3, radio)
 ISR(USART0_UDRE_vect) { usb.on_udre(UDR0, UCSR0B); }
-ISR(USART1_RX_vect) { radio.on_rx(UDR1); }
 ISR(USART1_UDRE_vect) { radio.on_udre(UDR1, UCSR1B); }
-ISR(USART2_RX_vect) { radio.on_rx(UDR2); }
 ISR(USART2_UDRE_vect) { radio.on_udre(UDR2, UCSR2B); }
-ISR(USART3_RX_vect) { radio.on_rx(UDR3); }
 ISR(USART3_UDRE_vect) { radio.on_udre(UDR3, UCSR3B); }

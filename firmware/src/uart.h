@@ -4,9 +4,14 @@
 // (only the enabled port raises interrupts, so they can share one set of buffers).
 #pragma once
 #include <avr/io.h>
+#include <stddef.h>
 #include <stdint.h>
 
+struct UartLayout;
+
 class Uart {
+  friend struct UartLayout;
+
  public:
   static constexpr uint8_t kRxSize = 64;   // > one tick of bytes at 115200 baud (~12)
   static constexpr uint8_t kTxSize = 128;  // MultiWii's TX buffer: two of the largest replies
@@ -35,15 +40,9 @@ class Uart {
   }
   void write(const uint8_t* p, uint8_t n);  // only n <= tx_free()
 
-  // The interrupts' bodies, inlined: a call from an ISR makes it save every call-clobbered
-  // register, which doubles its cost.
-  __attribute__((always_inline)) void on_rx(uint8_t c) {
-    const uint8_t next = static_cast<uint8_t>((rx_head_ + 1) & (kRxSize - 1));
-    if (next != rx_tail_) {  // full: the byte is lost, and its frame's checksum will say so
-      rx_[rx_head_] = c;
-      rx_head_ = next;
-    }
-  }
+  // The transmit interrupt's body, inlined: a call from an ISR makes it save every
+  // call-clobbered register, which doubles its cost. (The receive interrupt, one per byte in,
+  // is written by hand in uart.cpp.)
   // udr, ucsrb: this USART's registers, so the interrupt addresses them directly. The head
   // cannot move while the interrupt runs: read once.
   __attribute__((always_inline)) void on_udre(volatile uint8_t& udr, volatile uint8_t& ucsrb) {
@@ -67,3 +66,10 @@ class Uart {
 };
 
 extern Uart usb, radio;
+
+// Where the receive interrupt finds a port's ring (uart.cpp).
+struct UartLayout {
+  static constexpr uint8_t kRxMask = Uart::kRxSize - 1;
+  static constexpr size_t kHead = offsetof(Uart, rx_head_), kTail = offsetof(Uart, rx_tail_),
+                          kRx = offsetof(Uart, rx_);
+};

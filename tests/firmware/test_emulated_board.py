@@ -90,6 +90,21 @@ def test_hil_frame_reaches_the_ocrs_within_2ms_of_its_last_byte(board):
     assert m[0] > HOVER > m[3]  # nose up: rear motor faster, front slower
 
 
+@pytest.mark.parametrize("port", [1, 2, 3])
+def test_the_radio_port_answers_on_each_usart(board, port):
+    """Requests on the radio USART the config names (its receive interrupt is hand-written,
+    like USART0's) are answered on that USART, a burst longer than one tick's bytes included."""
+    cfg = board.ask("QH_CONFIG")
+    assert board.ask("QH_SET_CONFIG", **dict(cfg, telemetry_uart=port)) == {}
+    board.steps(2)
+    ident = P["QH_BOARD_INFO"].id
+    board.emu.uart_write(port, request("QH_BOARD_INFO") * 6)
+    board.steps(6)
+    frames = msp.FrameParser().feed(board.emu.uart_read(port))
+    assert [(d, cmd) for d, cmd, _ in frames] == [(">", ident)] * 6
+    assert board.emu.stats()["uart"][port]["dropped"] == 0
+
+
 def test_failsafe_cuts_the_motors_and_needs_a_fresh_state(board):
     board.steps(10, lambda i: hil(i) + (request("QH_ARM", arm=1) if i == 5 else b""))
     assert min(board.emu.motors_us()) > MOTOR_MIN
