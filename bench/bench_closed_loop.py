@@ -1,9 +1,13 @@
 #!/usr/bin/env python3
 """Real-time factor of the emulated closed loop (the paper's 10 s x step, lockstep, one
 process) and where the wall time goes: emulator (firmware + UART), dynamics (plant step),
-Python (frame encoding, logging, telemetry parsing). Median of --repeat runs.
+Python (frame encoding, logging, telemetry parsing). Median of --repeat runs. Also, from the
+same runs, the firmware-alone ceiling (emulated time over the emulator's share of the wall
+time: the loop's RTF with a host that cost nothing) and the closed loop's fraction of it, the
+host's cost per step (dynamics + Python), and, from one more run sampled every step (exact,
+machine-independent), the firmware's busy cycles per 8 ms HIL period.
 
-    .venv/bin/python bench/bench_closed_loop.py [--axis x] [--repeat 3]
+    .venv/bin/python bench/bench_closed_loop.py [--axis x] [--repeat 5]
 """
 
 from __future__ import annotations
@@ -11,6 +15,8 @@ from __future__ import annotations
 import argparse
 import tempfile
 from pathlib import Path
+
+import numpy as np
 
 from quadhil import scenario
 from quadhil.loop.lockstep import LockstepRun
@@ -21,7 +27,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--axis", default="x")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--elf", default=str(firmware_elf_path()))
     a = ap.parse_args()
     sc = scenario.step(a.axis)
@@ -29,6 +35,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(a.repeat):
             results.append(LockstepRun(a.elf, sc, Path(tmp) / f"run{i}.csv").run())
+        busy = busy_per_period(a.elf, sc, Path(tmp) / "busy.csv")
     med = sorted(results, key=lambda r: r.realtime_factor)[len(results) // 2]
     print(f"closed loop, {sc.name}, {med.sim_s:.1f} emulated s, {med.steps} steps of 8 ms")
     print(f"real-time factor: median {med.realtime_factor:.1f}x "
@@ -40,6 +47,27 @@ def main() -> None:
           f"(CPU duty {100 * (1 - med.emulator['sleep_fraction']):.1f} %)")
     u = med.emulator["uart"][0]
     print(f"uart0: {u['in']} B in, {u['out']} B out, {u['dropped']} dropped")
+    ceiling = med.sim_s / med.breakdown["emulator"]
+    host = med.breakdown["dynamics"] + med.breakdown["python"]
+    print(f"firmware alone (emulator share of the same runs): {ceiling:.1f}x real time; the "
+          f"closed loop runs at {med.realtime_factor / ceiling:.2f} of it")
+    print(f"host per step (dynamics + Python): {1e6 * host / med.steps:.1f} us")
+    print(f"firmware busy per 8 ms HIL period: mean {busy.mean():.0f} cycles "
+          f"({busy.mean() / 16:.0f} us), worst {busy.max():.0f} ({busy.max() / 16:.0f} us)")
+
+
+def busy_per_period(elf: str, sc, log: Path) -> np.ndarray:
+    """Busy cycles (emulated minus asleep) of every flight step but the first."""
+    busy, prev = [], {}
+
+    def sample(run) -> None:
+        s = run.emu.stats()
+        if prev:
+            busy.append((s["cycles"] - prev["c"]) - (s["sleep_cycles"] - prev["s"]))
+        prev.update(c=s["cycles"], s=s["sleep_cycles"])
+
+    LockstepRun(elf, sc, log, on_step=sample).run()
+    return np.array(busy[1:], dtype=float)
 
 
 if __name__ == "__main__":
