@@ -4,9 +4,14 @@
 // (only the enabled port raises interrupts, so they can share one set of buffers).
 #pragma once
 #include <avr/io.h>
+#include <stddef.h>
 #include <stdint.h>
 
+struct UartLayout;
+
 class Uart {
+  friend struct UartLayout;
+
  public:
   static constexpr uint8_t kRxSize = 64;   // > one tick of bytes at 115200 baud (~12)
   static constexpr uint8_t kTxSize = 128;  // MultiWii's TX buffer: two of the largest replies
@@ -20,31 +25,39 @@ class Uart {
     rx_tail_ = static_cast<uint8_t>((rx_tail_ + 1) & (kRxSize - 1));
     return c;
   }
+  // The received bytes from the oldest on, up to the ring's end: their count, p at the first.
+  // skip(n) then consumes n of them.
+  uint8_t peek(const uint8_t*& p) const {
+    const uint8_t head = rx_head_, tail = rx_tail_;
+    // the interrupt stores a byte before it advances the head: read the bytes after the head
+    asm volatile("" ::: "memory");
+    p = const_cast<const uint8_t*>(rx_) + tail;
+    return static_cast<uint8_t>(head >= tail ? head - tail : kRxSize - tail);
+  }
+  void skip(uint8_t n) { rx_tail_ = static_cast<uint8_t>((rx_tail_ + n) & (kRxSize - 1)); }
   uint8_t tx_free() const {
     return static_cast<uint8_t>((tx_tail_ - tx_head_ - 1) & (kTxSize - 1));
   }
   void write(const uint8_t* p, uint8_t n);  // only n <= tx_free()
 
-  // The interrupts' bodies, inlined: a call from an ISR makes it save every call-clobbered
-  // register, which doubles its cost.
-  __attribute__((always_inline)) void on_rx(uint8_t c) {
-    const uint8_t next = static_cast<uint8_t>((rx_head_ + 1) & (kRxSize - 1));
-    if (next != rx_tail_) {  // full: the byte is lost, and its frame's checksum will say so
-      rx_[rx_head_] = c;
-      rx_head_ = next;
+  // The transmit interrupt's body, inlined: a call from an ISR makes it save every
+  // call-clobbered register, which doubles its cost. (The receive interrupt, one per byte in,
+  // is written by hand in uart.cpp.)
+  // udr, ucsrb: this USART's registers, so the interrupt addresses them directly. The head
+  // cannot move while the interrupt runs: read once.
+  __attribute__((always_inline)) void on_udre(volatile uint8_t& udr, volatile uint8_t& ucsrb) {
+    uint8_t tail = tx_tail_;
+    const uint8_t head = tx_head_;
+    if (tail != head) {  // empty when write() re-enabled the interrupt as the last byte left
+      udr = tx_[tail];
+      tail = static_cast<uint8_t>((tail + 1) & (kTxSize - 1));
+      tx_tail_ = tail;
     }
-  }
-  __attribute__((always_inline)) void on_udre() {
-    const uint8_t tail = tx_tail_;
-    if (tail != tx_head_) {  // empty when write() re-enabled the interrupt as the last byte left
-      regs_[kUdr] = tx_[tail];
-      tx_tail_ = static_cast<uint8_t>((tail + 1) & (kTxSize - 1));
-    }
-    if (tx_tail_ == tx_head_) regs_[kB] &= static_cast<uint8_t>(~_BV(UDRIE0));
+    if (tail == head) ucsrb &= static_cast<uint8_t>(~_BV(UDRIE0));
   }
 
  private:
-  static constexpr uint8_t kB = 1, kC = 2, kUbrrL = 4, kUbrrH = 5, kUdr = 6;  // from UCSRnA
+  static constexpr uint8_t kB = 1, kC = 2, kUbrrL = 4, kUbrrH = 5;  // from UCSRnA
 
   volatile uint8_t* regs_ = nullptr;  // UCSRnA of the open USART
   volatile uint8_t rx_head_ = 0, rx_tail_ = 0, tx_head_ = 0, tx_tail_ = 0;
@@ -53,3 +66,10 @@ class Uart {
 };
 
 extern Uart usb, radio;
+
+// Where the receive interrupt finds a port's ring (uart.cpp).
+struct UartLayout {
+  static constexpr uint8_t kRxMask = Uart::kRxSize - 1;
+  static constexpr size_t kHead = offsetof(Uart, rx_head_), kTail = offsetof(Uart, rx_tail_),
+                          kRx = offsetof(Uart, rx_);
+};
