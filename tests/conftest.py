@@ -1,5 +1,5 @@
-"""Suite-wide scheduling for parallel runs (pytest-xdist, `-n 2 --dist loadfile` in the README's
-test command).
+"""Suite-wide fixtures: scheduling for parallel runs (pytest-xdist, `-n 2 --dist loadfile` in the
+README's test command), and the emulated real-time rig.
 
 Modules marked `realtime` pace an emulated board by the wall clock (free-running emulator, live
 view in a browser): they measure rates and deadlines, so such a module runs with no other test of
@@ -14,6 +14,10 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import socket
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -63,3 +67,32 @@ def _beside_others(request, _schedule_dir):
         return
     with _hold(_schedule_dir, exclusive=False):
         yield
+
+
+def free_udp_port() -> int:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+@pytest.fixture
+def emulated_rig(elf, tmp_path):
+    """`quadhil emu` free-running at real time: the board on a pty (yielded as its path) and its
+    clamped rig's load-cell wrench on a UDP port (yielded as a `--loadcell` URL)."""
+    link, udp = tmp_path / "board", free_udp_port()
+    emu = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "emu", "--elf", str(elf),
+                            "--pty-link", str(link), "--loadcell-udp", f"127.0.0.1:{udp}",
+                            "--eeprom", str(tmp_path / "ee.bin"), "--duration", "30"],
+                           stdout=subprocess.PIPE, text=True)
+    try:
+        for _ in range(50):
+            if link.exists():
+                break
+            time.sleep(0.1)
+        assert link.exists(), "emulator did not publish its pty"
+        yield link, f"udp://127.0.0.1:{udp}"
+    finally:
+        emu.terminate()
+        emu.wait(timeout=10)

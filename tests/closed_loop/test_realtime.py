@@ -3,10 +3,8 @@ on a pty, streaming its clamped rig's load-cell wrench over UDP, and `quadhil hi
 loop at 125 Hz against it."""
 
 import csv
-import socket
 import subprocess
 import sys
-import time
 import urllib.request
 
 import numpy as np
@@ -15,41 +13,19 @@ import pytest
 pytestmark = pytest.mark.realtime  # paced by the wall clock: runs alone (tests/conftest.py)
 
 
-def free_udp_port():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
-def test_realtime_hil_hover_against_free_running_emulator(elf, tmp_path):
-    link = tmp_path / "board"
-    udp = free_udp_port()
-    emu = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "emu", "--elf", str(elf),
-                            "--pty-link", str(link), "--loadcell-udp", f"127.0.0.1:{udp}",
-                            "--eeprom", str(tmp_path / "ee.bin"), "--duration", "30"],
-                           stdout=subprocess.PIPE, text=True)
-    try:
-        for _ in range(50):
-            if link.exists():
-                break
-            time.sleep(0.1)
-        assert link.exists(), "emulator did not publish its pty"
-        hil = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "hil", "--target", str(link),
-                                "--loadcell", f"udp://127.0.0.1:{udp}", "--window", "3",
-                                "--out", str(tmp_path), "--view", "--no-browser"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        url = hil.stdout.readline().split("live view:")[-1].strip()
-        assert url.startswith("http://127.0.0.1:"), url
-        with urllib.request.urlopen(url, timeout=5) as page:    # the view serves during the run
-            assert page.status == 200
-        out, err = hil.communicate(timeout=60)
-        assert hil.returncode == 0, err
-        assert "overruns" in out
-    finally:
-        emu.terminate()
-        emu.wait(timeout=10)
+def test_realtime_hil_hover_against_free_running_emulator(emulated_rig, tmp_path):
+    link, loadcell = emulated_rig
+    hil = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "hil", "--target", str(link),
+                            "--loadcell", loadcell, "--window", "3",
+                            "--out", str(tmp_path), "--view", "--no-browser"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    url = hil.stdout.readline().split("live view:")[-1].strip()
+    assert url.startswith("http://127.0.0.1:"), url
+    with urllib.request.urlopen(url, timeout=5) as page:    # the view serves during the run
+        assert page.status == 200
+    out, err = hil.communicate(timeout=60)
+    assert hil.returncode == 0, err
+    assert "overruns" in out
     rows = list(csv.DictReader(open(tmp_path / "hil-hover.csv")))
     assert len(rows) == 375
     z = np.array([float(row["z_m"]) for row in rows])

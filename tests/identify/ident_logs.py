@@ -1,7 +1,10 @@
 """The synthetic flights of the identification tests and bench: the hidden parameters, the
-waypoint flight that moves every axis, and a motion-capture copy of a log."""
+waypoint flight that moves every axis, a motion-capture copy of a log, and the CLI as a user
+runs it."""
 
 import csv
+import subprocess
+import sys
 
 import numpy as np
 
@@ -41,3 +44,8 @@ def mocap_copy(sim_log, path, seed=7):
             x += STATE_NOISE * rng.standard_normal(12)
             w.writerow([row["t_s"], *(f"{v:.6g}" for v in x), *(row[c] for c in MOTOR_COLUMNS)])
     return path
+
+
+def quadhil(*argv) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "quadhil.cli", *map(str, argv)],
+                          capture_output=True, text=True, timeout=300)

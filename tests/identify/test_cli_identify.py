@@ -2,22 +2,13 @@
 
 import csv
 import json
-import socket
-import subprocess
-import sys
-import time
 
 import pytest
 
 from quadhil.cli import main
 from quadhil.experiments.costs import step_scenario
 from quadhil.loop.lockstep import LockstepRun
-from ident_logs import HIDDEN
-
-
-def quadhil(*argv):
-    return subprocess.run([sys.executable, "-m", "quadhil.cli", *map(str, argv)],
-                          capture_output=True, text=True, timeout=300)
+from ident_logs import HIDDEN, quadhil
 
 
 def test_identify_json_gives_estimates_intervals_and_the_closed_loop_table(sim_log, tmp_path):
@@ -91,45 +82,6 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, case, expect):
     code = main(["identify", str(log), "--params", params, "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and expect in err, err
-
-
-def free_udp_port():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
-
-
-def test_a_hil_log_over_the_emulated_pty_gives_back_the_rigs_body(elf, tmp_path):
-    """`quadhil hil` integrates the default rigid body from the emulated load cell: from
-    starts 40 % off, the wrench replay finds the defaults again."""
-    link, udp = tmp_path / "board", free_udp_port()
-    emu = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "emu", "--elf", str(elf),
-                            "--pty-link", str(link), "--loadcell-udp", f"127.0.0.1:{udp}",
-                            "--eeprom", str(tmp_path / "ee.bin"), "--duration", "30"],
-                           stdout=subprocess.PIPE, text=True)
-    try:
-        for _ in range(50):
-            if link.exists():
-                break
-            time.sleep(0.1)
-        r = quadhil("hil", "--target", link, "--loadcell", f"udp://127.0.0.1:{udp}",
-                    "--axis", "pitch", "--window", "3", "--out", tmp_path)
-        assert r.returncode == 0, r.stderr
-    finally:
-        emu.terminate()
-        emu.wait(timeout=10)
-    log = tmp_path / "hil-step-pitch.csv"
-    r = quadhil("identify", log, "--params", "cy,iyy,mass", "--start", "cy=0.231",
-                "--start", "iyy=0.0157", "--start", "mass=1.68", "--no-confirm", "--json",
-                "--out", tmp_path / "id")
-    assert r.returncode == 0, r.stderr
-    p = json.loads(r.stdout)
-    assert p["input"] == "wrench"
-    truth = {"cy": 0.165, "iyy": 0.0112, "mass": 1.2}
-    for name, v in truth.items():
-        assert abs(p["parameters"][name]["value"] / v - 1) < 0.02, (name, p["parameters"][name])
 
 
 def test_verify_with_identify_flies_the_identified_plant_closer_to_the_measurement(z_log,

@@ -43,9 +43,9 @@ class Emulator:
                  heartbeat_symbol: str | None = None, heartbeat_ms: float = 50.0,
                  boot_ms: float = 1000.0, raise_on_reset: bool = False, log_level: int = 2,
                  mpu6050: bool = False):
+        self._h = None                  # before anything can fail: close() runs from __del__
         lib = load_library()
         self._lib = lib
-        self._h = None
         outputs = list(motor_outputs) if motor_outputs is not None else default_motor_outputs()
         if len(outputs) != MOTORS:
             raise EmulatorError(f"motor_outputs needs {MOTORS} entries, got {outputs!r}")
