@@ -1,9 +1,11 @@
 """The per-period reduction of the profiler's counters, against counts worked out by hand."""
 
+import shutil
+
 import numpy as np
 import pytest
 
-from quadhil.analysis.profile import PeriodProfile, format_table
+from quadhil.analysis.profile import PeriodProfile, format_table, readable, vector_names
 
 FUNCS = [{"name": "main", "addr": 0x100, "size": 40, "vector": -1},
          {"name": "__vector_25", "addr": 0x200, "size": 20, "vector": 25},
@@ -47,6 +49,17 @@ def test_names_demangled_and_table_repeatable():
     text = format_table(r, top=2)
     assert text == format_table(profile().report(), top=2)
     assert text.splitlines()[2].split()[-1] == "main" and "1 more in the JSON" in text
+
+
+@pytest.mark.skipif(not shutil.which("avr-gcc"), reason="avr-gcc, the board's toolchain, is absent")
+def test_interrupt_handlers_named_by_their_vector():
+    vectors = vector_names()
+    # ATmega2560 datasheet, table 14-1 (vector number = row - 1)
+    assert vectors[25] == "USART0_RX" and vectors[23] == "TIMER0_OVF" and len(vectors) == 56
+    names = [f["function"] for f in profile().report()["functions"]]
+    assert "USART0_RX interrupt (__vector_25)" in names
+    assert readable("main", None, vectors) == "main"
+    assert readable("__vector_99", 99, vectors) == "__vector_99"
 
 
 def test_no_period_is_an_error():

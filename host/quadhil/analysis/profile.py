@@ -4,6 +4,7 @@ per period (mean and max), share of the busy cycles, calls and interrupts per pe
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 
@@ -24,6 +25,24 @@ def demangle(names: list[str]) -> list[str]:
     out = subprocess.run([tool], input="\n".join(names) + "\n", capture_output=True, text=True)
     lines = out.stdout.splitlines()
     return lines if out.returncode == 0 and len(lines) == len(names) else list(names)
+
+
+def vector_names() -> dict[int, str]:
+    """Interrupt vector number -> avr-libc's name for the ATmega2560 (USART0_RX, ...), from the
+    toolchain's own headers; empty where avr-gcc is not installed."""
+    tool = shutil.which("avr-gcc")
+    if not tool:
+        return {}
+    out = subprocess.run([tool, "-mmcu=atmega2560", "-E", "-dM", "-x", "c", "-"],
+                         input="#include <avr/io.h>\n", capture_output=True, text=True)
+    return {int(n): name for name, n in re.findall(r"#define (\w+)_vect_num (\d+)", out.stdout)}
+
+
+def readable(name: str, vector: int | None, vectors: dict[int, str]) -> str:
+    """A handler as its interrupt ("USART0_RX interrupt (__vector_25)"), others unchanged."""
+    if vector is None or vector not in vectors or not name.startswith("__vector_"):
+        return name
+    return f"{vectors[vector]} interrupt ({name})"
 
 
 class PeriodProfile:
@@ -60,14 +79,17 @@ class PeriodProfile:
             raise ValueError("the profile has no complete period")
         n, busy = self.periods, np.array(self.busy, dtype=float)
         names = demangle([f["name"] for f in self.functions])
+        vectors = vector_names()
         total_busy = float(busy.sum())
         rows = []
         for i, f in enumerate(self.functions):
             t = self.total[i]
             if not t[CYCLES] and not t[CALLS]:
                 continue
-            rows.append({"function": names[i], "symbol": f["name"], "addr": f["addr"],
-                         "size": f["size"], "vector": f["vector"] if f["vector"] >= 0 else None,
+            vector = f["vector"] if f["vector"] >= 0 else None
+            rows.append({"function": readable(names[i], vector, vectors), "symbol": f["name"],
+                         "addr": f["addr"],
+                         "size": f["size"], "vector": vector,
                          "cycles_mean": float(t[CYCLES]) / n,
                          "cycles_max": int(self.max_cycles[i]),
                          "share": float(t[CYCLES]) / total_busy if total_busy else 0.0,
