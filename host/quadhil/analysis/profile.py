@@ -88,8 +88,7 @@ class PeriodProfile:
                 continue
             vector = f["vector"] if f["vector"] >= 0 else None
             rows.append({"function": readable(names[i], vector, vectors), "symbol": f["name"],
-                         "addr": f["addr"],
-                         "size": f["size"], "vector": vector,
+                         "addr": f["addr"], "size": f["size"], "vector": vector,
                          "cycles_mean": float(t[CYCLES]) / n,
                          "cycles_max": int(self.max_cycles[i]),
                          "share": float(t[CYCLES]) / total_busy if total_busy else 0.0,
