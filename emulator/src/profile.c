@@ -246,8 +246,7 @@ int qe_profiled_run(avr_t *avr)
 	avr->pc = new_pc;
 	if (avr->state == cpu_Sleeping) {
 		if (!avr->sreg[S_I]) {
-			AVR_LOG(avr, LOG_TRACE, "simavr: sleeping with interrupts off, quitting "
-					"gracefully\n");
+			AVR_LOG(avr, LOG_TRACE, "profile: sleep with interrupts disabled ends the run\n");
 			avr->state = cpu_Done;
 			return avr->state;
 		}
