@@ -17,6 +17,7 @@ add_library(quademu SHARED
   src/bridge.c
   src/boot.c
   src/adc.c
+  src/profile.c
 )
 set_target_properties(quademu PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
 target_include_directories(quademu PUBLIC include)

@@ -2,6 +2,8 @@
 
 #include <avr/io.h>
 
+#include "protocol_gen.h"
+
 namespace battery {
 namespace {
 
@@ -19,8 +21,6 @@ void start() { ADCSRA |= _BV(ADSC); }
 
 }  // namespace
 
-uint16_t last_sample_ms = 0;
-
 void begin() {
   // AVCC reference, the channel's mux bits (MUX5 in ADCSRB for ADC8-15); Arduino's init()
   // already enabled the ADC with its /128 clock
@@ -33,9 +33,8 @@ void begin() {
   start();
 }
 
-void sample(uint16_t now_ms) {
-  if (ADCSRA & _BV(ADSC)) return;  // not converted yet: the next tick reads it
-  last_sample_ms = now_ms;
+void sample() {
+  if (ADCSRA & _BV(ADSC)) return;  // not converted yet: the next lap reads it
   const uint32_t v = (ADC * kScale + 0x8000) >> 16;
   value = static_cast<uint8_t>(v > 255 ? 255 : v);
   start();

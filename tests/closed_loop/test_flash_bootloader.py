@@ -15,24 +15,21 @@ import pytest
 from quadhil.board import build_hash
 from quadhil.board.client import open_target
 from quadhil.pio import pio_env, repo_root
-from test_realtime import emu_on_pty, free_udp_port
+
+pytestmark = pytest.mark.realtime  # paced by the wall clock: runs alone (tests/conftest.py)
 
 QUADHIL = [sys.executable, "-m", "quadhil.cli"]
 
 
 @pytest.fixture
-def erased_board(tmp_path):
-    """`quadhil emu --bootloader --erase`: its pty link and load-cell port."""
-    udp = free_udp_port()
-    with emu_on_pty(tmp_path, "--bootloader", "--erase", "--loadcell-udp", f"127.0.0.1:{udp}",
-                    "--duration", "120") as link:
-        yield link, udp
+def erased_board(start_emu):
+    """`quadhil emu --bootloader --erase`: its pty link and `--loadcell` URL."""
+    return start_emu("--bootloader", "--erase", "--duration", "120")
 
 
-def hover(link, udp, out):
-    hil = subprocess.run([*QUADHIL, "hil", "--target", str(link), "--loadcell",
-                          f"udp://127.0.0.1:{udp}", "--duration", "3", "--yes", "--out",
-                          str(out)],
+def hover(link, loadcell, out):
+    hil = subprocess.run([*QUADHIL, "hil", "--target", str(link), "--loadcell", loadcell,
+                          "--duration", "3", "--yes", "--out", str(out)],
                          capture_output=True, text=True, timeout=90)
     assert hil.returncode == 0, hil.stderr
     rows = list(csv.DictReader(open(out / "hil-hover.csv")))
@@ -44,7 +41,7 @@ def hover(link, udp, out):
 
 
 def test_quadhil_flash_an_erased_board_then_hover(erased_board, elf, tmp_path):
-    link, udp = erased_board
+    link, loadcell = erased_board
     r = subprocess.run([*QUADHIL, "flash", "--port", str(link), "--elf", str(elf)],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
@@ -52,7 +49,7 @@ def test_quadhil_flash_an_erased_board_then_hover(erased_board, elf, tmp_path):
     want, slot = build_hash.of_elf(elf)
     assert slot == want != 0                # the build wrote the digest of its own image
     assert f"build {want:08x}" in r.stdout  # and the board reports it
-    hover(link, udp, tmp_path)
+    hover(link, loadcell, tmp_path)
 
 
 def test_pio_upload_to_an_erased_board(erased_board, elf):

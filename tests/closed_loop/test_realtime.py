@@ -4,60 +4,29 @@ loop at 125 Hz against it."""
 
 import csv
 import json
-import socket
 import subprocess
 import sys
-import time
 import urllib.request
-from contextlib import contextmanager
 
 import numpy as np
 import pytest
 
-
-def free_udp_port():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    port = s.getsockname()[1]
-    s.close()
-    return port
+pytestmark = pytest.mark.realtime  # paced by the wall clock: runs alone (tests/conftest.py)
 
 
-@contextmanager
-def emu_on_pty(tmp_path, *args):
-    """`quadhil emu ARGS` on a pty linked at tmp_path/board (its EEPROM beside it): the link,
-    once published; the emulator stops on exit."""
-    link = tmp_path / "board"
-    emu = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "emu", "--pty-link", str(link),
-                            "--eeprom", str(tmp_path / "ee.bin"), *args],
+def test_realtime_hil_hover_against_free_running_emulator(emulated_rig, tmp_path):
+    link, loadcell = emulated_rig
+    hil = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "hil", "--target", str(link),
+                            "--loadcell", loadcell, "--window", "3", "--yes",
+                            "--out", str(tmp_path), "--view", "--no-browser"],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        for _ in range(100):
-            if link.exists():
-                break
-            time.sleep(0.1)
-        assert link.exists(), "emulator did not publish its pty"
-        yield link
-    finally:
-        emu.terminate()
-        emu.wait(timeout=10)
-
-
-def test_realtime_hil_hover_against_free_running_emulator(elf, tmp_path):
-    udp = free_udp_port()
-    with emu_on_pty(tmp_path, "--elf", str(elf), "--loadcell-udp", f"127.0.0.1:{udp}",
-                    "--duration", "30") as link:
-        hil = subprocess.Popen([sys.executable, "-m", "quadhil.cli", "hil", "--target", str(link),
-                                "--loadcell", f"udp://127.0.0.1:{udp}", "--window", "3", "--yes",
-                                "--out", str(tmp_path), "--view", "--no-browser"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        url = hil.stdout.readline().split("live view:")[-1].strip()
-        assert url.startswith("http://127.0.0.1:"), url
-        with urllib.request.urlopen(url, timeout=5) as page:    # the view serves during the run
-            assert page.status == 200
-        out, err = hil.communicate(timeout=60)
-        assert hil.returncode == 0, err
-        assert "overruns" in out
+    url = hil.stdout.readline().split("live view:")[-1].strip()
+    assert url.startswith("http://127.0.0.1:"), url
+    with urllib.request.urlopen(url, timeout=5) as page:    # the view serves during the run
+        assert page.status == 200
+    out, err = hil.communicate(timeout=60)
+    assert hil.returncode == 0, err
+    assert "overruns" in out
     rows = list(csv.DictReader(open(tmp_path / "hil-hover.csv")))
     assert len(rows) == 375
     z = np.array([float(row["z_m"]) for row in rows])
@@ -68,20 +37,17 @@ def test_realtime_hil_hover_against_free_running_emulator(elf, tmp_path):
     assert any(row["fw_hil_frames"] for row in rows), "no firmware telemetry came back"
 
 
-def test_hil_step_prints_metrics_compares_with_a_reference_and_plots(elf, tmp_path):
+def test_hil_step_prints_metrics_compares_with_a_reference_and_plots(emulated_rig, tmp_path):
     target = np.radians(15.0)
     t = np.arange(0, 3.0, 0.01)
     ref = np.where(t < 1.0, 0.0, target * (1 - np.exp(-np.clip(t - 1.0, 0, None) / 0.15)))
     np.savetxt(tmp_path / "ref.csv", np.column_stack([t, ref]), delimiter=",",
                header="t_s,pitch_rad", comments="")
-    udp = free_udp_port()
-    with emu_on_pty(tmp_path, "--elf", str(elf), "--loadcell-udp", f"127.0.0.1:{udp}",
-                    "--duration", "30") as link:
-        hil = subprocess.run([sys.executable, "-m", "quadhil.cli", "hil", "--target", str(link),
-                              "--loadcell", f"udp://127.0.0.1:{udp}", "--axis", "pitch",
-                              "--duration", "3", "--reference", str(tmp_path / "ref.csv"),
-                              "--yes", "--json", "--out", str(tmp_path)],
-                             capture_output=True, text=True, timeout=90)
+    link, loadcell = emulated_rig
+    hil = subprocess.run([sys.executable, "-m", "quadhil.cli", "hil", "--target", str(link),
+                          "--loadcell", loadcell, "--axis", "pitch", "--duration", "3",
+                          "--reference", str(tmp_path / "ref.csv"), "--yes", "--json",
+                          "--out", str(tmp_path)], capture_output=True, text=True, timeout=90)
     assert hil.returncode == 0, hil.stderr
     s = json.loads(hil.stdout)
     assert s["steps"] == 375 and s["rate_hz"] == 125

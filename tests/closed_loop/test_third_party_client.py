@@ -12,9 +12,8 @@ import time
 
 import pytest
 
-from test_realtime import emu_on_pty
 
-pytestmark = pytest.mark.realtime       # the emulator runs at 1x behind a pty
+pytestmark = pytest.mark.realtime  # paced by the wall clock: runs alone (tests/conftest.py)
 
 YAMSPY = "yamspy==0.3.3"
 ONE_G = 512             # MultiWii's RAW_IMU accelerometer scale for the MPU-6050
@@ -50,12 +49,12 @@ def yamspy_path(tmp_path_factory):
     return target
 
 
-def test_yamspy_reads_status_imu_and_battery(yamspy_path, elf, tmp_path):
-    with emu_on_pty(tmp_path, "--elf", str(elf), "--vbat", "11.1", "--duration", "60") as link:
-        time.sleep(0.5)     # the firmware's boot
-        client = subprocess.run([sys.executable, "-c", CLIENT, str(link)], capture_output=True,
-                                text=True, timeout=60,
-                                env=os.environ | {"PYTHONPATH": str(yamspy_path)})
+def test_yamspy_reads_status_imu_and_battery(yamspy_path, elf, start_emu):
+    link, _ = start_emu("--elf", str(elf), "--vbat", "11.1", "--duration", "60")
+    time.sleep(0.5)     # the firmware's boot
+    client = subprocess.run([sys.executable, "-c", CLIENT, str(link)], capture_output=True,
+                            text=True, timeout=60,
+                            env=os.environ | {"PYTHONPATH": str(yamspy_path)})
     assert client.returncode == 0, client.stderr
     seen = json.loads(client.stdout.strip().splitlines()[-1])
     status, acc, analog = seen["status"], seen["acc"], seen["analog"]

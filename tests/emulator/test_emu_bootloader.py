@@ -16,6 +16,8 @@ from quadhil.board.msp import NoReply, request_frame
 from quadhil.emulator import BOOTLOADER_HEX, Emulator
 from quadhil.pio import firmware_elf_path
 
+pytestmark = pytest.mark.realtime  # paced by the wall clock: runs alone (tests/conftest.py)
+
 MS = 16000
 BOOT = 0x3E000
 

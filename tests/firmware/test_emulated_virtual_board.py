@@ -41,7 +41,7 @@ def test_vbat_sags_with_motor_load(board):
     board.steps(10, lambda i: hil(i) + (request("QH_ARM", arm=1) if i == 5 else b""))
     hover = P.raw["controller"]["hover_us"]
     assert list(board.emu.motors_us()) == [hover] * 4
-    board.steps(20, lambda i: hil(10 + i))      # > vbat_every_ms: a fresh sample under load
+    board.steps(20, lambda i: hil(10 + i))      # 160 ms > the 64 ms between battery samples
     load = (hover - 1000) / 1000
     want = round((12.6 - 1.5 * load) * 10)
     assert abs(board.ask("ANALOG")["vbat"] - want) <= 1, want

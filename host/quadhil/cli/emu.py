@@ -15,7 +15,7 @@ from quadhil.cli.errors import CliError
 from quadhil.cli.output import warn
 from quadhil.cli.values import HostPort, IPv4, Number, PtyLink
 from quadhil.emulator import BOOTLOADER_HEX, serve_cli
-from quadhil.vehicle.loadcell import ClampedRigStream
+from quadhil.vehicle.rig import ClampedRigStream
 from quadhil.vehicle.sensors import ImuModel
 
 LOADCELL_SLICE_S = 0.002        # wall seconds between load-cell readings of the motors

@@ -1,9 +1,12 @@
-"""The real-HIL vehicle: a (tared) load cell on the test stand feeding the 6-DOF rigid body, so
-the host flies the vehicle in simulation from the wrench the real rotors make (the paper's loop).
+"""The test stands. LoadCellRig, the real-HIL vehicle: a (tared) load cell on the test stand
+feeding the 6-DOF rigid body, so the host flies the vehicle in simulation from the wrench the real
+rotors make (the paper's loop). ClampedRigStream: the stand an emulated board's rotors push on,
+streaming its load cell as a real one does.
 """
 
 from __future__ import annotations
 
+import socket
 import time
 
 import numpy as np
@@ -43,3 +46,30 @@ class LoadCellRig:
 
     def after_exchange(self, motors_us, dt: float) -> None:
         pass
+
+
+class ClampedRigStream:
+    """The test stand for a free-running emulated board: the plant's rotors driven by the
+    emulator's motor outputs, the vehicle clamped (every DOF locked), its load-cell wrench sent
+    as lines of six values over UDP, like a DAQ streaming a real cell. on_slice() is called
+    between the emulator's real-time slices."""
+
+    def __init__(self, address: tuple[str, int], params=None):
+        self.plant = _dynamics.Plant(params or _dynamics.PlantParams())
+        self.plant.body.free_dof = [False] * 6
+        self.address = address
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._t = None
+        self.sent = 0
+
+    def on_slice(self, emu) -> None:
+        t = emu.time_s
+        if self._t is not None and t > self._t:
+            self.plant.step(emu.motors_us(), t - self._t)
+            w = self.plant.wrench_measured
+            self._sock.sendto((",".join(f"{v:.6g}" for v in w) + "\n").encode(), self.address)
+            self.sent += 1
+        self._t = t
+
+    def close(self) -> None:
+        self._sock.close()
