@@ -115,6 +115,8 @@ def main(argv: list[str] | None = None) -> int:
             return code
         except KeyboardInterrupt as e:
             signum = e.signum if isinstance(e, Interrupted) else signal.SIGINT
+            if "quadhil.loop.runlog" in sys.modules:    # else no log was ever opened
+                sys.modules["quadhil.loop.runlog"].close_open_logs(e)
             _say(f"quadhil: interrupted ({signal.Signals(signum).name})")
             return 128 + signum
         except BrokenPipeError:

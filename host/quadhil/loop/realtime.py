@@ -91,19 +91,21 @@ class RealtimeRun:
                           check_stale=not isinstance(self.source, loadcell.ReplaySource))
         if self.confirm:
             self.confirm(self.c.t.name)
-        self.log = log = runlog.RunLog(self.log_path, {
-            "kind": "realtime", "target": self.c.t.name, "scenario": self.sc.name,
-            "board": info, "step_axis": self.sc.step_axis, "period_s": self.period})
         n = round(self.sc.duration / self.period)
         clock = WallClock(self.period, n)
-        viewer = ViewerLink(self.live, self.link.matcher, log, self.encoder,
-                            self.sc.setpoint_at(0.0)) if self.live is not None else None
-        loop = ClosedLoop(link=self.link, vehicle=rig, clock=clock, scenario=self.sc, log=log,
-                          encoder=self.encoder, dt=self.period, telemetry_every=self.tele_every,
-                          rng=np.random.default_rng(self.sc.seed), viewer=viewer,
-                          progress=self.progress)
-        error = None                # what stopped the run, for the sidecar
+        error = log = viewer = None     # what stopped the run, for the sidecar; what to close
         try:
+            with runlog.signals_deferred():     # a signal as the log opens lands once it is kept
+                self.log = log = runlog.RunLog(self.log_path, {
+                    "kind": "realtime", "target": self.c.t.name, "scenario": self.sc.name,
+                    "board": info, "step_axis": self.sc.step_axis, "period_s": self.period})
+            viewer = ViewerLink(self.live, self.link.matcher, log, self.encoder,
+                                self.sc.setpoint_at(0.0)) if self.live is not None else None
+            loop = ClosedLoop(link=self.link, vehicle=rig, clock=clock, scenario=self.sc,
+                              log=log, encoder=self.encoder, dt=self.period,
+                              telemetry_every=self.tele_every,
+                              rng=np.random.default_rng(self.sc.seed), viewer=viewer,
+                              progress=self.progress)
             rest = rig.state
             session = SetupSession(self.link, clock, self.period,
                                    lambda: self.encoder.encode(rest))
@@ -119,7 +121,8 @@ class RealtimeRun:
             raise
         finally:
             self._disarm()
-            log.close(error, overruns=clock.overruns, jitter_us=clock.jitter_us())
+            if log is not None:
+                log.close(error, overruns=clock.overruns, jitter_us=clock.jitter_us())
             if viewer:
                 viewer.close()
         return RealtimeResult(log.path, n, clock.overruns, clock.jitter_us(),

@@ -10,6 +10,7 @@ import json
 import signal
 import threading
 import time
+import weakref
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -32,7 +33,7 @@ AXIS_COLUMNS = {n: (a.column, a.setpoint_column) for n, a in axes.AXES.items()}
 
 
 @contextmanager
-def _signals_deferred():
+def signals_deferred():
     """SIGINT and SIGTERM that arrive in the block are acted on at its end (Python runs signal
     handlers in the main thread only, so elsewhere there is nothing to defer)."""
     if threading.current_thread() is not threading.main_thread():
@@ -60,6 +61,18 @@ def outcome(error: BaseException | None) -> dict:
     return {"status": "failed", "reason": f"{type(error).__name__}: {error}"}
 
 
+# Logs opened and not yet closed: a signal can land after a log opens and before the code that
+# owns it is inside its own try (between a constructor's return and the next call); the CLI's
+# interrupt handler closes what is left here, so the sidecar still says how the run ended.
+_open_logs: "weakref.WeakSet[RunLog]" = weakref.WeakSet()
+
+
+def close_open_logs(error: BaseException) -> None:
+    """Close every log still open as ended by `error`."""
+    for log in list(_open_logs):
+        log.close(error)
+
+
 class RunLog:
     """Append rows (sequences in COLUMNS order). The sidecar is written at open (status
     "running": a run that never closed its log was killed) and on close (see outcome)."""
@@ -78,10 +91,11 @@ class RunLog:
         self.last_t: float | None = None
         self.f = None
         try:
-            with _signals_deferred():   # the CSV with its header and the sidecar, or neither
+            with signals_deferred():    # the CSV with its header and the sidecar, or neither
                 self.f = open(self.path, "wb")
                 self.flush()
                 self.write_sidecar()
+                _open_logs.add(self)
         except BaseException as e:
             self.close(e)
             raise
@@ -119,6 +133,7 @@ class RunLog:
         time and how the run ended (`error`: what stopped it, None if it completed)."""
         if self.f is None or self.f.closed:
             return
+        _open_logs.discard(self)
         self.flush()
         self.f.close()
         self.meta.update(extra, rows=self.rows, last_t_s=self.last_t, **outcome(error))
