@@ -105,6 +105,8 @@ def kind_values(kind, f) -> list[str]:
         "loadcell": ["udp://127.0.0.1:99999", "udp://127.0.0.1", "replay:" + f["missing"],
                      "replay:" + f["dir"], "replay:" + f["bin"], f["dir"]],
         "host_port": ["127.0.0.1", "127.0.0.1:0", "127.0.0.1:99999", "127.0.0.1:x"],
+        "dask_address": ["notaurl", "tcp://127.0.0.1", "tcp://127.0.0.1:99999",
+                         "http://127.0.0.1:8786"],
         "name": ["a/b", "..", "x" * 200, "tab\there"],
         "address": ["999.0.0.1", "host.invalid", "::1"],
     }.get(kind, [])
@@ -164,8 +166,6 @@ def corpus(action: argparse.Action, f) -> list[str]:
         values = number_values(t)
     elif isinstance(t, Vector):
         values = vector_values(t)
-    elif t is options.positive_int:
-        values = ["0", "-1", "nan", "1.5", "1e308"]
     else:
         assert t is None or hasattr(t, "kind"), \
             f"{action.dest}: give it a type from quadhil.cli.values (plain {t} takes nan, inf)"
