@@ -37,27 +37,34 @@ extern "C" void early_init() {
   for (uint8_t* p = &_end; p < painted_top; ++p) *p = kPaint;
 }
 
+AvrBoard::AvrBoard(const Mpu6050& imu) : imu_(imu), deepest_(painted_top), cursor_(&_end) {}
+
 // Scanning the whole painted region at once takes ~2 ms, longer than the HIL latency budget:
 // a few bytes per tick keep the high-water mark current (a sweep of 6 KB every ~1.5 s) and
-// never stall a control cycle.
-// The pointers live in registers for the scan and are stored once.
+// never stall a control cycle. The common case, a group of bytes all still painted, is one
+// test of the group; only a group holding the mark is searched byte by byte.
 void AvrBoard::watch_stack() {
-  const uint8_t* deepest = deepest_ ? deepest_ : painted_top;
-  const uint8_t* cursor = deepest_ ? cursor_ : painted_top;
-  if (cursor >= deepest) cursor = &_end;
-  for (uint8_t i = 0; i < kScanPerTick && cursor < deepest; ++i, ++cursor) {
-    if (*cursor != kPaint) {
-      deepest = cursor;
-      break;
+  const uint8_t* cursor = cursor_;
+  const uint8_t* deepest = deepest_;
+  if (deepest - cursor < kScanPerTick) {  // the last, partial group, then a new sweep
+    for (; cursor < deepest; ++cursor) {
+      if (*cursor != kPaint) deepest = cursor;
     }
+    cursor_ = &_end;
+    deepest_ = deepest;
+    return;
   }
-  deepest_ = deepest;
-  cursor_ = cursor;
+  static_assert(kScanPerTick == 4, "the group test reads four bytes");
+  if ((cursor[0] ^ kPaint) | (cursor[1] ^ kPaint) | (cursor[2] ^ kPaint) | (cursor[3] ^ kPaint)) {
+    while (*cursor == kPaint) ++cursor;
+    deepest_ = cursor;
+    cursor_ = &_end;
+    return;
+  }
+  cursor_ = cursor + kScanPerTick;
 }
 
-uint16_t AvrBoard::stack_free() {
-  return static_cast<uint16_t>((deepest_ ? deepest_ : painted_top) - &_end);
-}
+uint16_t AvrBoard::stack_free() { return static_cast<uint16_t>(deepest_ - &_end); }
 
 uint8_t AvrBoard::reset_cause() { return mcusr_at_boot; }
 

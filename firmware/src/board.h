@@ -9,7 +9,7 @@
 
 class AvrBoard : public fc::Board {
  public:
-  explicit AvrBoard(const Mpu6050& imu) : imu_(imu) {}
+  explicit AvrBoard(const Mpu6050& imu);  // a global: constructed after the paint
 
   void raw_imu(proto::RawImuOut& out) override;
   uint16_t i2c_errors() override { return imu_.errors(); }
@@ -24,6 +24,6 @@ class AvrBoard : public fc::Board {
 
  private:
   const Mpu6050& imu_;
-  const uint8_t* deepest_ = nullptr;  // lowest painted byte found overwritten (stack reach)
-  const uint8_t* cursor_ = nullptr;
+  const uint8_t* deepest_;  // lowest painted byte found overwritten (stack reach)
+  const uint8_t* cursor_;   // the sweep's next byte, from the end of .bss up to deepest_
 };

@@ -48,9 +48,9 @@ void EscOutput::begin(uint16_t min_us) {
   TCCR4B |= _BV(CS41);
 }
 
-void EscOutput::update(const fc::Motors& m) {
+void EscOutput::write(const fc::Motors& m) {
   for (uint8_t i = 0; i < 4; ++i) {
-    if (m.us[i] == us_[i]) continue;  // an unchanged OCR is not rewritten
+    if (m.us[i] == us_[i]) continue;
     us_[i] = m.us[i];
     *ocr_[i] = ticks(m.us[i]);
   }

@@ -10,16 +10,9 @@
 class EscOutput {
  public:
   void begin(uint16_t min_us);  // the first pulse on every output is already min_us
-  // Every tick, mostly unchanged: one branch-free compare of all four, inline.
-  __attribute__((always_inline)) void write(const fc::Motors& m) {
-    if ((m.us[0] ^ us_[0]) | (m.us[1] ^ us_[1]) | (m.us[2] ^ us_[2]) | (m.us[3] ^ us_[3])) {
-      update(m);
-    }
-  }
+  __attribute__((noinline)) void write(const fc::Motors& m);  // an unchanged output's OCR is not rewritten
 
  private:
-  void update(const fc::Motors& m);
-
   volatile uint16_t* ocr_[4] = {};
   uint16_t us_[4] = {};
 };

@@ -1,5 +1,5 @@
 // quadhil flight controller, ATmega2560. The CPU sleeps (SLEEP_MODE_IDLE) between scheduler
-// ticks; interrupts (UART bytes, PPM edge captures, Arduino's millis timer) only fill buffers.
+// ticks; interrupts (UART bytes, PPM edge captures, the tick itself) only fill buffers.
 // Each tick drains the received bytes through the ports' MSP parsers and the PPM captures
 // through the RC decoder, checks the failsafes, samples the IMU when the attitude is onboard,
 // and runs the control law if a new state has arrived: a HIL frame reaches the OCRs within one
@@ -34,6 +34,8 @@ EscOutput esc;
 fc::MspParser usb_parser, radio_parser;
 uint8_t radio_uart = 0;  // the USART radio is open on, 0: none
 uint32_t last_tick = 0, last_imu_tick = 0;
+uint8_t esc_version = 0;  // the stabilizer's motors_version() last written to the ESCs
+bool arduino_clock = true;  // Timer0's overflow interrupt, on since Arduino's init()
 
 void open_radio(uint8_t n) {
   radio.end();
@@ -57,8 +59,7 @@ __attribute__((noinline)) void respond(Uart& port, const fc::MspParser& parser,
   }
 }
 
-__attribute__((noinline)) void drain_bytes(Uart& port, fc::MspParser& parser) {
-  const uint32_t now = millis();
+__attribute__((noinline)) void drain_bytes(Uart& port, fc::MspParser& parser, uint32_t now) {
   parser.mark(now);
   do {
     if (parser.in_payload()) {  // most bytes: straight from the ring into the frame
@@ -72,17 +73,18 @@ __attribute__((noinline)) void drain_bytes(Uart& port, fc::MspParser& parser) {
   } while (port.available());
 }
 
-__attribute__((noinline)) void expire(fc::MspParser& parser) {
-  if (parser.expired(millis())) ++stabilizer.counters.rx_timeout;
+__attribute__((noinline)) void expire(fc::MspParser& parser, uint32_t now) {
+  if (parser.expired(now)) ++stabilizer.counters.rx_timeout;
 }
 
 // Every tick, twice: the common case (nothing received, no frame pending) stays a few inline
 // compares; the work is out of line so it does not make this a full call frame.
-__attribute__((always_inline)) inline void drain(Uart& port, fc::MspParser& parser) {
+__attribute__((always_inline)) inline void drain(Uart& port, fc::MspParser& parser,
+                                                 uint32_t now) {
   if (port.available()) {
-    drain_bytes(port, parser);
+    drain_bytes(port, parser, now);
   } else if (parser.busy()) {
-    expire(parser);
+    expire(parser, now);
   }
 }
 
@@ -107,28 +109,48 @@ void poll_rc(uint32_t now) {
   }
 }
 
+// Every tick: the common case, motors unchanged since the last write, is one inline compare.
+__attribute__((always_inline)) inline void output_motors() {
+  if (stabilizer.motors_version() == esc_version) return;
+  esc_version = stabilizer.motors_version();
+  esc.write(stabilizer.motors());
+}
+
+// Arduino's Timer0 overflow interrupt keeps millis() and micros(), which only Wire's timeouts
+// read: it runs while the IMU is sampled (sources mocap and onboard, a chip present) and is off
+// otherwise, ~760 cycles per 8 ms saved. The firmware's own clock is the tick.
+__attribute__((noinline)) void run_arduino_clock(bool on) {
+  arduino_clock = on;
+  if (on) {
+    TIMSK0 |= _BV(TOIE0);
+  } else {
+    TIMSK0 &= static_cast<uint8_t>(~_BV(TOIE0));
+  }
+}
+
+// tick: the tick count, which is the firmware's time in milliseconds.
 void on_tick(uint32_t tick) {
-  drain(usb, usb_parser);
-  drain(radio, radio_parser);
+  const uint32_t now = tick;
+  drain(usb, usb_parser, now);
+  drain(radio, radio_parser, now);
   if (stabilizer.config().sys.telemetry_uart != radio_uart) {
     open_radio(stabilizer.config().sys.telemetry_uart);
   }
-  const uint32_t now = millis();
   poll_rc(now);
   stabilizer.tick(now);
-  if (stabilizer.source() != proto::Source::hil && imu.present() &&
-      tick - last_imu_tick >= kImuEveryTicks) {
+  const bool imu_sampled = stabilizer.source() != proto::Source::hil && imu.present();
+  if (imu_sampled != arduino_clock) run_arduino_clock(imu_sampled);
+  if (imu_sampled && tick - last_imu_tick >= kImuEveryTicks) {
     last_imu_tick = tick;
     sample_imu(now);
   }
   if (stabilizer.due()) {
-    const uint32_t start = micros();
+    const uint16_t start = clock_us16();
     stabilizer.run();
-    esc.write(stabilizer.motors());
-    const uint32_t took = micros() - start;
-    stabilizer.record_cycle(static_cast<uint16_t>(took > UINT16_MAX ? UINT16_MAX : took));
+    output_motors();
+    stabilizer.record_cycle(static_cast<uint16_t>(clock_us16() - start));
   } else {
-    esc.write(stabilizer.motors());  // a disarm (MSP or failsafe) between runs
+    output_motors();  // a disarm (MSP or failsafe) between runs
     board.watch_stack();
   }
 }

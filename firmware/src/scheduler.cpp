@@ -43,8 +43,8 @@ void scheduler_begin() {
   TCCR5A = TCCR5B = 0;
   constexpr uint32_t kPrescaler = 64;
   constexpr uint32_t kTop = F_CPU / kPrescaler / proto::kTickHz - 1;
-  static_assert(kTop <= 255 && F_CPU % (kPrescaler * proto::kTickHz) == 0,
-                "tick_hz must be an exact 8-bit division of F_CPU / 64");
+  static_assert(kTop == kTickTop && F_CPU % (kPrescaler * proto::kTickHz) == 0,
+                "the tick is 1 ms of 4 us counts: tick_hz 1000 at 16 MHz");
   TCCR2B = 0;
   TCNT2 = 0;
   OCR2A = kTop;

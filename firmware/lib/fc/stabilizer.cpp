@@ -13,7 +13,7 @@ void Stabilizer::begin(const Config& c, proto::ConfigStatus status, bool imu_pre
   config_status_ = status;
   imu_present_ = imu_present;
   for (uint8_t i = 0; i < proto::kLoopCount; ++i) controller_.configure(i, config_.gains[i], dt());
-  motors_ = motors_off(config_.sys.motor_min_us);
+  set_motors(motors_off(config_.sys.motor_min_us));
 }
 
 bool Stabilizer::hil_state(const proto::QhHilStateIn& in, uint32_t now_ms) {
@@ -114,7 +114,7 @@ bool Stabilizer::arm(uint32_t now_ms) {
 
 void Stabilizer::disarm() {
   armed_ = false;
-  motors_ = motors_off(config_.sys.motor_min_us);
+  set_motors(motors_off(config_.sys.motor_min_us));
   traj_stop(now_ms_);  // re-arming must not resume a table halfway
 }
 
@@ -158,7 +158,7 @@ bool Stabilizer::set_sys(const proto::QhConfigOut& s) {
     imu_link_ = Failsafe{};
     due_ = false;
   }
-  motors_ = motors_off(s.motor_min_us);
+  set_motors(motors_off(s.motor_min_us));
   return true;
 }
 
@@ -249,8 +249,8 @@ void Stabilizer::run() {
     flown_ = sp->mode;
   }
   control_ = controller_.update(state_, *sp, config_.sys.hover_us);
-  motors_ = armed_ ? mix(control_, config_.sys.motor_idle_us, config_.sys.motor_max_us)
-                   : motors_off(config_.sys.motor_min_us);
+  set_motors(armed_ ? mix(control_, config_.sys.motor_idle_us, config_.sys.motor_max_us)
+                    : motors_off(config_.sys.motor_min_us));
 }
 
 void Stabilizer::record_cycle(uint16_t us) {

@@ -86,6 +86,9 @@ class Stabilizer {
   const Controller& controller() const { return controller_; }
   const Control& control() const { return control_; }
   const Motors& motors() const { return motors_; }
+  // Changes whenever motors() is assigned (a run, a disarm, a failsafe): the output stage
+  // compares one byte per tick instead of four pulses.
+  uint8_t motors_version() const { return motors_version_; }
   bool armed() const { return armed_; }
   bool imu_present() const { return imu_present_; }
   uint8_t flags(uint32_t now_ms) const;  // proto::Flags bits
@@ -99,6 +102,10 @@ class Stabilizer {
   void rc_sample(uint32_t now_ms);
   const Setpoint* other_setpoint(Setpoint& alt);
   float dt() const;
+  void set_motors(const Motors& m) {
+    motors_ = m;
+    ++motors_version_;
+  }
 
   Config config_ = {};
   proto::ConfigStatus config_status_ = proto::ConfigStatus::loaded;
@@ -107,6 +114,7 @@ class Stabilizer {
   Controller controller_;
   Control control_ = {};
   Motors motors_ = {};
+  uint8_t motors_version_ = 0;
   Failsafe link_, imu_link_;
   PpmDecoder ppm_;
   RcInput rc_;
