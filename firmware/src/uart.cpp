@@ -40,6 +40,12 @@ void Uart::write(const uint8_t* p, uint8_t n) {
   regs_[kB] |= _BV(UDRIE0);  // the interrupt sends it
 }
 
+// The hand-written interrupts' scratch registers r24, r25, r30, r31 and SREG.
+#define QH_ISR_SAVE \
+  "push r24\n\tin r24, __SREG__\n\tpush r24\n\tpush r25\n\tpush r30\n\tpush r31\n\t"
+#define QH_ISR_RESTORE \
+  "pop r31\n\tpop r30\n\tpop r25\n\tpop r24\n\tout __SREG__, r24\n\tpop r24\n\treti\n\t"
+
 // One interrupt per received byte: the byte goes into the ring unless it is full (then it is
 // lost, and its frame's checksum will say so). By hand, with four scratch registers: the
 // compiler's version also saves r0, r1 and RAMPZ (68 cycles a byte with entry and exit, this
@@ -47,12 +53,7 @@ void Uart::write(const uint8_t* p, uint8_t n) {
 #define QH_RX_ISR(n, port)                                                              \
   ISR(USART##n##_RX_vect, ISR_NAKED) {                                                 \
     asm volatile(                                                                      \
-        "push r24\n\t"                                                                  \
-        "in r24, __SREG__\n\t"                                                          \
-        "push r24\n\t"                                                                  \
-        "push r25\n\t"                                                                  \
-        "push r30\n\t"                                                                  \
-        "push r31\n\t"                                                                  \
+        QH_ISR_SAVE                                                                    \
         "lds r25, %[udr]\n\t"                                                           \
         "lds r30, %[head]\n\t"                                                          \
         "mov r24, r30\n\t"                                                              \
@@ -66,13 +67,8 @@ void Uart::write(const uint8_t* p, uint8_t n) {
         "sbci r31, hi8(-(%[rx]))\n\t"                                                   \
         "st Z, r25\n\t"                                                                 \
         "sts %[head], r24\n"                                                            \
-        "1:\tpop r31\n\t"                                                              \
-        "pop r30\n\t"                                                                   \
-        "pop r25\n\t"                                                                   \
-        "pop r24\n\t"                                                                   \
-        "out __SREG__, r24\n\t"                                                         \
-        "pop r24\n\t"                                                                   \
-        "reti\n\t" ::[udr] "i"(&UDR##n),                                                \
+        "1:\t" QH_ISR_RESTORE                                                           \
+        ::[udr] "i"(&UDR##n),                                                          \
         [head] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kHead),             \
         [tail] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTail),             \
         [rx] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kRx),                 \
@@ -84,7 +80,42 @@ QH_RX_ISR(0, usb)
 QH_RX_ISR(1, radio)
 QH_RX_ISR(2, radio)
 QH_RX_ISR(3, radio)
-ISR(USART0_UDRE_vect) { usb.on_udre(UDR0, UCSR0B); }
-ISR(USART1_UDRE_vect) { radio.on_udre(UDR1, UCSR1B); }
-ISR(USART2_UDRE_vect) { radio.on_udre(UDR2, UCSR2B); }
-ISR(USART3_UDRE_vect) { radio.on_udre(UDR3, UCSR3B); }
+
+// One interrupt per byte sent, by hand for the same reason (the compiler's, ~70 cycles a byte
+// with entry and exit, this ~51): the next byte from the ring, and the interrupt disabled once
+// the ring is empty (also when write() re-enabled it as the last byte left).
+#define QH_UDRE_ISR(n, port)                                                            \
+  ISR(USART##n##_UDRE_vect, ISR_NAKED) {                                               \
+    asm volatile(                                                                      \
+        QH_ISR_SAVE                                                                    \
+        "lds r24, %[tail]\n\t"                                                          \
+        "lds r25, %[head]\n\t"                                                          \
+        "cp r24, r25\n\t"                                                               \
+        "breq 1f\n\t"                                                                   \
+        "mov r30, r24\n\t"                                                              \
+        "ldi r31, 0\n\t"                                                                \
+        "subi r30, lo8(-(%[tx]))\n\t"                                                   \
+        "sbci r31, hi8(-(%[tx]))\n\t"                                                   \
+        "ld r30, Z\n\t"                                                                 \
+        "sts %[udr], r30\n\t"                                                           \
+        "inc r24\n\t"                                                                   \
+        "andi r24, %[mask]\n\t"                                                         \
+        "sts %[tail], r24\n\t"                                                          \
+        "cp r24, r25\n\t"                                                               \
+        "brne 2f\n"                                                                      \
+        "1:\tlds r24, %[ucsrb]\n\t"                                                     \
+        "cbr r24, %[udrie]\n\t"                                                         \
+        "sts %[ucsrb], r24\n"                                                            \
+        "2:\t" QH_ISR_RESTORE                                                           \
+        ::[udr] "i"(&UDR##n), [ucsrb] "i"(&UCSR##n##B),                                \
+        [head] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTxHead),           \
+        [tail] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTxTail),           \
+        [tx] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTx),                 \
+        [mask] "M"(UartLayout::kTxMask), [udrie] "M"(_BV(UDRIE0))                    \
+        : "memory");                                                                   \
+  }
+
+QH_UDRE_ISR(0, usb)
+QH_UDRE_ISR(1, radio)
+QH_UDRE_ISR(2, radio)
+QH_UDRE_ISR(3, radio)

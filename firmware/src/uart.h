@@ -40,22 +40,6 @@ class Uart {
   }
   void write(const uint8_t* p, uint8_t n);  // only n <= tx_free()
 
-  // The transmit interrupt's body, inlined: a call from an ISR makes it save every
-  // call-clobbered register, which doubles its cost. (The receive interrupt, one per byte in,
-  // is written by hand in uart.cpp.)
-  // udr, ucsrb: this USART's registers, so the interrupt addresses them directly. The head
-  // cannot move while the interrupt runs: read once.
-  __attribute__((always_inline)) void on_udre(volatile uint8_t& udr, volatile uint8_t& ucsrb) {
-    uint8_t tail = tx_tail_;
-    const uint8_t head = tx_head_;
-    if (tail != head) {  // empty when write() re-enabled the interrupt as the last byte left
-      udr = tx_[tail];
-      tail = static_cast<uint8_t>((tail + 1) & (kTxSize - 1));
-      tx_tail_ = tail;
-    }
-    if (tail == head) ucsrb &= static_cast<uint8_t>(~_BV(UDRIE0));
-  }
-
  private:
   static constexpr uint8_t kB = 1, kC = 2, kUbrrL = 4, kUbrrH = 5;  // from UCSRnA
 
@@ -67,9 +51,10 @@ class Uart {
 
 extern Uart usb, radio;
 
-// Where the receive interrupt finds a port's ring (uart.cpp).
+// Where the interrupts find a port's rings (uart.cpp).
 struct UartLayout {
-  static constexpr uint8_t kRxMask = Uart::kRxSize - 1;
+  static constexpr uint8_t kRxMask = Uart::kRxSize - 1, kTxMask = Uart::kTxSize - 1;
   static constexpr size_t kHead = offsetof(Uart, rx_head_), kTail = offsetof(Uart, rx_tail_),
-                          kRx = offsetof(Uart, rx_);
+                          kRx = offsetof(Uart, rx_), kTxHead = offsetof(Uart, tx_head_),
+                          kTxTail = offsetof(Uart, tx_tail_), kTx = offsetof(Uart, tx_);
 };

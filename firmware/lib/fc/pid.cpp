@@ -9,17 +9,6 @@ constexpr uint8_t kMaxShift = 30;
 constexpr float kMaxMantissa = 32767.0f;
 constexpr float kMaxInteg = 1073741824.0f;  // 2^30: integrator + one step stays inside int32
 
-// v / 2^s rounded to nearest. avr-gcc turns a variable 32-bit shift into a bit loop, so whole
-// bytes go first.
-int32_t shift_round(int32_t v, uint8_t s) {
-  if (s == 0) return v;
-  --s;
-  if (s & 16) v >>= 16;
-  if (s & 8) v >>= 8;
-  for (s &= 7; s; --s) v >>= 1;
-  return (v + 1) >> 1;
-}
-
 // The largest shift <= limit at which g * 2^shift still fits the mantissa.
 uint8_t fit_shift(float g, uint8_t limit) {
   uint8_t s = 0;
@@ -36,8 +25,6 @@ float pow2(uint8_t s) {
   while (s--) v *= 2.0f;
   return v;
 }
-
-int32_t clamp32(int32_t v, int32_t limit) { return v > limit ? limit : (v < -limit ? -limit : v); }
 
 }  // namespace
 
@@ -62,15 +49,6 @@ void Pid::configure(const Gains& g, float dt, float err_lsb, float rate_lsb, flo
                                : static_cast<int32_t>(kept);
   const float out_limit = g.out_limit / out_lsb + 0.5f;
   out_limit_ = out_limit < INT16_MAX ? static_cast<int16_t>(out_limit) : INT16_MAX;
-}
-
-int16_t Pid::update(int32_t error, int16_t rate) {
-  const int16_t e = sat16(error);
-  integ_ = clamp32(integ_ + static_cast<int32_t>(ki_.mantissa) * e, i_limit_);
-  const int32_t out = shift_round(static_cast<int32_t>(kp_.mantissa) * e, kp_.shift) +
-                      shift_round(integ_, ki_.shift) -
-                      shift_round(static_cast<int32_t>(kd_.mantissa) * rate, kd_.shift);
-  return static_cast<int16_t>(clamp32(out, out_limit_));
 }
 
 float Pid::integrator() const { return static_cast<float>(integ_) / pow2(ki_.shift); }

@@ -11,6 +11,7 @@
 #pragma once
 #include <stdint.h>
 
+#include "fastmath.h"
 #include "types.h"
 
 namespace fc {
@@ -20,11 +21,39 @@ class Pid {
   // err_lsb, rate_lsb: SI value of one input LSB; out_lsb: SI value of one output unit.
   // Gains must pass gains_valid() (config.h), which keeps every one of them representable.
   void configure(const Gains& g, float dt, float err_lsb, float rate_lsb, float out_lsb);
-  int16_t update(int32_t error, int16_t rate);  // error beyond int16 saturates
+  // An error beyond int16 saturates. Inline into the controllers (six per HIL cycle): out of
+  // line, each call saved and restored twelve registers.
+  __attribute__((always_inline)) int16_t update(int32_t error, int16_t rate) {
+    const int16_t e = sat16(error);
+    integ_ = clamp32(integ_ + static_cast<int32_t>(ki_.mantissa) * e, i_limit_);
+    const int32_t out = shift_round(static_cast<int32_t>(kp_.mantissa) * e, kp_.shift) +
+                        shift_round(integ_, ki_.shift) -
+                        shift_round(static_cast<int32_t>(kd_.mantissa) * rate, kd_.shift);
+    return static_cast<int16_t>(clamp32(out, out_limit_));
+  }
   void reset() { integ_ = 0; }
   float integrator() const;  // in output units
 
  private:
+  // v / 2^s rounded to nearest. avr-gcc turns a variable 32-bit shift into a bit loop, so whole
+  // bytes go first, and the remaining bits in a loop tested at its end (7 cycles a bit, not 9).
+  __attribute__((always_inline)) static int32_t shift_round(int32_t v, uint8_t s) {
+    if (s == 0) return v;
+    --s;
+    if (s & 16) v >>= 16;
+    if (s & 8) v >>= 8;
+    s &= 7;
+    if (s) {
+      do {
+        v >>= 1;
+      } while (--s);
+    }
+    return (v + 1) >> 1;
+  }
+  static int32_t clamp32(int32_t v, int32_t limit) {
+    return v > limit ? limit : (v < -limit ? -limit : v);
+  }
+
   struct Term {  // value = mantissa * x / 2^shift
     int16_t mantissa;
     uint8_t shift;

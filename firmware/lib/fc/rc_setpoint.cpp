@@ -82,8 +82,8 @@ void RcSetpoint::update(const uint16_t* ch, const State& s, uint32_t now_ms, boo
   if (position) {
     const int32_t fwd = stick(ch[kRcPitch], kOffsetScale), right = stick(ch[kRcRoll], kOffsetScale);
     const int32_t c = cos_q15(yaw_), sn = sin_q15(yaw_);
-    out.x = sat16(anchor_x_ + ((c * fwd - sn * right + 0x4000) >> 15));
-    out.y = sat16(anchor_y_ + ((sn * fwd + c * right + 0x4000) >> 15));
+    out.x = sat16(anchor_x_ + round_q15(c * fwd - sn * right));
+    out.y = sat16(anchor_y_ + round_q15(sn * fwd + c * right));
     out.roll = out.pitch = 0;
   }
   if (z_measured) {

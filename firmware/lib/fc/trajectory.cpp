@@ -12,7 +12,7 @@ uint32_t ms(uint16_t t) { return static_cast<uint32_t>(t) * kMsPerTick; }
 
 // a + (b - a) * f, f in Q15 (0..32767): |b - a| <= 65534 keeps the product inside int32.
 int16_t lerp(int16_t a, int32_t diff, int16_t f) {
-  return sat16(a + ((diff * f + 0x4000) >> 15));
+  return sat16(a + round_q15(diff * f));
 }
 
 }  // namespace
@@ -78,7 +78,7 @@ void Trajectory::at(const TrajectoryTable& t, uint32_t now_ms, Setpoint& sp) {
   sp.y = lerp(p.y, static_cast<int32_t>(q.y) - p.y, f);
   sp.z = lerp(p.z, static_cast<int32_t>(q.z) - p.z, f);
   const int32_t dyaw = wrap_pi(static_cast<int32_t>(q.yaw) - p.yaw);
-  sp.yaw = static_cast<int16_t>(wrap_pi(p.yaw + ((dyaw * f + 0x4000) >> 15)));
+  sp.yaw = static_cast<int16_t>(wrap_pi(p.yaw + round_q15(dyaw * f)));
 }
 
 uint16_t Trajectory::elapsed(uint32_t now_ms) const {

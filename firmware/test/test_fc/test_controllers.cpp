@@ -54,6 +54,24 @@ TEST_CASE("fast sin/cos: Q15 within 4e-4 of sin and cos over [-pi, pi]") {
   CHECK(fc::sin_q15(0) == 0);
 }
 
+TEST_CASE("round_q15 is (v + 2^14) >> 15 for every sign and magnitude") {
+  // Q15 products of the heading rotation and the trajectory's interpolation, and their edges.
+  const int32_t edges[] = {0, 1, -1, 0x3FFF, 0x4000, -0x4000, -0x4001, 0x7FFF, -0x8000,
+                           0xBFFF, 0xC000, -0xC000, -0xC001, INT32_MAX - 0x4000, INT32_MIN,
+                           2 * 32767 * 32767, -2 * 32767 * 32767};
+  for (int32_t v : edges) CHECK(fc::round_q15(v) == (v + 0x4000) >> 15);
+  // A fixed pseudo-random walk over the whole range, counted (PlatformIO's runner parses every
+  // assertion's output).
+  uint32_t x = 12345;
+  int wrong = 0;
+  for (int i = 0; i < 100000; ++i) {
+    x = x * 1664525u + 1013904223u;
+    const int32_t v = static_cast<int32_t>(x) / 2;  // v + 2^14 stays inside int32
+    wrong += fc::round_q15(v) != (v + 0x4000) >> 15;
+  }
+  CHECK(wrong == 0);
+}
+
 TEST_CASE("yaw wrap takes the short way across +-pi") {
   const int32_t wrapped = fc::wrap_pi(rad(170.0f * fc::kPi / 180) - rad(-170.0f * fc::kPi / 180));
   CHECK(near(wrapped, -20.0f * fc::kPi / 180 / proto::kLsbAngle));  // 340 deg -> -20 deg
