@@ -13,6 +13,7 @@ against the serial ones, so the figures are for identical work.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import statistics
@@ -84,8 +85,11 @@ def main(argv=None) -> int:
                                      args.repeat, tmp)
         pool, _, _ = measure("pool", lambda: ex.PoolExecutor(args.jobs), spec, args.axis,
                              args.window, args.repeat, tmp, logs)
+        # Runs of equal length cannot be split: n of them on j workers take ceil(n / j) rounds.
+        bound = runs / math.ceil(runs / args.jobs)
         print(f"pool speed-up: {serial / pool:.2f}x on {args.jobs} workers "
-              f"({100 * serial / pool / args.jobs:.0f}% parallel efficiency)")
+              f"({100 * serial / pool / args.jobs:.0f}% parallel efficiency; {runs} equal runs "
+              f"allow at most {bound:.2f}x)")
         cluster = None
         address = args.dask
         if args.dask_local:
