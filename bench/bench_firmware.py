@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Firmware budgets under the emulator, cycle-exact: CPU time per 8 ms HIL period (busy cycles
 = emulated cycles minus cycles asleep, per step), the firmware's own control-law timing
-(micros(), 4 us resolution, QH_TELEMETRY cycle_us / cycle_max_us), idle fraction, stack
-high-water mark (QH_BOARD_INFO), and static RAM / flash from the ELF.
+(its Timer2 stopwatch, 4 us resolution, QH_TELEMETRY cycle_us / cycle_max_us), idle
+fraction, stack high-water mark (QH_BOARD_INFO), and static RAM / flash from the ELF.
 
     .venv/bin/python bench/bench_firmware.py [--axis x]
 """
@@ -66,7 +66,7 @@ def main() -> None:
     print(f"  CPU busy per period: mean {busy.mean() / 16:.0f} us, worst {busy.max() / 16:.0f} us "
           f"({100 * busy.mean() / period:.1f} % / {100 * busy.max() / period:.1f} % of 8 ms)")
     print(f"  idle fraction: {r.emulator['sleep_fraction']:.3f}")
-    print(f"  control law (firmware's micros()): last {t.get('cycle_us')} us, "
+    print(f"  control law (the firmware's own 4 us stopwatch): last {t.get('cycle_us')} us, "
           f"worst {t.get('cycle_max_us')} us")
     print(f"static RAM: {sizes['ram']} B of 8192 ({100 * sizes['ram'] / 8192:.1f} %)")
     print(f"flash:      {sizes['flash']} B of 253952 ({100 * sizes['flash'] / 253952:.1f} %)")
