@@ -1,8 +1,10 @@
 #!/usr/bin/env python3
 """Firmware budgets under the emulator, cycle-exact: CPU time per 8 ms HIL period (busy cycles
 = emulated cycles minus cycles asleep, per step), the firmware's own control-law timing
-(micros(), 4 us resolution, QH_TELEMETRY cycle_us / cycle_max_us), idle fraction, stack
-high-water mark (QH_BOARD_INFO), and static RAM / flash from the ELF.
+(its Timer2 stopwatch, 4 us resolution, QH_TELEMETRY cycle_us / cycle_max_us), idle
+fraction, the idle duty disarmed on the desk (no host: busy cycles per 1 kHz tick over the
+second after a 1 s boot), stack high-water mark (QH_BOARD_INFO), and static RAM / flash from
+the ELF.
 
     .venv/bin/python bench/bench_firmware.py [--axis x]
 """
@@ -16,8 +18,9 @@ from pathlib import Path
 
 import numpy as np
 
-from quadhil.board import msp
 from quadhil import protocol, scenario
+from quadhil.board import msp
+from quadhil.emulator import Emulator
 from quadhil.loop.lockstep import LockstepRun
 from quadhil.pio import firmware_elf_path
 
@@ -31,6 +34,18 @@ def elf_sizes(elf: Path) -> dict:
            if ln.startswith(".") and len(ln.split()) >= 2}
     return {"flash": sec.get(".text", 0) + sec.get(".data", 0),
             "ram": sec.get(".data", 0) + sec.get(".bss", 0) + sec.get(".noinit", 0)}
+
+
+def idle_busy_per_tick(elf: str) -> float:
+    """Busy cycles per 1 ms tick of a disarmed board with nothing talking to it."""
+    with tempfile.TemporaryDirectory() as tmp, \
+            Emulator(elf, eeprom_path=str(Path(tmp) / "ee.bin")) as emu:
+        emu.run_to(int(F_CPU))
+        s0 = emu.stats()
+        emu.run_to(int(2 * F_CPU))
+        s1 = emu.stats()
+    busy = (s1["cycles"] - s0["cycles"]) - (s1["sleep_cycles"] - s0["sleep_cycles"])
+    return busy / 1000
 
 
 def main() -> None:
@@ -66,8 +81,11 @@ def main() -> None:
     print(f"  CPU busy per period: mean {busy.mean() / 16:.0f} us, worst {busy.max() / 16:.0f} us "
           f"({100 * busy.mean() / period:.1f} % / {100 * busy.max() / period:.1f} % of 8 ms)")
     print(f"  idle fraction: {r.emulator['sleep_fraction']:.3f}")
-    print(f"  control law (firmware's micros()): last {t.get('cycle_us')} us, "
+    print(f"  control law (the firmware's own 4 us stopwatch): last {t.get('cycle_us')} us, "
           f"worst {t.get('cycle_max_us')} us")
+    idle = idle_busy_per_tick(a.elf)
+    print(f"idle, disarmed, no host: {idle:.1f} busy cycles per 1 kHz tick "
+          f"({100 * idle / (F_CPU / 1000):.2f} % duty)")
     print(f"static RAM: {sizes['ram']} B of 8192 ({100 * sizes['ram'] / 8192:.1f} %)")
     print(f"flash:      {sizes['flash']} B of 253952 ({100 * sizes['flash'] / 253952:.1f} %)")
     print(f"stack never used (after {len(busy) * 0.008:.0f} s of flight): {info['stack_free']} B "
