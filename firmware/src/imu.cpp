@@ -2,8 +2,6 @@
 
 #include <Wire.h>
 
-#include "fastmath.h"
-
 namespace {
 
 constexpr uint8_t kAddress = 0x68;
@@ -11,8 +9,6 @@ constexpr uint8_t kWhoAmI = 0x75, kPwrMgmt1 = 0x6B, kConfig = 0x1A, kGyroConfig 
                   kAccelConfig = 0x1C, kAccelXoutH = 0x3B;
 constexpr uint32_t kI2cClockHz = 400000;
 constexpr uint32_t kWireTimeoutUs = 2000;  // a 14-byte read takes ~400 us at 400 kHz
-constexpr float kAccLsbPerG = 4096.0f;     // +-8 g
-constexpr float kGyroRadPerLsb = fc::kPi / 180.0f / 16.4f;  // +-2000 deg/s
 
 }  // namespace
 
@@ -58,11 +54,13 @@ bool Mpu6050::read() {
   return true;
 }
 
-void Mpu6050::body(float gyro[3], float acc[3]) const {
-  static const int8_t kSign[3] = {1, -1, -1};
-  for (uint8_t i = 0; i < 3; ++i) {
-    gyro[i] = kSign[i] * gyro_[i] * kGyroRadPerLsb;
-    acc[i] = kSign[i] * acc_[i] * (1.0f / kAccLsbPerG);
+void Mpu6050::body_counts(int16_t gyro[3], int16_t acc[3]) const {
+  const auto negate = [](int16_t v) { return static_cast<int16_t>(v == INT16_MIN ? INT16_MAX : -v); };
+  gyro[0] = gyro_[0];
+  acc[0] = acc_[0];
+  for (uint8_t i = 1; i < 3; ++i) {
+    gyro[i] = negate(gyro_[i]);
+    acc[i] = negate(acc_[i]);
   }
 }
 

@@ -10,9 +10,10 @@ class Mpu6050 {
   bool present() const { return present_; }
   uint16_t errors() const { return errors_; }
 
-  // The last sample in body axes (x forward, y right, z down): rad/s and g. The chip is assumed
-  // mounted x forward, z up, so body = (x, -y, -z) of the chip.
-  void body(float gyro[3], float acc[3]) const;
+  // The last sample in body axes (x forward, y right, z down), in the chip's counts (16.4 per
+  // deg/s, 4096 per g). The chip is assumed mounted x forward, z up, so body = (x, -y, -z) of
+  // the chip (-32768 negates to 32767).
+  void body_counts(int16_t gyro[3], int16_t acc[3]) const;
   // The last sample in chip axes, scaled like MultiWii's RAW_IMU (acc 512 per g, gyro ~4 per
   // deg/s).
   void multiwii(int16_t acc[3], int16_t gyro[3]) const;

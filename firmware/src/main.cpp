@@ -10,9 +10,9 @@
 #include <avr/sleep.h>
 #include <avr/wdt.h>
 
+#include "attitude_estimator.h"
 #include "battery.h"
 #include "board.h"
-#include "complementary_filter.h"
 #include "esc_output.h"
 #include "imu.h"
 #include "loop_timer.h"
@@ -31,7 +31,7 @@ Mpu6050 imu;
 AvrBoard board(imu);
 fc::Stabilizer stabilizer;
 fc::MspHandler msp(stabilizer, board);
-fc::ComplementaryFilter filter;
+fc::AttitudeEstimator estimator;
 EscOutput esc;
 fc::MspParser usb_parser, radio_parser;
 uint8_t radio_uart = 0;  // the USART radio is open on, 0: none
@@ -93,11 +93,11 @@ __attribute__((always_inline)) inline void drain(Uart& port, fc::MspParser& pars
 
 void sample_imu(uint32_t now) {
   if (!imu.read()) return;
-  float gyro[3], acc[3];
-  imu.body(gyro, acc);
-  filter.update(gyro, acc, 1.0f / proto::kOnboardRateHz);
+  int16_t gyro[3], acc[3];
+  imu.body_counts(gyro, acc);
+  estimator.update(gyro, acc);
   fc::State est;
-  filter.write(est);
+  estimator.write(est);
   stabilizer.onboard_state(est, now);
 }
 

@@ -1,6 +1,6 @@
 """The flight firmware on its own sensors: the emulated MPU-6050 fed every 8 ms step from the
 plant (host/quadhil/sensors.py), the firmware in source onboard or mocap. Its Wire driver must
-find the chip, read it at 250 Hz, and its complementary filter must see the plant's attitude,
+find the chip, read it at 250 Hz, and its attitude estimator must see the plant's attitude,
 which checks the mounting rotation (sensor = R_MOUNT @ body) against the firmware's axes."""
 
 import math
@@ -102,7 +102,9 @@ def test_level_at_rest_within_1_deg(bench):
 def test_follows_a_held_tilt_within_2_deg(bench, yaw, pitch, roll):
     bench.steps(round(0.5 / DT))
     bench.tilt(yaw, pitch, roll)
-    bench.steps(round(3.0 / DT))                       # the filter's time constant is 0.5 s
+    # A jump the gyro never saw: the estimator's pull and bias integral (a double pole at
+    # 0.2 /s) leave (1 + 0.2 t) e^(-0.2 t) of it, under 1 deg of 10 after 20 s.
+    bench.steps(round(20.0 / DT))
     est_roll, est_pitch, _ = bench.attitude_deg()
     assert est_roll == pytest.approx(roll, abs=2.0)
     assert est_pitch == pytest.approx(pitch, abs=2.0)

@@ -1,9 +1,8 @@
 // The nested controller: sign chain of docs/design.md ("Frames and signs"), yaw rotation and wrap, altitude convention,
-// setpoint modes; the Q15 sine table; the onboard complementary filter.
+// setpoint modes; the Q15 sine table.
 #include <doctest.h>
 #include <math.h>
 
-#include "complementary_filter.h"
 #include "config.h"
 #include "controller.h"
 #include "fastmath.h"
@@ -201,36 +200,4 @@ TEST_CASE("reset clears every integrator; reset_position only the outer ones") {
   CHECK(ctl.pid(proto::kLoopAlt).integrator() != 0.0f);
   ctl.reset();
   for (uint8_t i = 0; i < proto::kLoopCount; ++i) CHECK(ctl.pid(i).integrator() == 0.0f);
-}
-
-TEST_CASE("complementary filter: accelerometer attitude at rest, gyro in between") {
-  fc::ComplementaryFilter f;
-  const float still[3] = {0.0f, 0.0f, 0.0f};
-  // Rolled right by 0.3 rad: gravity's reaction -g along the tilted body z.
-  const float acc[3] = {0.0f, -sinf(0.3f), -cosf(0.3f)};
-  f.update(still, acc, 0.004f);
-  State s = {};
-  f.write(s);
-  CHECK(s.roll == doctest::Approx(rad(0.3f)).epsilon(0.001));
-  CHECK(s.pitch == 0);
-
-  // Nose up by 0.2 rad, started level: converges with the 0.5 s time constant.
-  fc::ComplementaryFilter g;
-  const float level[3] = {0.0f, 0.0f, -1.0f};
-  g.update(still, level, 0.004f);
-  const float nose_up[3] = {sinf(0.2f), 0.0f, -cosf(0.2f)};
-  for (int i = 0; i < 1000; ++i) g.update(still, nose_up, 0.004f);  // 4 s
-  g.write(s);
-  CHECK(s.pitch == doctest::Approx(rad(0.2f)).epsilon(0.01));
-
-  // A yaw rate integrates into yaw and shows as r; a 2 g reading is not trusted.
-  const float spin[3] = {0.0f, 0.0f, 0.5f};
-  const float shock[3] = {0.0f, -2.0f, 0.0f};
-  fc::ComplementaryFilter h;
-  h.update(still, level, 0.004f);
-  for (int i = 0; i < 250; ++i) h.update(spin, shock, 0.004f);  // 1 s
-  h.write(s);
-  CHECK(s.yaw == doctest::Approx(rad(0.5f)).epsilon(0.001));
-  CHECK(s.r == 500);
-  CHECK(s.roll == 0);
 }
