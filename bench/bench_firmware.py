@@ -4,9 +4,11 @@
 (its Timer2 stopwatch, 4 us resolution, QH_TELEMETRY cycle_us / cycle_max_us), idle
 fraction, the idle duty disarmed on the desk (no host: busy cycles per 1 kHz tick over the
 second after a 1 s boot), stack high-water mark (QH_BOARD_INFO), and static RAM / flash from
-the ELF.
+the ELF. --source mocap or onboard flies the board on its emulated MPU-6050 (read and filtered
+at 250 Hz, the default IMU noise 0.005 rad/s, 0.05 m/s^2), so the figures include the onboard
+attitude path.
 
-    .venv/bin/python bench/bench_firmware.py [--axis x]
+    .venv/bin/python bench/bench_firmware.py [--axis x] [--source hil|mocap|onboard]
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from quadhil.board import msp
 from quadhil.emulator import Emulator
 from quadhil.loop.lockstep import LockstepRun
 from quadhil.pio import firmware_elf_path
+from quadhil.vehicle.sensors import ImuModel
 
 F_CPU = 16e6
 
@@ -53,6 +56,7 @@ def main() -> None:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--axis", default="x")
     ap.add_argument("--elf", default=str(firmware_elf_path()))
+    ap.add_argument("--source", choices=protocol.load().enum("source"), default="hil")
     a = ap.parse_args()
     busy = []
     prev = {}
@@ -68,7 +72,9 @@ def main() -> None:
         prev.update(c=s["cycles"], s=s["sleep_cycles"])
 
     with tempfile.TemporaryDirectory() as tmp:
-        run = LockstepRun(a.elf, scenario.step(a.axis), Path(tmp) / "run.csv", on_step=sample)
+        imu = None if a.source == "hil" else ImuModel(noise_gyro=0.005, noise_acc=0.05, seed=1)
+        run = LockstepRun(a.elf, scenario.step(a.axis), Path(tmp) / "run.csv", on_step=sample,
+                          source=a.source, imu=imu)
         r = run.run()
     payload = next(p for d, cmd, p in run.link.matcher.unmatched if cmd == info_id and d == ">")
     info = protocol.load()["QH_BOARD_INFO"].out.unpack(payload)
@@ -77,7 +83,8 @@ def main() -> None:
     t = r.telemetry
     sizes = elf_sizes(Path(a.elf))
     print(f"firmware {a.elf}")
-    print(f"HIL period (8 ms, {a.axis} step, position mode, telemetry polled at 25 Hz):")
+    print(f"HIL period (8 ms, {a.axis} step, source {a.source}, position mode, telemetry polled "
+          f"at 25 Hz):")
     print(f"  CPU busy per period: mean {busy.mean() / 16:.0f} us, worst {busy.max() / 16:.0f} us "
           f"({100 * busy.mean() / period:.1f} % / {100 * busy.max() / period:.1f} % of 8 ms)")
     print(f"  idle fraction: {r.emulator['sleep_fraction']:.3f}")
