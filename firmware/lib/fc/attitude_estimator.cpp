@@ -47,12 +47,18 @@ __attribute__((noinline)) int32_t mul(int32_t a, int16_t b) {
 inline int16_t q14(int32_t v) { return static_cast<int16_t>(v >> 16); }
 
 // atan(z) for z in [0, 1] (Q15), in wire angle units: odd minimax polynomial, |error| < 1e-5.
+// Every factor fits 16 bits (z = 1 taken as 32767/32768), so each product is the AVR's cheap
+// 16 x 16 -> 32 bit one.
 int16_t atan_unit(int32_t z) {
   static const int16_t kC[5] = {683, -2790, 5903, -10823, 32764};  // c9 .. c1, Q15
-  const int32_t z2 = (z * z) >> 15;
-  int32_t p = kC[0];
-  for (uint8_t i = 1; i < 5; ++i) p = kC[i] + ((p * z2) >> 15);
-  return static_cast<int16_t>((((p * z) >> 15) * 10000 + 16384) >> 15);
+  const int16_t z1 = z > INT16_MAX ? INT16_MAX : static_cast<int16_t>(z);
+  const int16_t z2 = static_cast<int16_t>((static_cast<int32_t>(z1) * z1) >> 15);
+  int16_t p = kC[0];
+  for (uint8_t i = 1; i < 5; ++i) {
+    p = static_cast<int16_t>(kC[i] + ((static_cast<int32_t>(p) * z2) >> 15));
+  }
+  const int16_t a = static_cast<int16_t>((static_cast<int32_t>(p) * z1) >> 15);
+  return static_cast<int16_t>((static_cast<int32_t>(a) * 10000 + 16384) >> 15);
 }
 
 }  // namespace
