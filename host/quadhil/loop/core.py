@@ -18,7 +18,7 @@ import numpy as np
 
 from quadhil.board.msp import request_frame
 from quadhil.board.replies import ReplyMatcher
-from quadhil.loop.hil_frame import HilFrameEncoder
+from quadhil.loop.hil_frame import HilFrameEncoder, StateOutOfRange
 from quadhil.loop.runlog import RunLog
 from quadhil.loop.telemetry import telemetry_row
 from quadhil.scenario import Scenario
@@ -75,6 +75,13 @@ class ClosedLoop:
         self.board_s = self.vehicle_s = 0.0     # wall time in the exchange and in the vehicle
         self.steps = 0
 
+    def _encode(self, sent: np.ndarray, t: float) -> bytes:
+        try:
+            return self.encoder.encode(sent)
+        except StateOutOfRange as e:
+            raise StateOutOfRange(f"{e} at t = {t:.3f} s; the run stopped there and its log up "
+                                  f"to then was kept in {self.log.path}") from None
+
     def run(self, n: int) -> np.ndarray:
         """Fly n steps; returns the last state."""
         dist = self.sc.disturbances
@@ -103,7 +110,7 @@ class ClosedLoop:
                 if dist.drop and self.rng.random() < dist.drop:
                     sent = None
                 else:
-                    data += self.encoder.encode(sent)
+                    data += self._encode(sent, t)
             if k % self.telemetry_every == 0:
                 data += TELEMETRY_REQUEST
             a = time.perf_counter()
