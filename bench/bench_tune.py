@@ -30,7 +30,8 @@ from quadhil.board.gains import default_gains
 from quadhil.experiments.robust import flights as variation_flights
 from quadhil.experiments.tune_report import summary_lines
 
-TRUE_PITCH = {"kp": 190.0 * 1.4, "kd": 9.0 * 0.8}
+TRUE_PITCH = {"kp": default_gains()["pitch"]["kp"] * 1.4,
+              "kd": default_gains()["pitch"]["kd"] * 0.8}
 
 
 def tune(out: Path, jobs: int, **kw):

@@ -40,9 +40,9 @@ class Axis:
 _DEG = 180.0 / math.pi
 
 
-def _angle(name: str, loop: str, band_deg: float, step_deg: float) -> Axis:
+def _angle(name: str, loop: str, band_deg: float, step_deg: float, rig: str) -> Axis:
     return Axis(name, "deg", _DEG, f"{name}_rad", f"sp_{name}_rad", loop, math.radians(band_deg),
-                math.radians(step_deg), 5.0, "attitude", "xyzrpy")
+                math.radians(step_deg), 5.0, "attitude", rig)
 
 
 def _position(name: str, loop: str, window: float, rig: str) -> Axis:
@@ -52,9 +52,11 @@ def _position(name: str, loop: str, window: float, rig: str) -> Axis:
 
 
 AXES: dict[str, Axis] = {a.name: a for a in (
-    _angle("roll", "roll", 1.0, 15.0),
-    _angle("pitch", "pitch", 1.0, 15.0),
-    _angle("yaw", "yaw", 2.0, 30.0),
+    # The paper's rigs: pitch (and roll, the same stand turned) on the single-axis stand that
+    # pivots about the load-cell point C; yaw flown free in the motion-capture facility.
+    _angle("roll", "roll", 1.0, 15.0, "r"),
+    _angle("pitch", "pitch", 1.0, 15.0, "p"),
+    _angle("yaw", "yaw", 2.0, 30.0, "xyzrpy"),
     _position("x", "pos_x", 10.0, "xyzrpy"),
     _position("y", "pos_y", 10.0, "xyzrpy"),
     _position("z", "alt", 14.0, "zrpy"),        # the paper's Z runs held x and y at zero

@@ -23,7 +23,8 @@ def test_the_lock_refuses_writes_until_unlocked_and_survives_a_power_cycle(tmp_p
     assert main(["config", "set", "failsafe_ms=150", "--eeprom", str(ee)]) == 3
     assert "config lock is on" in capsys.readouterr().err
     assert main(["pid", "get", "--json", "--eeprom", str(ee)]) == 0      # reads still work
-    assert json.loads(capsys.readouterr().out)["loops"]["roll"]["kp"] == 190.0
+    roll_kp = protocol.load().loops[protocol.load().loop_index("roll")]["kp"]
+    assert json.loads(capsys.readouterr().out)["loops"]["roll"]["kp"] == roll_kp   # unchanged
     assert lock(ee, "status", capsys)["locked"] is True
     assert lock(ee, "off", capsys)["locked"] is False
     assert main(["pid", "set", "roll", "kp=150", "--save", "--eeprom", str(ee)]) == 0

@@ -123,8 +123,11 @@ def test_raw_imu_shows_gravity_in_the_chip_axes_at_a_tilt(bench):
 @pytest.mark.parametrize("axis", [0, 1, 2])
 def test_gyro_axes_drive_the_estimate_the_right_way(elf, axis):
     """A spin at 20 deg/s about one free body axis (no drag, no moment) for 0.5 s: the estimate
-    moves with it (the accelerometer's pull is slow), so a wrong gyro sign or axis shows."""
-    b = Bench(elf, "onboard", free_dof="rpy"[axis], plant_params={"cx": 0, "cy": 0, "cz": 0})
+    moves with it (the accelerometer's pull is slow), so a wrong gyro sign or axis shows. x is
+    left free so that the body turns about Bcm (with x, y and z all held the stand would pivot
+    it about C, where gravity's moment would speed the spin up)."""
+    b = Bench(elf, "onboard", free_dof="x" + "rpy"[axis],
+              plant_params={"cx": 0, "cy": 0, "cz": 0})
     b.steps(round(0.5 / DT))
     rates = np.zeros(3)
     rates[axis] = math.radians(20.0)

@@ -7,6 +7,8 @@ import pytest
 import fakeloop
 from quadhil import experiments as ex
 
+PITCH = ex.default_gains()["pitch"]
+
 
 def run(tmp_path, name, executor, text="kx=0.65,1.25,2", runner=fakeloop.fake_runner,
         window=2.0, elf=None, axis=None):
@@ -55,7 +57,7 @@ def test_dask_local_cluster_equals_serial(tmp_path, dask_address):
 
 
 def test_dask_tuning_equals_serial(tmp_path, dask_address):
-    kw = dict(start={"kp": 60.0, "kd": 27.0}, budget=10, method="de", window=1.5,
+    kw = dict(start={"kp": PITCH["kp"] / 3, "kd": PITCH["kd"] * 3}, budget=10, method="de", window=1.5,
               runner=fakeloop.fake_runner, progress=False, report=lambda s: None)
     serial = ex.tune_gains("pitch", out_dir=tmp_path / "s", executor=ex.SerialExecutor(), **kw)
     with ex.DaskExecutor(dask_address) as dask:

@@ -10,6 +10,8 @@ from quadhil.cli import main as cli_main
 from quadhil import experiments as ex
 from quadhil.experiments.report import build_report
 
+PITCH = ex.default_gains()["pitch"]
+
 
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
@@ -17,7 +19,7 @@ def runs(tmp_path_factory):
     ex.run_sweep(ex.parse_sweep_spec("cz=0.003,0.005,0.01"), out_dir=root / "sweep-cz",
                  runner=fakeloop.fake_runner, executor=ex.SerialExecutor(), window=2.0,
                  progress=False)
-    ex.tune_gains("pitch", start={"kp": 190 / 3, "kd": 27}, budget=6, window=2.0,
+    ex.tune_gains("pitch", start={"kp": PITCH["kp"] / 3, "kd": PITCH["kd"] * 3}, budget=6, window=2.0,
                   runner=fakeloop.fake_runner, executor=ex.SerialExecutor(),
                   out_dir=root / "tune-pitch", progress=False, report=lambda s: None)
     return root

@@ -13,7 +13,8 @@ from quadhil.cli import main as cli_main
 from quadhil.cli.options import open_target
 from quadhil import experiments as ex
 
-DETUNED = {"kp": 190 / 3, "kd": 9 * 3}
+PITCH = ex.default_gains()["pitch"]
+DETUNED = {"kp": PITCH["kp"] / 3, "kd": PITCH["kd"] * 3}
 
 
 def tune(tmp_path, name="t", **kw):
@@ -31,7 +32,7 @@ def test_tune_improves_a_detuned_start(tmp_path, method):
     res = tune(tmp_path, start=DETUNED, budget=20, method=method, report=lines.append)
     assert res.loops == ("pitch",) and res.evaluations <= 20
     history = res.stages[0].history
-    assert history[0]["pitch.kp"] == pytest.approx(190 / 3, rel=1e-6)    # the start is run 1
+    assert history[0]["pitch.kp"] == pytest.approx(DETUNED["kp"], rel=1e-6)    # the start is run 1
     assert res.start_cost == history[0]["cost"]
     assert res.best_cost < 0.7 * res.start_cost
     best = res.best["pitch"]
@@ -97,7 +98,7 @@ def test_cli_tune_writes_verifies_and_saves(tmp_path, board, monkeypatch, capsys
     assert "written to socket://" in out and "verified; saved to EEPROM" in out
     assert "pitch was" in out and "pitch now" in out
     res = json.loads((tmp_path / "tune" / "tune.json").read_text())
-    assert res["start"]["pitch"]["kp"] == pytest.approx(190 / 3, rel=1e-6)
+    assert res["start"]["pitch"]["kp"] == pytest.approx(DETUNED["kp"], rel=1e-6)
     assert res["best_cost"] < res["start_cost"]
     for k in ("kp", "ki", "kd"):
         assert board.gains["pitch"][k] == pytest.approx(res["best"]["pitch"][k], rel=1e-6)
@@ -138,7 +139,7 @@ def test_firmware_tune_on_emu_persists(tmp_path, firmware, capsys):
     """The real loop: a detuned pitch loop tuned on the emulator, written to the emulated
     board, saved to its EEPROM file and read back by a new emulator session."""
     eeprom = tmp_path / "emu-eeprom.bin"
-    rc = cli_main(["tune", "--axis", "pitch", "--start", "kp=80,kd=20", "--budget", "8",
+    rc = cli_main(["tune", "--axis", "pitch", "--start", f"kp={0.4 * PITCH['kp']:g},kd={2.2 * PITCH['kd']:g}", "--budget", "8",
                   "--window", "1.5", "--out", str(tmp_path / "t"), "--save", "--quiet",
                   "--eeprom", str(eeprom), "--elf", firmware])
     out = capsys.readouterr().out

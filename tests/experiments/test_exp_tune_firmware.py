@@ -73,10 +73,11 @@ def test_robust_beats_nominal_in_the_worst_case(tmp_path, firmware, pool):
 
 
 def test_reference_recovers_the_gains_that_flew_it(tmp_path, firmware, pool):
-    """A pitch trace flown with kp 1.4x and kd 0.8x the defaults (266, 7.2), tuned for from the
+    """A pitch trace flown with kp 1.4x and kd 0.8x the defaults, tuned for from the
     defaults on kp and kd, budget 20, 2 s window. Measured: kp -0.07 %, kd +1.2 %, RMSE to the
     trace 0.03 deg (0.97 deg at the start); the tolerance is 2 %."""
-    true = {**default_gains()["pitch"], "kp": 190.0 * 1.4, "kd": 9.0 * 0.8}
+    true = {**default_gains()["pitch"], "kp": default_gains()["pitch"]["kp"] * 1.4,
+            "kd": default_gains()["pitch"]["kd"] * 0.8}
     ref = tmp_path / "flight.csv"
     out = ex.execute_task(ex.RunTask("flight", ex.step_scenario("pitch", None, 2.0, 0,
                                                                 tail=ex.TAIL_S),

@@ -8,6 +8,7 @@ from quadhil.cli import main as cli_main
 from quadhil import experiments as ex
 
 NO_BOARD = "/dev/nonexistent-tty"       # reaching the target would exit 3, not 2
+PITCH_KP = ex.default_gains()["pitch"]["kp"]
 
 
 def never_runs(task, log_path):
@@ -52,7 +53,7 @@ def reference_files(tmp_path):
     (["--axis", "x", "--loops", "pitch,pos_x", "--start", "kp=200"],
      "--start kp: 2 loops are tuned; name the loop, e.g. pitch.kp"),
     (["--axis", "pitch", "--bounds", "kp=0.1:20"],
-     "--bounds pitch.kp: the high bound 3800 is above the firmware's limit 3000 us/rad"),
+     f"--bounds pitch.kp: the high bound {20 * PITCH_KP:g} is above the firmware's limit 3000 us/rad"),
     (["--axis", "pitch", "--bounds", "pos_x.kp=0.5:2"], "--bounds pos_x.kp: not a tuned gain"),
 ])
 def test_bad_input_is_one_line_exit_2_before_anything(argv, match, reference_files, tmp_path,

@@ -19,7 +19,10 @@ from quadhil.cli import main as cli_main
 from quadhil import experiments as ex
 from quadhil.experiments.tune_report import bound_warnings, regression_warnings
 
-DETUNED = "kp=63.3333,kd=27"
+PITCH = ex.default_gains()["pitch"]
+KD = PITCH["kd"]
+DETUNED = f"kp={PITCH['kp'] / 3:g},kd={3 * KD:g}"
+DETUNED_KD_INSIDE = f"kp={PITCH['kp'] / 3:g},kd={1.2 * KD:g}"
 
 
 @pytest.fixture(autouse=True)
@@ -85,16 +88,18 @@ def test_gain_file_holds_every_loop_and_is_the_next_start(tmp_path, capsys):
 
 
 def test_bound_warning_when_a_gain_ends_at_its_bound_and_not_otherwise(tmp_path, capsys):
-    """Budget 20 takes the model's pitch kd to its 4x bound (36); budget 3 only flies the start
-    and its simplex, all inside (kp 0.33x-0.47x, kd 2.1x-3x of 0.25x..4x)."""
-    text, doc = tune_cli(capsys, tmp_path, "--axis", "pitch", "--start", DETUNED,
-                         "--budget", "20", name="edge")
-    line = ("warning: pitch.kd = 36 ended within 5 % of its upper bound 36 (5 % of the "
-            "log-space search range 2.25..36); widen it with --bounds pitch.kd=LO:HI")
+    """The model's pitch loop wants more D than 2x the default: budget 20 takes kd to that upper
+    bound; budget 3 only flies the start and its simplex, all inside the bounds."""
+    bounds = ("--tune", "kp,kd", "--start", DETUNED_KD_INSIDE, "--bounds", "kd=0.25:2")
+    text, doc = tune_cli(capsys, tmp_path, "--axis", "pitch", *bounds, "--budget", "20",
+                         name="edge")
+    line = (f"warning: pitch.kd = {2 * KD:g} ended within 5 % of its upper bound {2 * KD:g} (5 % "
+            f"of the log-space search range {KD / 4:g}..{2 * KD:g}); widen it with --bounds "
+            "pitch.kd=LO:HI")
     assert line in text.splitlines() and doc["warnings"] == [line]
-    assert doc["best"]["pitch"]["kd"] == 36.0
-    text, doc = tune_cli(capsys, tmp_path, "--axis", "pitch", "--start", DETUNED,
-                         "--budget", "3", name="inside")
+    assert doc["best"]["pitch"]["kd"] == 2 * KD
+    text, doc = tune_cli(capsys, tmp_path, "--axis", "pitch", *bounds, "--budget", "3",
+                         name="inside")
     assert not any(x.startswith("warning") for x in text.splitlines())
     assert doc["warnings"] == []
 

@@ -12,7 +12,8 @@ pytestmark = pytest.mark.realtime
 
 def test_a_hil_log_over_the_emulated_pty_gives_back_the_rigs_body(emulated_rig, tmp_path):
     """`quadhil hil` integrates the default rigid body from the emulated load cell: from
-    starts 40 % off, the wrench replay finds the defaults again."""
+    starts 40 % off, the wrench replay (on the pitch stand, as the run's sidecar says) finds the
+    defaults again."""
     link, loadcell = emulated_rig
     r = quadhil("hil", "--target", link, "--loadcell", loadcell, "--axis", "pitch",
                 "--window", "3", "--yes", "--out", tmp_path)

@@ -86,3 +86,17 @@ def test_quadhil_view_flies_serves_and_takes_console_commands(elf, tmp_path, mon
     with open(tmp_path / "rec.csv", newline="") as f:
         assert len(list(csv.reader(f))) > 100          # 1.5 s at 125 Hz, from the first step
     assert (tmp_path / "view-hover.csv").exists()
+
+
+def test_the_readme_pitch_view_holds_its_step_on_the_stand(elf, tmp_path, monkeypatch):
+    """`quadhil view --axis pitch` flies the step on the single-axis stand and then holds it; a
+    free body tilted in attitude mode would have run out of the HIL frame's range at ~17 s."""
+    monkeypatch.setattr("sys.stdin", io.StringIO(""))
+    args = parser().parse_args(["view", "--axis", "pitch", "--duration", "30", "--speed", "50",
+                                "--no-browser", "--out", str(tmp_path)])
+    assert args.func(args) == 0
+    with open(tmp_path / "view-step-pitch.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    assert float(rows[-1]["t_s"]) >= 29.9
+    assert max(abs(float(r[c])) for r in rows for c in ("x_m", "y_m", "z_m")) <= 0.06
+    assert float(rows[-1]["pitch_rad"]) == pytest.approx(math.radians(15), abs=math.radians(1))

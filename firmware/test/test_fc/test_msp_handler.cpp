@@ -327,9 +327,9 @@ TEST_CASE("ATTITUDE in 0.1 deg and deg; ALTITUDE in cm with altitude = -z") {
 TEST_CASE("PID: the u8 view with each loop's slot and scale; PIDNAMES and BOXNAMES text") {
   Bench b;
   const PidOut p = as<PidOut>(b.send(kMspPid));
-  CHECK(+p.pid[0] == 95);   // roll kp 190 / 2
-  CHECK(+p.pid[1] == 20);   // ki 20 / 1
-  CHECK(+p.pid[2] == 90);   // kd 9 / 0.1
+  CHECK(+p.pid[0] == 200);  // roll kp 400 / 2
+  CHECK(+p.pid[1] == 250);  // ki 250 / 1
+  CHECK(+p.pid[2] == 250);  // kd 25 / 0.1
   CHECK(+p.pid[6] == 68);   // yaw kp 270 / 4, rounded
   const LoopDefaults& pos = kLoopDefaults[kLoopPosX];
   CHECK(+p.pid[12] == static_cast<int>(pos.kp / pos.msp_scale[0] + 0.5f));  // rounded
@@ -350,7 +350,7 @@ TEST_CASE("SET_PID: changed slots retune, unchanged ones keep full precision") {
   CHECK(acked(b.send_struct(kMspSetPid, p), kMspSetPid));
   const fc::Config& c = b.fc.config();
   CHECK(c.gains[kLoopRoll].kp == doctest::Approx(200.0f));
-  CHECK(c.gains[kLoopRoll].kd == doctest::Approx(9.0f));
+  CHECK(c.gains[kLoopRoll].kd == doctest::Approx(kLoopDefaults[kLoopRoll].kd));  // via its byte
   CHECK(c.gains[kLoopRoll].i_limit == 60.0f);
   CHECK(c.gains[kLoopYaw].kp == 271.3f);
   CHECK(c.gains[kLoopPosX].kp == doctest::Approx(0.1f));

@@ -17,6 +17,24 @@ bool is_finite(const State& s) {
 
 Vec3 free_factors(bool a, bool b, bool c) { return {a ? 1.0 : 0.0, b ? 1.0 : 0.0, c ? 1.0 : 0.0}; }
 
+double dot(const Vec3& a, const Vec3& b) { return a.x * b.x + a.y * b.y + a.z * b.z; }
+
+// v_B = R(q)^T v_N.
+Vec3 unrotate(const Quat& q, const Vec3& v) { return rotate(Quat{q.w, -q.x, -q.y, -q.z}, v); }
+
+// Symmetric 3x3 matrix as its columns.
+struct Sym3 {
+  Vec3 c0, c1, c2;
+  Vec3 operator*(const Vec3& v) const { return v.x * c0 + v.y * c1 + v.z * c2; }
+};
+
+// Solves A x = b (A non-singular) by Cramer's rule.
+Vec3 solve(const Sym3& a, const Vec3& b) {
+  const double det = dot(a.c0, cross(a.c1, a.c2));
+  return {dot(b, cross(a.c1, a.c2)) / det, dot(a.c0, cross(b, a.c2)) / det,
+          dot(a.c0, cross(a.c1, b)) / det};
+}
+
 }  // namespace
 
 void BodyParams::validate() const {
@@ -45,6 +63,7 @@ RigidBody::RigidBody(const BodyParams& params, int substeps)
 RigidBody::Inputs RigidBody::inputs(const Wrench& wrench) const {
   return {wrench.force,
           wrench.moment + cross(r_c_cm_, wrench.force),
+          wrench.moment,
           Vec3{0.0, 0.0, params_.mass * params_.gravity} + wind_};
 }
 
@@ -57,8 +76,43 @@ RigidBody::Derivative RigidBody::derivative(const State& s, const Inputs& in) co
                       cross(s.rates, hadamard(p.inertia, s.rates));
   // Quaternion kinematics, q_dot = 1/2 q (x) (0, w), in place of Eq. 5.
   const Quat quat_dot = 0.5 * (s.quat * Quat{0.0, s.rates.x, s.rates.y, s.rates.z});
+  if (pivot_) {
+    const Vec3 r = p.r_cm_c;
+    const Vec3 w_dot = pivot_rates_dot(s, in);
+    return {rotate(s.quat, cross(s.rates, r)),
+            rotate(s.quat, cross(w_dot, r) + cross(s.rates, cross(s.rates, r))), quat_dot, w_dot};
+  }
   return {s.vel, hadamard(trans_free_, force_n / p.mass), quat_dot,
           hadamard(rot_free_, divide(moment, p.inertia))};
+}
+
+Vec3 RigidBody::pivot_rates_dot(const State& s, const Inputs& in) const {
+  const BodyParams& p = params_;
+  const Vec3 r = p.r_cm_c;
+  const Vec3& w = s.rates;
+  const Vec3 vel_n = rotate(s.quat, cross(w, r));
+  // Gravity, wind and drag act at Bcm; the load cell's force passes through C.
+  const Vec3 at_cm = unrotate(s.quat, in.external - hadamard(p.drag_force, vel_n));
+  const double rr = dot(r, r);
+  const Sym3 inertia_c{
+      Vec3{p.inertia.x, 0.0, 0.0} + p.mass * (rr * Vec3{1.0, 0.0, 0.0} - r.x * r),
+      Vec3{0.0, p.inertia.y, 0.0} + p.mass * (rr * Vec3{0.0, 1.0, 0.0} - r.y * r),
+      Vec3{0.0, 0.0, p.inertia.z} + p.mass * (rr * Vec3{0.0, 0.0, 1.0} - r.z * r)};
+  const Vec3 moment = in.moment_c + cross(r, at_cm) - hadamard(p.drag_moment, w) -
+                      cross(w, inertia_c * w);
+  // Held rates stay zero: their rows and columns become the identity, their moments zero.
+  const auto keep = [this](double free, const Vec3& col, const Vec3& unit) {
+    return free == 1.0 ? hadamard(rot_free_, col) : unit;
+  };
+  const Sym3 reduced{keep(rot_free_.x, inertia_c.c0, {1.0, 0.0, 0.0}),
+                     keep(rot_free_.y, inertia_c.c1, {0.0, 1.0, 0.0}),
+                     keep(rot_free_.z, inertia_c.c2, {0.0, 0.0, 1.0})};
+  return hadamard(rot_free_, solve(reduced, hadamard(rot_free_, moment)));
+}
+
+void RigidBody::place_on_pivot(State& s) const {
+  s.pos = pivot_point_ + rotate(s.quat, params_.r_cm_c);
+  s.vel = rotate(s.quat, cross(s.rates, params_.r_cm_c));
 }
 
 State RigidBody::rk4(const State& s, const Inputs& in, double h) const {
@@ -76,6 +130,7 @@ State RigidBody::rk4(const State& s, const Inputs& in, double h) const {
             s.quat + c * (k1.quat_dot + 2.0 * (k2.quat_dot + k3.quat_dot) + k4.quat_dot),
             s.rates + c * (k1.rates_dot + 2.0 * (k2.rates_dot + k3.rates_dot) + k4.rates_dot)};
   out.quat = normalized(out.quat);
+  if (pivot_) place_on_pivot(out);
   return out;
 }
 
@@ -95,6 +150,7 @@ void RigidBody::step(const Wrench& wrench, double dt) {
 void RigidBody::constrain(State& s) const {
   s.vel = hadamard(trans_free_, s.vel);
   s.rates = hadamard(rot_free_, s.rates);
+  if (pivot_) place_on_pivot(s);
 }
 
 void RigidBody::reset(const State& state) {
@@ -102,6 +158,7 @@ void RigidBody::reset(const State& state) {
   require(norm(state.quat) > 0.0, "quaternion must be non-zero");
   State s = state;
   s.quat = normalized(s.quat);
+  pivot_point_ = s.pos - rotate(s.quat, params_.r_cm_c);
   constrain(s);
   state_ = s;
   wrench_ = Wrench{};
@@ -117,6 +174,8 @@ void RigidBody::set_free_dof(const DofMask& mask) {
   free_ = mask;
   trans_free_ = free_factors(mask[0], mask[1], mask[2]);
   rot_free_ = free_factors(mask[3], mask[4], mask[5]);
+  pivot_ = !mask[0] && !mask[1] && !mask[2] && (mask[3] || mask[4] || mask[5]);
+  pivot_point_ = state_.pos - rotate(state_.quat, params_.r_cm_c);
   constrain(state_);
 }
 

@@ -98,7 +98,8 @@ class RealtimeRun:
             with runlog.signals_deferred():     # a signal as the log opens lands once it is kept
                 self.log = log = runlog.RunLog(self.log_path, {
                     "kind": "realtime", "target": self.c.t.name, "scenario": self.sc.name,
-                    "board": info, "step_axis": self.sc.step_axis, "period_s": self.period})
+                    "board": info, "step_axis": self.sc.step_axis, "free_dof": self.sc.free_dof,
+                    "period_s": self.period})
             viewer = ViewerLink(self.live, self.link.matcher, log, self.encoder,
                                 self.sc.setpoint_at(0.0)) if self.live is not None else None
             loop = ClosedLoop(link=self.link, vehicle=rig, clock=clock, scenario=self.sc,

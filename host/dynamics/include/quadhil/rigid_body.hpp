@@ -26,6 +26,12 @@
 //    the constraint wrench). With a single free rotation the two other yaw-pitch-roll angles
 //    keep their values exactly when the rig's axis is the body axis: roll alone always, pitch
 //    alone when roll = 0, yaw alone when roll = pitch = 0 (a level start).
+//  - x, y and z all held with a rotation free: the stand holds the load-cell point C (the
+//    paper's single-axis stand pivots there), not Bcm. The body then turns about C: the free
+//    rates obey I_C dU/dt + w x I_C w = M_C + r_Bcm/C x (m g n-hat z + F_wind - F_D) - M_D,
+//    with I_C = I + m (|r|^2 E - r r^T) (parallel axes), reduced to the free rates, and Bcm
+//    moves on its sphere about C: N_v_Bcm = w x r_Bcm/C. So the offset r_Bcm/C both stiffens
+//    the pendulum (gravity's moment) and adds m |r|^2 to the inertia, unlike a free body.
 #pragma once
 
 #include <array>
@@ -98,6 +104,7 @@ class RigidBody {
   struct Inputs {
     Vec3 force_b;    // F_C on b-hat
     Vec3 moment_cm;  // M_C + r_C/Bcm x F_C: moment about Bcm on b-hat
+    Vec3 moment_c;   // M_C: moment about C on b-hat (the stand's pivot)
     Vec3 external;   // m g n-hat z + F_wind on n-hat
   };
   struct Derivative {
@@ -111,6 +118,8 @@ class RigidBody {
   Derivative derivative(const State& s, const Inputs& in) const;
   State rk4(const State& s, const Inputs& in, double h) const;
   void constrain(State& s) const;
+  Vec3 pivot_rates_dot(const State& s, const Inputs& in) const;
+  void place_on_pivot(State& s) const;  // Bcm's position and velocity from C and the attitude
 
   BodyParams params_;
   int substeps_;
@@ -118,6 +127,8 @@ class RigidBody {
   Vec3 trans_free_{1.0, 1.0, 1.0};  // 1 free, 0 constrained, per n-hat axis
   Vec3 rot_free_{1.0, 1.0, 1.0};    // 1 free, 0 constrained, per b-hat axis
   DofMask free_{true, true, true, true, true, true};
+  bool pivot_ = false;  // x, y, z held and a rotation free: the body turns about C
+  Vec3 pivot_point_;    // C on n-hat while pivot_
   State state_;
   Vec3 wind_;
   Wrench wrench_;
