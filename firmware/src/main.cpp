@@ -186,7 +186,6 @@ void setup() {
   fc::Config config;
   const proto::ConfigStatus status = AvrBoard::load_config(config);
   esc.begin(config.sys.motor_min_us);  // first, so the ESCs never see anything but min
-  usb.begin(0, proto::kBaud);
   imu.begin();
   stabilizer.begin(config, status, imu.present());
   msp.set_locked(AvrBoard::load_lock());
@@ -194,6 +193,10 @@ void setup() {
   scheduler_begin();
   rc_capture::begin();
   battery::begin();
+  // Last, with nothing slow between it and the first tick's drain: bytes a host streams while
+  // the board boots (as the closed loop does) collect in the 64-byte ring until then, and a
+  // burst during the IMU probe could overflow it and leave the parser a partial frame.
+  usb.begin(0, proto::kBaud);
   set_sleep_mode(SLEEP_MODE_IDLE);
   sleep_enable();
   wdt_enable(WDTO_250MS);

@@ -45,12 +45,12 @@ def test_hil_step_prints_metrics_compares_with_a_reference_and_plots(emulated_ri
                header="t_s,pitch_rad", comments="")
     link, loadcell = emulated_rig
     hil = subprocess.run([sys.executable, "-m", "quadhil.cli", "hil", "--target", str(link),
-                          "--loadcell", loadcell, "--axis", "pitch", "--duration", "3",
+                          "--loadcell", loadcell, "--axis", "pitch", "--duration", "4",
                           "--reference", str(tmp_path / "ref.csv"), "--yes", "--json",
                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=90)
     assert hil.returncode == 0, hil.stderr
     s = json.loads(hil.stdout)
-    assert s["steps"] == 375 and s["rate_hz"] == 125
+    assert s["steps"] == 500 and s["rate_hz"] == 125
     assert s["axis"] == "pitch" and s["target"] == pytest.approx(target, abs=1e-4)  # wire lsb
     assert abs(s["final_error"]) < np.radians(1.5), s     # the step was flown and held
     assert s["settling_time_s"] is not None

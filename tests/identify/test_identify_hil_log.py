@@ -19,6 +19,7 @@ def test_a_hil_log_over_the_emulated_pty_gives_back_the_rigs_body(emulated_rig, 
                 "--window", "3", "--yes", "--out", tmp_path)
     assert r.returncode == 0, r.stderr
     log = tmp_path / "hil-step-pitch.csv"
+    assert json.loads(log.with_suffix(".json").read_text())["free_dof"] == "p"
     r = quadhil("identify", log, "--params", "cy,iyy,mass", "--start", "cy=0.231",
                 "--start", "iyy=0.0157", "--start", "mass=1.68", "--no-confirm", "--json",
                 "--out", tmp_path / "id")
