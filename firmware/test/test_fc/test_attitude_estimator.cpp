@@ -62,13 +62,19 @@ TEST_CASE("atan2_lsb matches atan2 within 1.5e-4 rad all round") {
 }
 
 TEST_CASE("isqrt32 is floor(sqrt)") {
+  // one assertion for the lot: pio runs doctest reporting every passed assertion
   std::mt19937 rng(1);
+  int wrong = 0;
+  uint32_t first_wrong = 0;
   for (int k = 0; k < 20000; ++k) {
     const uint32_t v = k < 1000 ? static_cast<uint32_t>(k) : rng();
-    const uint32_t r = fc::isqrt32(v);
-    CHECK(static_cast<uint64_t>(r) * r <= v);
-    CHECK(static_cast<uint64_t>(r + 1) * (r + 1) > v);
+    const uint64_t r = fc::isqrt32(v);
+    if (r * r > v || (r + 1) * (r + 1) <= v) {
+      if (!wrong++) first_wrong = v;
+    }
   }
+  INFO("first wrong value: " << first_wrong);
+  CHECK(wrong == 0);
 }
 
 TEST_CASE("the first sample sets the tilt; a held tilt stays within 0.05 deg") {

@@ -59,13 +59,14 @@ TEST_CASE("payload bytes in bulk parse exactly as one at a time") {
       if (bulk.in_payload()) {
         const uint8_t n = static_cast<uint8_t>(std::min<size_t>(chunk, stream.size() - i));
         const uint8_t took = bulk.feed_payload(stream.data() + i, n);
-        REQUIRE(took >= 1);
-        REQUIRE(took <= n);
+        if (took < 1 || took > n) FAIL("feed_payload took " << +took << " of " << +n);
         got.insert(got.end(), took, MspParser::kNone);
         i += took;
         continue;
       }
-      CHECK(bulk.feed_payload(stream.data() + i, 1) == 0);
+      if (bulk.feed_payload(stream.data() + i, 1) != 0) {
+        FAIL_CHECK("feed_payload took a byte outside a payload at " << i);
+      }
       got.push_back(bulk.feed(stream[i++]));
       if (got.back() == MspParser::kFrame) {
         got_frames.emplace_back(bulk.payload(), bulk.payload() + bulk.size());
