@@ -91,7 +91,8 @@ __attribute__((always_inline)) inline void drain(Uart& port, fc::MspParser& pars
   }
 }
 
-void sample_imu(uint32_t now) {
+// Out of line: inlined, the estimator's large frame is set up by every tick, sampled or not.
+__attribute__((noinline)) void sample_imu(uint32_t now) {
   if (!imu.read()) return;
   int16_t gyro[3], acc[3];
   imu.body_counts(gyro, acc);
