@@ -3,74 +3,59 @@ in that image itself (symbol qh_build_hash, patched after the link, so the build
 reproducible) and reported by QH_BOARD_INFO. The digest covers the whole flash image with the
 four bytes of the slot zeroed: a host compares a board's report with the ELF it flashed.
 
-Pure Python on the ELF32 file (no ELF library): the post-link build step imports this module."""
+The ELF is read with pyelftools, which PlatformIO itself depends on, so the post-link build
+step (firmware/scripts/build_hash.py, run by PlatformIO's Python) can import this module."""
 
 from __future__ import annotations
 
 import hashlib
-import struct
+import io
 from pathlib import Path
+
+from elftools.common.exceptions import ELFError
+from elftools.elf.elffile import ELFFile
 
 SYMBOL = "qh_build_hash"
 _DATA_SPACE = 0x800000          # avr-ld's virtual address of data space: not flash
-_SHT_SYMTAB = 2
 
 
 class BuildHashError(ValueError):
     """The file is not an AVR ELF with a build-hash slot."""
 
 
-def _sections(elf: bytes) -> list[dict]:
-    if elf[:4] != b"\x7fELF" or elf[4] != 1 or elf[5] != 1:
+def _elf(data: bytes) -> ELFFile:
+    try:
+        elf = ELFFile(io.BytesIO(data))
+    except ELFError:
+        raise BuildHashError("not a little-endian ELF32 file") from None
+    if elf.elfclass != 32 or not elf.little_endian:
         raise BuildHashError("not a little-endian ELF32 file")
-    shoff, = struct.unpack_from("<I", elf, 32)
-    shentsize, shnum = struct.unpack_from("<HH", elf, 46)
-    out = []
-    for i in range(shnum):
-        name, typ, flags, addr, off, size, link, _, _, entsize = struct.unpack_from(
-            "<10I", elf, shoff + i * shentsize)
-        out.append({"type": typ, "flags": flags, "addr": addr, "off": off, "size": size,
-                    "link": link, "entsize": entsize})
-    return out
+    return elf
 
 
-def _segments(elf: bytes) -> list[tuple[int, int, int, int]]:
-    """(file offset, virtual address, load address, size) of each loaded program header; .data
-    loads into flash at an address other than its own."""
-    phoff, = struct.unpack_from("<I", elf, 28)
-    phentsize, phnum = struct.unpack_from("<HH", elf, 42)
-    segments = []
-    for i in range(phnum):
-        typ, off, vaddr, paddr, filesz, _, _, _ = struct.unpack_from(
-            "<8I", elf, phoff + i * phentsize)
-        if typ == 1 and filesz:
-            segments.append((off, vaddr, paddr, filesz))
-    return segments
-
-
-def _symbol(elf: bytes, sections: list[dict]) -> int:
-    for s in sections:
-        if s["type"] != _SHT_SYMTAB:
-            continue
-        strtab = sections[s["link"]]
-        for at in range(s["off"], s["off"] + s["size"], s["entsize"]):
-            name, value, size, _, _, _ = struct.unpack_from("<IIIBBH", elf, at)
-            start = strtab["off"] + name
-            if elf[start:elf.index(b"\0", start)] == SYMBOL.encode():
-                if size != 4:
-                    raise BuildHashError(f"{SYMBOL} is {size} bytes, not a uint32_t")
-                return value
-    raise BuildHashError(f"no {SYMBOL} symbol: not this project's firmware")
+def _symbol(elf: ELFFile) -> int:
+    symtab = elf.get_section_by_name(".symtab")
+    found = symtab.get_symbol_by_name(SYMBOL) if symtab is not None else None
+    if not found:
+        raise BuildHashError(f"no {SYMBOL} symbol: not this project's firmware")
+    sym = found[0]
+    if sym["st_size"] != 4:
+        raise BuildHashError(f"{SYMBOL} is {sym['st_size']} bytes, not a uint32_t")
+    return sym["st_value"]
 
 
 def flash_image(elf: bytes) -> tuple[bytearray, int, int]:
     """The bytes the ELF programs into flash (from address 0, gaps 0xFF), and the hash slot's
     flash address and offset in the ELF file."""
-    slot = _symbol(elf, _sections(elf))
+    f = _elf(elf)
+    slot = _symbol(f)
     image = bytearray()
     slot_at = slot_off = None
-    for off, vaddr, paddr, filesz in _segments(elf):
-        if paddr >= _DATA_SPACE:
+    # .data loads into flash at an address other than its own: the load (physical) address
+    for seg in f.iter_segments("PT_LOAD"):
+        off, vaddr, paddr, filesz = (seg[k] for k in ("p_offset", "p_vaddr", "p_paddr",
+                                                      "p_filesz"))
+        if not filesz or paddr >= _DATA_SPACE:
             continue
         if len(image) < paddr + filesz:
             image.extend(b"\xff" * (paddr + filesz - len(image)))
