@@ -33,13 +33,12 @@ static_assert(kPull > 100 && kBiasStep > 1000 && kRateOut > 1000, "factors keep 
 
 // a * b / 2^S rounded to nearest (within one unit), S = 8 or 16, from two 16 x 16 -> 32 bit
 // products (the AVR's MUL; a 64-bit product costs several times more). The result must fit.
-// Out of line: inlined, avr-gcc 5.4 folds the constant factors into full 32-bit multiplies.
+// Inline (~45 cycles; out of line, the call and register moves add ~40, +2 kB of flash saved).
 template <uint8_t S>
-__attribute__((noinline)) int32_t mul(int32_t a, int16_t b) {
+__attribute__((always_inline)) inline int32_t mul(int32_t a, int16_t b) {
   static_assert(S == 8 || S == 16, "whole-byte shifts only");
-  // (the unsigned shift is what lets avr-gcc see two 16-bit operands)
-  const int32_t hi = static_cast<int32_t>(static_cast<int16_t>(static_cast<uint32_t>(a) >> 16)) * b;
-  const int32_t lo = static_cast<int32_t>(static_cast<uint16_t>(a)) * b;
+  const int32_t hi = mul16(static_cast<int16_t>(static_cast<uint32_t>(a) >> 16), b);
+  const int32_t lo = mul16u(static_cast<uint16_t>(a), b);
   return hi * (INT32_C(1) << (16 - S)) + ((lo + (INT32_C(1) << (S - 1))) >> S);
 }
 
@@ -52,13 +51,12 @@ inline int16_t q14(int32_t v) { return static_cast<int16_t>(v >> 16); }
 int16_t atan_unit(int32_t z) {
   static const int16_t kC[5] = {683, -2790, 5903, -10823, 32764};  // c9 .. c1, Q15
   const int16_t z1 = z > INT16_MAX ? INT16_MAX : static_cast<int16_t>(z);
-  const int16_t z2 = static_cast<int16_t>((static_cast<int32_t>(z1) * z1) >> 15);
+  const int16_t z2 = q15_high(mul16(z1, z1));
   int16_t p = kC[0];
   for (uint8_t i = 1; i < 5; ++i) {
-    p = static_cast<int16_t>(kC[i] + ((static_cast<int32_t>(p) * z2) >> 15));
+    p = static_cast<int16_t>(kC[i] + q15_high(mul16(p, z2)));
   }
-  const int16_t a = static_cast<int16_t>((static_cast<int32_t>(p) * z1) >> 15);
-  return static_cast<int16_t>((static_cast<int32_t>(a) * 10000 + 16384) >> 15);
+  return q15_high(mul16(q15_high(mul16(p, z1)), 10000) + 16384);
 }
 
 }  // namespace
@@ -96,7 +94,7 @@ void AttitudeEstimator::update(const int16_t gyro[3], const int16_t acc[3]) {
   const int32_t a[3] = {-static_cast<int32_t>(acc[0]), -static_cast<int32_t>(acc[1]),
                         -static_cast<int32_t>(acc[2])};
   uint32_t a2 = 0;
-  for (uint8_t i = 0; i < 3; ++i) a2 += static_cast<uint32_t>(static_cast<int32_t>(acc[i]) * acc[i]);
+  for (uint8_t i = 0; i < 3; ++i) a2 += static_cast<uint32_t>(mul16(acc[i], acc[i]));
   if (!initialized_) {
     if (a2 == 0) return;
     const int32_t norm = static_cast<int32_t>(isqrt32(a2));
@@ -107,8 +105,7 @@ void AttitudeEstimator::update(const int16_t gyro[3], const int16_t acc[3]) {
   // The accelerometer's weight, Q15: 1 at 1 g, 0 beyond the gate.
   const uint32_t dev = a2 > kOneG2 ? a2 - kOneG2 : kOneG2 - a2;
   const int16_t w = dev >= kGate ? 0
-                                 : static_cast<int16_t>(32767 - ((static_cast<int32_t>(static_cast<int16_t>(
-                                                                      dev >> 8)) * kWeightSlope) >> 8));
+                                 : static_cast<int16_t>(32767 - (mul16(static_cast<int16_t>(dev >> 8), kWeightSlope) >> 8));
   int32_t e[3] = {0, 0, 0};  // a x g, Q25 rad (|a| ~ 1 g where it counts), weighted
   if (w) {
     const int16_t ax = static_cast<int16_t>(a[0]), ay = static_cast<int16_t>(a[1]),
@@ -131,8 +128,7 @@ void AttitudeEstimator::update(const int16_t gyro[3], const int16_t acc[3]) {
   const int32_t gy = g_[1] + mul<16>(step[0], hz) - mul<16>(step[2], hx);
   const int32_t gz = g_[2] + mul<16>(step[1], hx) - mul<16>(step[0], hy);
   const int16_t sx = q14(gx), sy = q14(gy), sz = q14(gz);
-  const int32_t norm2 = static_cast<int32_t>(sx) * sx + static_cast<int32_t>(sy) * sy +
-                        static_cast<int32_t>(sz) * sz;  // Q28
+  const int32_t norm2 = mul16(sx, sx) + mul16(sy, sy) + mul16(sz, sz);  // Q28
   const int32_t half_err = (kOneQ28 - norm2) * 8;         // (1 - |g|^2) / 2, Q32
   g_[0] = gx + mul<16>(half_err, sx);
   g_[1] = gy + mul<16>(half_err, sy);

@@ -25,7 +25,7 @@ int16_t sin_q15(int16_t angle) {
   int16_t s = kSinTable[32];
   if (i < 32) {
     const int16_t lo = kSinTable[i];
-    const int32_t step = static_cast<int32_t>(kSinTable[i + 1] - lo) * (t & 0xFF);
+    const int32_t step = mul16(static_cast<int16_t>(kSinTable[i + 1] - lo), static_cast<int16_t>(t & 0xFF));
     s = static_cast<int16_t>(lo + (step >> 8));
   }
   return negative ? static_cast<int16_t>(-s) : s;

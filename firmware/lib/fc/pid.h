@@ -25,10 +25,10 @@ class Pid {
   // line, each call saved and restored twelve registers.
   __attribute__((always_inline)) int16_t update(int32_t error, int16_t rate) {
     const int16_t e = sat16(error);
-    integ_ = clamp32(integ_ + static_cast<int32_t>(ki_.mantissa) * e, i_limit_);
-    const int32_t out = shift_round(static_cast<int32_t>(kp_.mantissa) * e, kp_.shift) +
+    integ_ = clamp32(integ_ + mul16(ki_.mantissa, e), i_limit_);
+    const int32_t out = shift_round(mul16(kp_.mantissa, e), kp_.shift) +
                         shift_round(integ_, ki_.shift) -
-                        shift_round(static_cast<int32_t>(kd_.mantissa) * rate, kd_.shift);
+                        shift_round(mul16(kd_.mantissa, rate), kd_.shift);
     return static_cast<int16_t>(clamp32(out, out_limit_));
   }
   void reset() { integ_ = 0; }
