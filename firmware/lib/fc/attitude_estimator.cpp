@@ -76,6 +76,23 @@ uint32_t isqrt32(uint32_t v) {
   return root;
 }
 
+// (n << 15) / d for 0 <= n <= d, d > 0: the quotient is at most 2^15, so 15 steps of long
+// division on a 17-bit remainder (~260 cycles) in place of libgcc's 32-bit division (~580).
+uint16_t ratio_q15(uint16_t n, uint16_t d) {
+  if (n == d) return 32768;
+  uint32_t r = n;
+  uint16_t q = 0;
+  for (uint8_t i = 15; i; --i) {
+    r <<= 1;
+    q = static_cast<uint16_t>(q << 1);
+    if (r >= d) {
+      r -= d;
+      q |= 1;
+    }
+  }
+  return q;
+}
+
 int16_t atan2_lsb(int32_t y, int32_t x) {
   uint32_t ay = y < 0 ? -static_cast<uint32_t>(y) : y, ax = x < 0 ? -static_cast<uint32_t>(x) : x;
   if (ax == 0 && ay == 0) return 0;
@@ -83,8 +100,8 @@ int16_t atan2_lsb(int32_t y, int32_t x) {
     ax >>= 1;
     ay >>= 1;
   }
-  int32_t a = ay <= ax ? atan_unit(static_cast<int32_t>((ay << 15) / ax))
-                       : kHalfPiLsb - atan_unit(static_cast<int32_t>((ax << 15) / ay));
+  const uint16_t x16 = static_cast<uint16_t>(ax), y16 = static_cast<uint16_t>(ay);
+  int32_t a = ay <= ax ? atan_unit(ratio_q15(y16, x16)) : kHalfPiLsb - atan_unit(ratio_q15(x16, y16));
   if (x < 0) a = kPiLsb - a;
   return static_cast<int16_t>(y < 0 ? -a : a);
 }
@@ -140,11 +157,11 @@ void AttitudeEstimator::update(const int16_t gyro[3], const int16_t acc[3]) {
 }
 
 void AttitudeEstimator::write(State& s) const {
-  const int32_t gy = g_[1] >> 15, gz = g_[2] >> 15;
+  const int32_t gy = shr15(g_[1]), gz = shr15(g_[2]);
   s.roll = atan2_lsb(gy, gz);
-  s.pitch = atan2_lsb(-(g_[0] >> 15), static_cast<int32_t>(isqrt32(
+  s.pitch = atan2_lsb(-shr15(g_[0]), static_cast<int32_t>(isqrt32(
                                            static_cast<uint32_t>(gy * gy + gz * gz))));
-  s.yaw = static_cast<int16_t>((yaw_ + (1 << 14)) >> 15);
+  s.yaw = static_cast<int16_t>(round_q15(yaw_));
   int32_t out[3];
   for (uint8_t i = 0; i < 3; ++i) {
     const int32_t counts = (rate_[i] + 128) >> 8;

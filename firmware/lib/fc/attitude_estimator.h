@@ -36,6 +36,8 @@ class AttitudeEstimator {
 
 // atan2(y, x) in wire angle units; |error| < 1e-4 rad.
 int16_t atan2_lsb(int32_t y, int32_t x);
+// (n << 15) / d, exact, for 0 <= n <= d, d > 0.
+uint16_t ratio_q15(uint16_t n, uint16_t d);
 // floor(sqrt(v)).
 uint32_t isqrt32(uint32_t v);
 

@@ -64,14 +64,14 @@ inline int16_t q15_high(int32_t v) {
   return static_cast<int16_t>((static_cast<uint32_t>(v) << 1) >> 16);
 }
 
-// A Q15 product back to integer units, rounded: (v + 2^14) >> 15, v + 2^14 within int32.
-// avr-gcc shifts a 32-bit value by 15 one bit at a time (~105 cycles); this is the high word
-// doubled plus bit 15, the same value for every v.
-inline int32_t round_q15(int32_t v) {
-  v += 0x4000;
-  return static_cast<int32_t>(static_cast<int16_t>(v >> 16)) * 2 +
-         (static_cast<uint16_t>(v) >> 15);
+// v >> 15 (floor). avr-gcc shifts a 32-bit value by 15 one bit at a time (~105 cycles); this is
+// the high word doubled plus bit 15, the same value for every v.
+inline int32_t shr15(int32_t v) {
+  return static_cast<int32_t>(static_cast<int16_t>(v >> 16)) * 2 + (static_cast<uint16_t>(v) >> 15);
 }
+
+// A Q15 product back to integer units, rounded: (v + 2^14) >> 15, v + 2^14 within int32.
+inline int32_t round_q15(int32_t v) { return shr15(v + 0x4000); }
 
 // Nearest integer; v must fit int16.
 inline int16_t round16(float v) { return static_cast<int16_t>(v < 0.0f ? v - 0.5f : v + 0.5f); }

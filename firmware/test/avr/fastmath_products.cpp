@@ -1,4 +1,4 @@
-// On the AVR itself: fastmath.h's inline-assembly products against the compiler's for the
+// On the AVR itself: fastmath.h's inline-assembly products and shifts against the compiler's for the
 // corner operands and a pseudo-random sequence (their host build is the plain product, so only
 // the target can test them). Prints "OK <n>" or "BAD <n>" (n: the mismatches) on USART0 and
 // stops; tests/firmware/test_avr_arithmetic.py builds it with avr-g++ and runs it under simavr.
@@ -27,7 +27,8 @@ __attribute__((noinline)) int32_t reference_u(uint16_t a, int16_t b) {
 uint32_t mismatches(int16_t a, int16_t b) {
   return (fc::mul16(a, b) != reference(a, b)) + (fc::mul16(a, a) != reference(a, a)) +
          (fc::mul16u(static_cast<uint16_t>(a), b) != reference_u(static_cast<uint16_t>(a), b)) +
-         (fc::q15_high(reference(a, b)) != static_cast<int16_t>(reference(a, b) >> 15));
+         (fc::q15_high(reference(a, b)) != static_cast<int16_t>(reference(a, b) >> 15)) +
+         (fc::shr15(reference(a, b) * 3) != (reference(a, b) * 3) >> 15);
 }
 
 void put(char c) {

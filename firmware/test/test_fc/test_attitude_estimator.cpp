@@ -61,6 +61,21 @@ TEST_CASE("atan2_lsb matches atan2 within 1.5e-4 rad all round") {
   CHECK(fc::atan2_lsb(7, 0) == 15708);
 }
 
+TEST_CASE("ratio_q15 is the exact quotient (n << 15) / d") {
+  std::mt19937 rng(2);
+  int wrong = 0;
+  uint32_t first_n = 0, first_d = 0;
+  for (int k = 0; k < 200000; ++k) {
+    uint16_t d = static_cast<uint16_t>(k < 1000 ? k % 40 + 1 : rng() % 65535 + 1);
+    uint16_t n = static_cast<uint16_t>(k % 7 == 0 ? d : rng() % (d + 1u));
+    if (fc::ratio_q15(n, d) != (static_cast<uint32_t>(n) << 15) / d) {
+      if (!wrong++) first_n = n, first_d = d;
+    }
+  }
+  INFO("first wrong: n " << first_n << ", d " << first_d);
+  CHECK(wrong == 0);
+}
+
 TEST_CASE("isqrt32 is floor(sqrt)") {
   // one assertion for the lot: pio runs doctest reporting every passed assertion
   std::mt19937 rng(1);
