@@ -62,7 +62,10 @@ __attribute__((noinline)) void respond(Uart& port, const fc::MspParser& parser,
   }
 }
 
-__attribute__((noinline)) void drain_bytes(Uart& port, fc::MspParser& parser, uint32_t now) {
+// Inline: main() never returns, so its registers are saved once; out of line, the ~4 calls per
+// HIL period each saved and restored 18 of them (~80 cycles a call).
+__attribute__((always_inline)) inline void drain_bytes(Uart& port, fc::MspParser& parser,
+                                                       uint32_t now) {
   parser.mark(now);
   do {
     if (parser.in_payload()) {  // most bytes: straight from the ring into the frame
@@ -80,8 +83,7 @@ __attribute__((noinline)) void expire(fc::MspParser& parser, uint32_t now) {
   if (parser.expired(now)) ++stabilizer.counters.rx_timeout;
 }
 
-// Every tick, twice: the common case (nothing received, no frame pending) stays a few inline
-// compares; the work is out of line so it does not make this a full call frame.
+// Every tick, twice: the common case (nothing received, no frame pending) is a few compares.
 __attribute__((always_inline)) inline void drain(Uart& port, fc::MspParser& parser,
                                                  uint32_t now) {
   if (port.available()) {

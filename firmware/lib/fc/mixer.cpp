@@ -2,7 +2,7 @@
 
 namespace fc {
 
-Motors mix(const Control& u, uint16_t idle_us, uint16_t max_us) {
+void mix(const Control& u, uint16_t idle_us, uint16_t max_us, Motors& out) {
   // Signed 16-bit throughout: on the AVR, int is 16 bits and uint16_t arithmetic is unsigned.
   const int16_t idle = static_cast<int16_t>(idle_us), top = static_cast<int16_t>(max_us);
   int16_t d[4] = {static_cast<int16_t>(-u.uy - u.up), static_cast<int16_t>(u.uy - u.ur),
@@ -23,14 +23,12 @@ Motors mix(const Control& u, uint16_t idle_us, uint16_t max_us) {
   int16_t col = u.uz;
   if (col > top - hi) col = static_cast<int16_t>(top - hi);
   if (col < idle - lo) col = static_cast<int16_t>(idle - lo);
-  Motors m;
   for (uint8_t i = 0; i < 4; ++i) {
     int16_t p = static_cast<int16_t>(col + d[i]);  // the clamp absorbs the scaling's rounding
     if (p < idle) p = idle;
     if (p > top) p = top;
-    m.us[i] = static_cast<uint16_t>(p);
+    out.us[i] = static_cast<uint16_t>(p);
   }
-  return m;
 }
 
 Motors motors_off(uint16_t min_us) {

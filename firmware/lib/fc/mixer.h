@@ -14,7 +14,8 @@
 
 namespace fc {
 
-Motors mix(const Control& u, uint16_t idle_us, uint16_t max_us);
+// Written into out: returned by value, the struct was copied three times on its way to the ESCs.
+void mix(const Control& u, uint16_t idle_us, uint16_t max_us, Motors& out);
 Motors motors_off(uint16_t min_us);  // disarmed / failsafe: every ESC at its minimum command
 
 }  // namespace fc

@@ -249,8 +249,12 @@ void Stabilizer::run() {
     flown_ = sp->mode;
   }
   control_ = controller_.update(state_, *sp, config_.sys.hover_us);
-  set_motors(armed_ ? mix(control_, config_.sys.motor_idle_us, config_.sys.motor_max_us)
-                    : motors_off(config_.sys.motor_min_us));
+  if (armed_) {
+    mix(control_, config_.sys.motor_idle_us, config_.sys.motor_max_us, motors_);
+    ++motors_version_;
+  } else {
+    set_motors(motors_off(config_.sys.motor_min_us));
+  }
 }
 
 void Stabilizer::record_cycle(uint16_t us) {

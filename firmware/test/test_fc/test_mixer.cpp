@@ -16,7 +16,9 @@ constexpr uint16_t kIdle = proto::kMotorIdleUs, kMax = proto::kMotorMaxUs;
 constexpr int16_t kZ = 1400;  // a collective well inside the range
 
 Motors run(int16_t ur, int16_t up, int16_t uy, int16_t uz = kZ) {
-  return mix(Control{ur, up, uy, uz}, kIdle, kMax);
+  Motors m;
+  mix(Control{ur, up, uy, uz}, kIdle, kMax, m);
+  return m;
 }
 
 void check(const Motors& m, int a, int b, int c, int d) {
