@@ -42,20 +42,5 @@ MspParser::Result MspParser::feed(uint8_t b) {
   return kNone;
 }
 
-uint8_t MspParser::feed_payload(const uint8_t* p, uint8_t n) {
-  if (state_ != kPayload) return 0;
-  const uint8_t left = static_cast<uint8_t>(size_ - n_), take = left < n ? left : n;
-  uint8_t* out = buf_ + n_;
-  uint8_t crc = crc_;
-  for (uint8_t i = take; i; --i) {
-    const uint8_t b = *p++;
-    *out++ = b;
-    crc ^= b;
-  }
-  crc_ = crc;
-  n_ = static_cast<uint8_t>(n_ + take);
-  if (n_ == size_) state_ = kCrc;
-  return take;
-}
 
 }  // namespace fc

@@ -45,4 +45,21 @@ class MspParser {
   uint8_t buf_[proto::kMspPayloadMax];
 };
 
+// Inline: it runs in the receive drain (in main()) several times per HIL period.
+__attribute__((always_inline)) inline uint8_t MspParser::feed_payload(const uint8_t* p, uint8_t n) {
+  if (state_ != kPayload) return 0;
+  const uint8_t left = static_cast<uint8_t>(size_ - n_), take = left < n ? left : n;
+  uint8_t* out = buf_ + n_;
+  uint8_t crc = crc_;
+  for (uint8_t i = take; i; --i) {
+    const uint8_t b = *p++;
+    *out++ = b;
+    crc ^= b;
+  }
+  crc_ = crc;
+  n_ = static_cast<uint8_t>(n_ + take);
+  if (n_ == size_) state_ = kCrc;
+  return take;
+}
+
 }  // namespace fc
