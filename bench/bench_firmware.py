@@ -2,8 +2,9 @@
 """Firmware budgets under the emulator, cycle-exact: CPU time per 8 ms HIL period (busy cycles
 = emulated cycles minus cycles asleep, per step), the firmware's own control-law timing
 (its Timer2 stopwatch, 4 us resolution, QH_TELEMETRY cycle_us / cycle_max_us), idle
-fraction, the idle duty disarmed on the desk (no host: busy cycles per 1 kHz tick over the
-second after a 1 s boot), stack high-water mark (QH_BOARD_INFO), and static RAM / flash from
+fraction, the HIL-state latency (a frame's last byte on the wire to the new motor commands in
+the compare registers, exact to 10 us), the idle duty disarmed on the desk (no host: busy
+cycles per 1 kHz tick over the second after a 1 s boot), stack high-water mark (QH_BOARD_INFO), and static RAM / flash from
 the ELF. --source mocap or onboard flies the board on its emulated MPU-6050 (read and filtered
 at 250 Hz, the default IMU noise 0.005 rad/s, 0.05 m/s^2), so the figures include the onboard
 attitude path.
@@ -51,6 +52,34 @@ def idle_busy_per_tick(elf: str) -> float:
     return busy / 1000
 
 
+def hil_latency_s(elf: str) -> float:
+    """Seconds from a pitched HIL frame's last byte (at the wire's 11 bits a byte) to the new
+    motor commands, on an armed board streaming level frames."""
+    p = protocol.load()
+
+    def request(name: str, **values) -> bytes:
+        return msp.encode(p[name].id, p[name].inp.pack(values))
+
+    def hil(seq: int, pitch: int = 0) -> bytes:
+        return request("QH_HIL_STATE", seq=seq, roll=0, pitch=pitch, yaw=0, p=0, q=0, r=0,
+                       x=0, y=0, z=0, vx=0, vy=0, vz=0)
+
+    period = int(F_CPU) // p.raw["link"]["hil_rate_hz"]
+    with tempfile.TemporaryDirectory() as tmp, \
+            Emulator(elf, eeprom_path=str(Path(tmp) / "ee.bin")) as emu:
+        for i in range(50):     # boot, then level frames, armed at the 45th
+            emu.step_with_input(period, 0, hil(i) + (request("QH_ARM", arm=1) if i == 45 else b""))
+        before = list(emu.motors_us())
+        frame = hil(99, pitch=1000)
+        emu.uart_write(0, frame)
+        last_byte = emu.cycle + len(frame) * int(F_CPU) * 11 // p.raw["link"]["baud"]
+        while list(emu.motors_us()) == before:
+            emu.step(160)
+            if emu.cycle - last_byte > F_CPU / 100:
+                raise RuntimeError("the board did not answer the HIL frame within 10 ms")
+        return (emu.cycle - last_byte) / F_CPU
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -90,6 +119,8 @@ def main() -> None:
     print(f"  idle fraction: {r.emulator['sleep_fraction']:.3f}")
     print(f"  control law (the firmware's own 4 us stopwatch): last {t.get('cycle_us')} us, "
           f"worst {t.get('cycle_max_us')} us")
+    print(f"  HIL-state latency, last byte to new compare registers: "
+          f"{1e3 * hil_latency_s(a.elf):.2f} ms (10 us resolution)")
     idle = idle_busy_per_tick(a.elf)
     print(f"idle, disarmed, no host: {idle:.1f} busy cycles per 1 kHz tick "
           f"({100 * idle / (F_CPU / 1000):.2f} % duty)")
