@@ -1,6 +1,7 @@
 #include "uart.h"
 
 #include <avr/interrupt.h>
+#include <string.h>
 
 static_assert((Uart::kRxSize & (Uart::kRxSize - 1)) == 0 &&
                   (Uart::kTxSize & (Uart::kTxSize - 1)) == 0,
@@ -30,13 +31,16 @@ void Uart::end() {
   rx_head_ = rx_tail_ = tx_head_ = tx_tail_ = 0;
 }
 
+// In at most two runs, up to the ring's end and from its start: a byte-by-byte copy with the
+// index wrapped each time cost ~10 cycles a byte, more than the telemetry reply's other copies.
 void Uart::write(const uint8_t* p, uint8_t n) {
-  uint8_t head = tx_head_;
-  while (n--) {
-    tx_[head] = *p++;
-    head = static_cast<uint8_t>((head + 1) & (kTxSize - 1));
-  }
-  tx_head_ = head;
+  const uint8_t head = tx_head_, room = static_cast<uint8_t>(kTxSize - head);
+  const uint8_t first = n < room ? n : room;
+  memcpy(const_cast<uint8_t*>(tx_) + head, p, first);
+  memcpy(const_cast<uint8_t*>(tx_), p + first, n - first);
+  // the interrupt reads a byte only once the head has passed it: the copies come first
+  asm volatile("" ::: "memory");
+  tx_head_ = static_cast<uint8_t>((head + n) & (kTxSize - 1));
   regs_[kB] |= _BV(UDRIE0);  // the interrupt sends it
 }
 

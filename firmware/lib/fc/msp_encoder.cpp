@@ -1,7 +1,5 @@
 #include "msp_encoder.h"
 
-#include <string.h>
-
 namespace fc {
 
 uint8_t msp_encode(uint8_t* out, char dir, uint8_t cmd, const void* payload, uint8_t size) {
@@ -10,10 +8,16 @@ uint8_t msp_encode(uint8_t* out, char dir, uint8_t cmd, const void* payload, uin
   out[2] = static_cast<uint8_t>(dir);
   out[3] = size;
   out[4] = cmd;
-  if (size) memcpy(out + 5, payload, size);
+  // Copied and summed in one pass: the telemetry reply is the largest frame of a HIL period.
+  const uint8_t* in = static_cast<const uint8_t*>(payload);
+  uint8_t* to = out + 5;
   uint8_t crc = static_cast<uint8_t>(size ^ cmd);
-  for (uint8_t i = 0; i < size; ++i) crc ^= out[5 + i];
-  out[5 + size] = crc;
+  for (uint8_t i = size; i; --i) {
+    const uint8_t b = *in++;
+    *to++ = b;
+    crc ^= b;
+  }
+  *to = crc;
   return static_cast<uint8_t>(size + kMspOverhead);
 }
 
