@@ -1,39 +1,27 @@
 #include "imu.h"
 
-#include <Wire.h>
+#include "twi_bus.h"
 
 namespace {
 
 constexpr uint8_t kAddress = 0x68;
 constexpr uint8_t kWhoAmI = 0x75, kPwrMgmt1 = 0x6B, kConfig = 0x1A, kGyroConfig = 0x1B,
-                  kAccelConfig = 0x1C, kAccelXoutH = 0x3B;
+                  kAccelConfig = 0x1C;
+constexpr uint8_t kAccelXoutH = 0x3B;  // the burst's first register (static: the bus reads it)
 constexpr uint32_t kI2cClockHz = 400000;
-constexpr uint32_t kWireTimeoutUs = 2000;  // a 14-byte read takes ~400 us at 400 kHz
 
 }  // namespace
 
 bool Mpu6050::write_reg(uint8_t reg, uint8_t value) {
-  Wire.beginTransmission(kAddress);
-  Wire.write(reg);
-  Wire.write(value);
-  return Wire.endTransmission() == 0;  // NACK is 2 on hardware, 3 under simavr: test != 0
-}
-
-bool Mpu6050::read_regs(uint8_t reg, uint8_t* buf, uint8_t n) {
-  Wire.beginTransmission(kAddress);
-  Wire.write(reg);
-  if (Wire.endTransmission(false) != 0) return false;
-  if (Wire.requestFrom(kAddress, n) != n) return false;
-  for (uint8_t i = 0; i < n; ++i) buf[i] = static_cast<uint8_t>(Wire.read());
-  return true;
+  const uint8_t b[2] = {reg, value};
+  return twi::transfer(kAddress, b, 2, nullptr, 0) == twi::Result::done;
 }
 
 bool Mpu6050::begin() {
-  Wire.begin();
-  Wire.setClock(kI2cClockHz);
-  Wire.setWireTimeout(kWireTimeoutUs, true);
+  twi::begin(kI2cClockHz);
   uint8_t who = 0;
-  present_ = read_regs(kWhoAmI, &who, 1) && who == kAddress &&
+  present_ = twi::transfer(kAddress, &kWhoAmI, 1, &who, 1) == twi::Result::done &&
+             who == kAddress &&
              write_reg(kPwrMgmt1, 0x01) &&    // clock from the X gyro's PLL
              write_reg(kConfig, 0x03) &&      // 42 Hz low-pass
              write_reg(kGyroConfig, 0x18) &&  // +-2000 deg/s
@@ -41,12 +29,20 @@ bool Mpu6050::begin() {
   return present_;
 }
 
-bool Mpu6050::read() {
-  uint8_t b[14];  // accel x, y, z, temperature, gyro x, y, z: big-endian
-  if (!read_regs(kAccelXoutH, b, sizeof b)) {
+bool Mpu6050::start_read() {
+  reading_ = twi::start(kAddress, &kAccelXoutH, 1, burst_, sizeof burst_);
+  if (!reading_) ++errors_;
+  return reading_;
+}
+
+bool Mpu6050::finish_read() {
+  reading_ = false;
+  if (!twi::idle()) twi::abort();  // a 14-byte burst takes ~0.5 ms; a tick is 1 ms
+  if (twi::result() != twi::Result::done) {
     ++errors_;
     return false;
   }
+  const uint8_t* b = burst_;
   for (uint8_t i = 0; i < 3; ++i) {
     acc_[i] = static_cast<int16_t>(b[2 * i] << 8 | b[2 * i + 1]);
     gyro_[i] = static_cast<int16_t>(b[8 + 2 * i] << 8 | b[9 + 2 * i]);

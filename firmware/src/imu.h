@@ -1,12 +1,19 @@
-// MPU-6050 on I2C (0x68), read by polling. Wire's timeout keeps a missing or stuck device from
-// hanging the loop; under simavr there is no device at all and begin() simply reports absence.
+// MPU-6050 on I2C (0x68). A sample is read without waiting: start_read() starts the 14-byte
+// burst on the interrupt-driven bus (twi_bus.h) and finish_read() collects it on a later tick.
+// A missing or stuck device never hangs the loop; under simavr without the chip begin() simply
+// reports absence.
 #pragma once
 #include <stdint.h>
 
 class Mpu6050 {
  public:
   bool begin();  // WHO_AM_I probe, then +-2000 deg/s, +-8 g, 42 Hz low-pass
-  bool read();   // one sample of all six axes; false (counted) on a bus error
+  // Starts a sample's read; false (counted) if the bus is still busy.
+  bool start_read();
+  // The sample start_read() asked for: true with it; false (counted) if the transfer failed or
+  // has not finished (the bus is then reset). reading(): a read is waiting to be collected.
+  bool finish_read();
+  bool reading() const { return reading_; }
   bool present() const { return present_; }
   uint16_t errors() const { return errors_; }
 
@@ -20,9 +27,9 @@ class Mpu6050 {
 
  private:
   bool write_reg(uint8_t reg, uint8_t value);
-  bool read_regs(uint8_t reg, uint8_t* buf, uint8_t n);
 
+  uint8_t burst_[14];  // accel x, y, z, temperature, gyro x, y, z: big-endian, as the bus fills it
   int16_t acc_[3] = {}, gyro_[3] = {};
   uint16_t errors_ = 0;
-  bool present_ = false;
+  bool present_ = false, reading_ = false;
 };

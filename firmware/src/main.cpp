@@ -38,7 +38,6 @@ uint8_t radio_uart = 0;  // the USART radio is open on, 0: none
 uint32_t last_tick = 0, last_imu_tick = 0;
 LoopTimer loop_timer;
 uint8_t esc_version = 0;  // the stabilizer's motors_version() last written to the ESCs
-bool arduino_clock = true;  // Timer0's overflow interrupt, on since Arduino's init()
 
 void open_radio(uint8_t n) {
   radio.end();
@@ -93,9 +92,10 @@ __attribute__((always_inline)) inline void drain(Uart& port, fc::MspParser& pars
   }
 }
 
-// Out of line: inlined, the estimator's large frame is set up by every tick, sampled or not.
+// The sample whose read the last tick started, through the estimator. Out of line: inlined,
+// the estimator's large frame is set up by every tick, sampled or not.
 __attribute__((noinline)) void sample_imu(uint32_t now) {
-  if (!imu.read()) return;
+  if (!imu.finish_read()) return;
   int16_t gyro[3], acc[3];
   imu.body_counts(gyro, acc);
   estimator.update(gyro, acc);
@@ -122,18 +122,6 @@ __attribute__((always_inline)) inline void output_motors() {
   esc.write(stabilizer.motors());
 }
 
-// Arduino's Timer0 overflow interrupt keeps millis() and micros(), which only Wire's timeouts
-// read: it runs while the IMU is sampled (a chip present, and the attitude onboard or no HIL
-// states streaming) and is off otherwise, ~760 cycles per 8 ms saved. The firmware's own clock is the tick.
-__attribute__((noinline)) void run_arduino_clock(bool on) {
-  arduino_clock = on;
-  if (on) {
-    TIMSK0 |= _BV(TOIE0);
-  } else {
-    TIMSK0 &= static_cast<uint8_t>(~_BV(TOIE0));
-  }
-}
-
 // tick: the tick count, which is the firmware's time in milliseconds.
 void on_tick(uint32_t tick) {
   const uint32_t now = tick;
@@ -146,12 +134,13 @@ void on_tick(uint32_t tick) {
   stabilizer.tick(now);
   // While HIL states stream, the IMU is not used and its I2C time stays out of the HIL period;
   // without them, a board on the desk shows its readings (RAW_IMU) like a real one.
+  // A read started on the last tick is collected first, whatever the source is now.
+  if (imu.reading()) sample_imu(now);
   const bool imu_sampled = imu.present() &&
       (stabilizer.source() != proto::Source::hil || !stabilizer.hil_streaming(now));
-  if (imu_sampled != arduino_clock) run_arduino_clock(imu_sampled);
   if (imu_sampled && tick - last_imu_tick >= kImuEveryTicks) {
     last_imu_tick = tick;
-    sample_imu(now);
+    imu.start_read();
   }
   if (stabilizer.due()) {
     const uint16_t start = clock_us16();
@@ -196,6 +185,9 @@ void setup() {
   scheduler_begin();
   rc_capture::begin();
   battery::begin();
+  // Arduino's Timer0 overflow interrupt keeps millis() and micros(); past the sensors' set-up
+  // (delay()) nothing reads them: the firmware's clock is the tick. Off, ~760 cycles per 8 ms.
+  TIMSK0 &= static_cast<uint8_t>(~_BV(TOIE0));
   // Last, with nothing slow between it and the first tick's drain: bytes a host streams while
   // the board boots (as the closed loop does) collect in the 64-byte ring until then, and a
   // burst during the IMU probe could overflow it and leave the parser a partial frame.
