@@ -11,6 +11,7 @@ add_library(quademu SHARED
   src/uart.c
   src/motors.c
   src/mpu6050.c
+  src/ms5611.c
   src/ppm.c
   src/eeprom.c
   src/debug.c

@@ -83,6 +83,7 @@ typedef struct qe_stats {
 	uint64_t mpu6050_reads;		/* SLA+R transactions the MPU-6050 answered */
 	uint64_t ppm_frames;		/* complete PPM frames driven onto the pin */
 	uint32_t ppm_late_max;		/* the most cycles a PPM edge lagged its exact cycle */
+	uint64_t ms5611_conversions;	/* conversions the MS5611 completed */
 } qe_stats_t;
 
 typedef struct qe_fault {
@@ -163,6 +164,13 @@ int qe_mpu6050_attach(qe_t *e, int addr);
  * them by its configured ranges when the firmware starts a read, saturating at int16. */
 int qe_mpu6050_set(qe_t *e, const double gyro_radps[3], const double accel_mps2[3],
 		double temp_c);
+
+/* MS5611 barometer on TWI 0 beside the MPU-6050, at 0x77 (CSB low; 0x76 with CSB high), in
+ * the standard atmosphere at sea level (101325 Pa, 25 deg C) until qe_ms5611_set. */
+int qe_ms5611_attach(qe_t *e, int addr);
+/* The pressure and temperature its next conversions measure (Pa within 1000..120000, deg C
+ * within -40..85): the raw values are those the datasheet's compensation turns into them. */
+int qe_ms5611_set(qe_t *e, double pressure_pa, double temp_c);
 
 /* RC receiver on ppm_pin: off (no receiver: the pin is untouched) until enabled. Channel values
  * in us (longer than the mark) take effect at the next frame. Disabling is a signal loss: the

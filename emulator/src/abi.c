@@ -33,6 +33,7 @@ static const struct {
 	FIELD(qe_stats_t, wall_s), FIELD(qe_stats_t, heartbeat_addr),
 	FIELD(qe_stats_t, heartbeat), FIELD(qe_stats_t, uart), FIELD(qe_stats_t, mpu6050_reads),
 	FIELD(qe_stats_t, ppm_frames), FIELD(qe_stats_t, ppm_late_max),
+	FIELD(qe_stats_t, ms5611_conversions),
 	SIZE(qe_fault_t),
 	FIELD(qe_fault_t, kind), FIELD(qe_fault_t, pc), FIELD(qe_fault_t, cycle),
 	FIELD(qe_fault_t, message),

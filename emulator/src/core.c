@@ -277,6 +277,7 @@ void qe_get_stats(const qe_t *e, qe_stats_t *s)
 		s->uart[i].queued = e->uart[i].rx.len;
 	}
 	s->mpu6050_reads = e->mpu.reads;
+	s->ms5611_conversions = e->baro.conversions;
 	s->ppm_frames = e->ppm.frames;
 	s->ppm_late_max = e->ppm.late_max;
 }

@@ -129,6 +129,10 @@ int qe_mpu6050_attach(qe_t *e, int addr)
 		qe_set_error(e, "an MPU-6050 is already attached at 0x%02x", m->addr);
 		return QE_ERROR;
 	}
+	if (e->baro.addr == addr) {
+		qe_set_error(e, "the MS5611 already answers at 0x%02x", addr);
+		return QE_ERROR;
+	}
 	m->twi = avr_io_getirq(e->avr, AVR_IOCTL_TWI_GETIRQ(0), 0);
 	if (!m->twi) {
 		qe_set_error(e, "simavr's atmega2560 has no TWI 0");

@@ -13,6 +13,7 @@
 #define QE_EDGE_RING 256
 #define QE_RESET_HOOKS 8
 #define QE_MPU_REGS 128
+#define QE_MS5611_PROM 8		/* 16-bit PROM words */
 #define QE_PPM_EDGES (2 * QE_PPM_CHANNELS + 2)	/* a fall and a rise per channel and the end mark */
 
 /* Bits of qe.event, set from simavr callbacks and handled by the run loop between instructions. */
@@ -60,6 +61,22 @@ typedef struct qe_mpu6050 {
 	double gyro[3], accel[3], temp;	/* host values, sensor frame, SI units */
 	uint64_t reads;
 } qe_mpu6050_t;
+
+typedef struct qe_ms5611 {
+	avr_t *avr;
+	avr_irq_t *twi;			/* TWI_IRQ_COUNT IRQs of TWI 0 */
+	uint8_t addr;			/* 7-bit address, 0: not attached */
+	int selected;			/* addressed since the last START */
+	uint16_t prom[QE_MS5611_PROM];
+	uint8_t out[3];			/* the answer of the last command, read by SLA+R */
+	uint8_t out_len, out_pos;
+	uint8_t kind;			/* the running conversion's command: D1 or D2 */
+	int converting, spoiled;	/* spoiled: an ADC READ came during it */
+	uint64_t end;			/* cycle the running conversion ends */
+	uint32_t adc;			/* the latest result, 0 once read */
+	double pressure_pa, temp_c;	/* host values */
+	uint64_t conversions;
+} qe_ms5611_t;
 
 typedef struct qe_ppm {
 	avr_irq_t *pin;
@@ -126,6 +143,7 @@ struct qe {
 	qe_motor_t motor[QE_MOTORS];
 	int edge_capture;
 	qe_mpu6050_t mpu;
+	qe_ms5611_t baro;
 	qe_ppm_t ppm;
 	qe_battery_t battery;
 

@@ -7,11 +7,13 @@ same bytes and motor pulses on every run (board.py). bridge.py serves it to a co
 """
 
 from quadhil.emulator.binding import (BOOTLOADER_HEX, EEPROM_BYTES, F_CPU, FAULT_KINDS, MOTORS, MPU6050_ADDR,
+                                      MS5611_ADDR,
                                       RC_CHANNELS, UARTS, EmulatorError, FirmwareCrash,
                                       default_motor_outputs, library_path)
 from quadhil.emulator.board import Emulator
 from quadhil.emulator.bridge import endpoint_lines, serve_cli
 
-__all__ = ["BOOTLOADER_HEX", "EEPROM_BYTES", "F_CPU", "FAULT_KINDS", "MOTORS", "MPU6050_ADDR", "RC_CHANNELS",
+__all__ = ["BOOTLOADER_HEX", "EEPROM_BYTES", "F_CPU", "FAULT_KINDS", "MOTORS", "MPU6050_ADDR", "MS5611_ADDR",
+           "RC_CHANNELS",
            "UARTS", "Emulator", "EmulatorError", "FirmwareCrash", "default_motor_outputs",
            "endpoint_lines", "library_path", "serve_cli"]

@@ -15,6 +15,7 @@ RC_CHANNELS = len(_P.raw["rc"]["channels"])
 UARTS = 4
 MOTORS = 4
 MPU6050_ADDR = 0x68
+MS5611_ADDR = 0x77     # CSB low, as on MultiWii's boards
 MSG = 256
 FLASH_BYTES = 256 * 1024
 # The Arduino Mega 2560's own bootloader, as Debian's arduino-core-avr ships it (setup.sh installs
@@ -63,7 +64,7 @@ class Stats(C.Structure):
                 ("wall_s", C.c_double), ("heartbeat_addr", C.c_int32),
                 ("heartbeat", C.c_uint32), ("uart", UartStats * UARTS),
                 ("mpu6050_reads", C.c_uint64), ("ppm_frames", C.c_uint64),
-                ("ppm_late_max", C.c_uint32)]
+                ("ppm_late_max", C.c_uint32), ("ms5611_conversions", C.c_uint64)]
 
 
 class Fault(C.Structure):
@@ -160,6 +161,8 @@ def load_library() -> C.CDLL:
             ("qe_flash", sz, [h, p, sz]),
             ("qe_mpu6050_attach", i, [h, i]),
             ("qe_mpu6050_set", i, [h, p, p, d]),
+            ("qe_ms5611_attach", i, [h, i]),
+            ("qe_ms5611_set", i, [h, d, d]),
             ("qe_ppm_set", i, [h, p]),
             ("qe_battery_set", i, [h, i, d, d, d]),
             ("qe_ppm_enable", i, [h, i]),

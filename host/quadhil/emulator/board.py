@@ -13,10 +13,9 @@ import numpy as np
 
 from quadhil import protocol
 from quadhil.emulator.binding import (FAULT, FAULT_KINDS, FLASH_BYTES, MOTORS, MPU6050_ADDR,
-                                      MSG, OK, RC_CHANNELS, STOPPED, UARTS, Config, EmulatorError,
-                                      Endpoints, Fault, FirmwareCrash, ProfileCount, ProfileFn,
-                                      Stats,
-                                      default_motor_outputs, load_library)
+                                      MS5611_ADDR, MSG, OK, RC_CHANNELS, STOPPED, UARTS, Config,
+                                      EmulatorError, Endpoints, Fault, FirmwareCrash, ProfileCount,
+                                      ProfileFn, Stats, default_motor_outputs, load_library)
 
 _EDGE_RING = 256
 
@@ -34,6 +33,8 @@ class Emulator:
     the first advance after start or a reset may take boot_ms.
     mpu6050: attach an MPU-6050 at 0x68 on the I2C bus (else the bus is empty), lying flat and
     still until mpu6050_set().
+    ms5611: attach an MS5611 barometer at 0x77 beside it, in the standard atmosphere at sea
+    level until ms5611_set().
     bootloader_hex: Intel hex of a bootloader for the boot section, where every reset starts (the
     Mega's BOOTRST fuse); elf_path None is then an erased application. reset_on_open: opening
     serve()'s pty resets the board, as the DTR line of a Mega's USB-serial chip does.
@@ -46,7 +47,7 @@ class Emulator:
                  vcd_signals: Sequence[str] | None = None, gdb_port: int | None = None, *,
                  heartbeat_symbol: str | None = None, heartbeat_ms: float = 50.0,
                  boot_ms: float = 1000.0, raise_on_reset: bool = False, log_level: int = 2,
-                 mpu6050: bool = False, bootloader_hex: str | os.PathLike | None = None,
+                 mpu6050: bool = False, ms5611: bool = False, bootloader_hex: str | os.PathLike | None = None,
                  reset_on_open: bool = False, battery: tuple[float, float] | None = None):
         self._h = None                  # before anything can fail: close() runs from __del__
         lib = load_library()
@@ -88,8 +89,11 @@ class Emulator:
         # bound once: the closed loop calls these thousands of times per second
         self._step_io = lib.qe_step_io
         self._mpu_set = lib.qe_mpu6050_set
+        self._baro_set = lib.qe_ms5611_set
         if mpu6050:
             self.mpu6050_attach()
+        if ms5611:
+            self.ms5611_attach()
         if battery:
             self.battery_set(*battery)
 
@@ -193,6 +197,18 @@ class Emulator:
         if status:
             self._check(status)
 
+    def ms5611_attach(self, addr: int = MS5611_ADDR) -> None:
+        """Put an MS5611 barometer on the I2C bus (7-bit addr 0x77; 0x76 is CSB high). Once
+        per emulator."""
+        self._check(self._lib.qe_ms5611_attach(self._handle(), addr))
+
+    def ms5611_set(self, pressure_pa: float, temp_c: float = 25.0) -> None:
+        """What the MS5611's next conversions measure: pressure [Pa] and temperature [deg C],
+        the raw values being those the datasheet's compensation turns into them."""
+        status = self._baro_set(self._h or self._handle(), pressure_pa, temp_c)
+        if status:
+            self._check(status)
+
     def set_rc(self, channels_us: Sequence[int]) -> None:
         """The receiver's channel pulses [us], protocol.toml's [rc] channels in order; they take
         effect at the next PPM frame."""
@@ -247,6 +263,7 @@ class Emulator:
             "uart": [{"in": u.in_, "out": u.out, "queued": u.queued, "dropped": u.dropped,
                       "xoff": u.xoff} for u in s.uart],
             "mpu6050_reads": s.mpu6050_reads,
+            "ms5611_conversions": s.ms5611_conversions,
             "ppm_frames": s.ppm_frames,
             "ppm_late_max_cycles": s.ppm_late_max,
         }
