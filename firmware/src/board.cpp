@@ -39,7 +39,8 @@ extern "C" void early_init() {
   for (uint8_t* p = &_end; p < painted_top; ++p) *p = kPaint;
 }
 
-AvrBoard::AvrBoard(const Mpu6050& imu) : imu_(imu), deepest_(painted_top), cursor_(&_end) {}
+AvrBoard::AvrBoard(const Mpu6050& imu, const Ms5611& baro)
+    : imu_(imu), baro_(baro), deepest_(painted_top), cursor_(&_end) {}
 
 // Scanning the whole painted region at once takes ~2 ms, longer than the HIL latency budget:
 // a few bytes per tick keep the high-water mark current (a sweep of 6 KB every ~1.5 s) and
@@ -78,6 +79,16 @@ void AvrBoard::raw_imu(proto::RawImuOut& out) {
   memcpy(out.acc, acc, sizeof acc);
   memcpy(out.gyro, gyro, sizeof gyro);
   memset(out.mag, 0, sizeof out.mag);  // no magnetometer
+}
+
+void AvrBoard::baro(proto::QhBaroOut& out) {
+  memset(&out, 0, sizeof out);
+  if (!baro_.present()) return;
+  out.present = 1;
+  out.pressure = baro_.pressure_x16();
+  out.temperature = static_cast<int16_t>(baro_.temp_cdeg());
+  out.samples = baro_.samples();
+  out.errors = baro_.errors();
 }
 
 // Byte by byte, without an image buffer on the stack (the image is ~300 bytes).

@@ -3,13 +3,14 @@
 #pragma once
 #include <stdint.h>
 
+#include "baro.h"
 #include "config.h"
 #include "imu.h"
 #include "msp_handler.h"
 
 class AvrBoard : public fc::Board {
  public:
-  explicit AvrBoard(const Mpu6050& imu);  // a global: constructed after the paint
+  AvrBoard(const Mpu6050& imu, const Ms5611& baro);  // a global: constructed after the paint
 
   void raw_imu(proto::RawImuOut& out) override;
   uint16_t i2c_errors() override { return imu_.errors(); }
@@ -20,12 +21,14 @@ class AvrBoard : public fc::Board {
   uint8_t vbat() override;         // battery.h
   void save_config(const fc::Config& c) override;
   void save_lock(bool locked) override;
+  void baro(proto::QhBaroOut& out) override;
 
   static proto::ConfigStatus load_config(fc::Config& c);
   static bool load_lock();
 
  private:
   const Mpu6050& imu_;
+  const Ms5611& baro_;
   const uint8_t* deepest_;  // lowest painted byte found overwritten (stack reach)
   const uint8_t* cursor_;   // the sweep's next byte, from the end of .bss up to deepest_
 };

@@ -1,8 +1,8 @@
 // quadhil flight controller, ATmega2560. The CPU sleeps (SLEEP_MODE_IDLE) between scheduler
 // ticks; interrupts (UART bytes, PPM edge captures, the tick itself) only fill buffers.
 // Each tick drains the received bytes through the ports' MSP parsers and the PPM captures
-// through the RC decoder, checks the failsafes, samples the IMU when the attitude is onboard,
-// and runs the control law if a new state has arrived: a HIL frame reaches the OCRs within one
+// through the RC decoder, checks the failsafes, samples the IMU and polls the barometer when
+// the state is onboard, and runs the control law if a new state has arrived: a HIL frame reaches the OCRs within one
 // tick plus the compute time. Working once per tick instead of once per byte keeps a wake-up to
 // a few instructions, which is what lets the emulator fast-forward.
 #include <Arduino.h>
@@ -10,7 +10,9 @@
 #include <avr/sleep.h>
 #include <avr/wdt.h>
 
+#include "altitude_estimator.h"
 #include "attitude_estimator.h"
+#include "baro.h"
 #include "battery.h"
 #include "board.h"
 #include "esc_output.h"
@@ -28,10 +30,13 @@ constexpr uint8_t kImuEveryTicks = proto::kTickHz / proto::kOnboardRateHz;
 static_assert(proto::kTickHz % proto::kOnboardRateHz == 0, "onboard rate divides the tick");
 
 Mpu6050 imu;
-AvrBoard board(imu);
+Ms5611 baro;
+AvrBoard board(imu, baro);
 fc::Stabilizer stabilizer;
 fc::MspHandler msp(stabilizer, board);
 fc::AttitudeEstimator estimator;
+fc::AltitudeEstimator altitude;
+bool altitude_armed = false;  // the arming state the altitude's origin was last set for
 EscOutput esc;
 fc::MspParser usb_parser, radio_parser;
 uint8_t radio_uart = 0;  // the USART radio is open on, 0: none
@@ -97,9 +102,20 @@ __attribute__((noinline)) void sample_imu(uint32_t now) {
   int16_t gyro[3], acc[3];
   imu.body_counts(gyro, acc);
   estimator.update(gyro, acc);
+  altitude.imu(acc, estimator.gravity());
+  if (stabilizer.armed() != altitude_armed) {
+    altitude_armed = stabilizer.armed();
+    if (altitude_armed) altitude.zero();  // the flight's origin: where it was armed
+  }
   fc::State est;
   estimator.write(est);
   stabilizer.onboard_state(est, now);
+  stabilizer.onboard_altitude(altitude.z(), altitude.vz());
+}
+
+// Out of line: most ticks only compare the conversion's start time.
+__attribute__((noinline)) void poll_baro(uint32_t now) {
+  if (baro.poll(now)) altitude.baro(baro.pressure_x16(), baro.elapsed_ms());
 }
 
 // The PPM captures since the last tick, through the decoder (a frame every ~22 ms).
@@ -121,8 +137,8 @@ __attribute__((always_inline)) inline void output_motors() {
 }
 
 // Arduino's Timer0 overflow interrupt keeps millis() and micros(), which only Wire's timeouts
-// read: it runs while the IMU is sampled (a chip present, and the attitude onboard or no HIL
-// states streaming) and is off otherwise, ~760 cycles per 8 ms saved. The firmware's own clock is the tick.
+// read: it runs while the IMU or barometer is read (a chip present, and the state onboard or no
+// HIL states streaming) and is off otherwise, ~760 cycles per 8 ms saved. The firmware's own clock is the tick.
 __attribute__((noinline)) void run_arduino_clock(bool on) {
   arduino_clock = on;
   if (on) {
@@ -142,11 +158,15 @@ void on_tick(uint32_t tick) {
   }
   poll_rc(now);
   stabilizer.tick(now);
-  // While HIL states stream, the IMU is not used and its I2C time stays out of the HIL period;
-  // without them, a board on the desk shows its readings (RAW_IMU) like a real one.
-  const bool imu_sampled = imu.present() &&
-      (stabilizer.source() != proto::Source::hil || !stabilizer.hil_streaming(now));
-  if (imu_sampled != arduino_clock) run_arduino_clock(imu_sampled);
+  // While HIL states stream, the IMU and barometer are not used and their I2C time stays out
+  // of the HIL period; without them, a board on the desk shows its readings (RAW_IMU, QH_BARO)
+  // like a real one.
+  const bool sensors_used =
+      stabilizer.source() != proto::Source::hil || !stabilizer.hil_streaming(now);
+  const bool imu_sampled = imu.present() && sensors_used;
+  const bool baro_polled = baro.present() && sensors_used;
+  if ((imu_sampled || baro_polled) != arduino_clock) run_arduino_clock(imu_sampled || baro_polled);
+  if (baro_polled) poll_baro(now);
   if (imu_sampled && tick - last_imu_tick >= kImuEveryTicks) {
     last_imu_tick = tick;
     sample_imu(now);
@@ -188,7 +208,9 @@ void setup() {
   const proto::ConfigStatus status = AvrBoard::load_config(config);
   esc.begin(config.sys.motor_min_us);  // first, so the ESCs never see anything but min
   imu.begin();
+  baro.begin();  // after the IMU's begin(), which starts Wire and sets its timeout
   stabilizer.begin(config, status, imu.present());
+  stabilizer.set_baro_present(baro.present());
   msp.set_locked(AvrBoard::load_lock());
   open_radio(config.sys.telemetry_uart);
   scheduler_begin();

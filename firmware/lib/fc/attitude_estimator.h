@@ -23,6 +23,8 @@ class AttitudeEstimator {
   void update(const int16_t gyro[3], const int16_t acc[3]);
   // roll, pitch, yaw and p, q, r in wire units; the other fields are left alone.
   void write(State& s) const;
+  // Gravity's direction in body axes, Q30 (unit length): level is (0, 0, 2^30).
+  const int32_t* gravity() const { return g_; }
   // The gyro bias estimate, in gyro counts x 2^24 (body axes).
   const int32_t* bias() const { return bias_; }
 

@@ -11,6 +11,7 @@ using namespace proto;
 
 constexpr uint8_t kMultiWiiVersion = 240;  // MultiWii 2.4
 constexpr uint16_t kSensorAcc = 1;         // STATUS sensors bits: ACC 1, BARO 2, MAG 4
+constexpr uint16_t kSensorBaro = 2;
 // BOX: MultiWii's activation bits per box, three per AUX channel (low, middle, high): ARM is
 // AUX1 high (rc_commands.h); HIL follows the link, not a switch.
 constexpr uint16_t kBoxAux1High = 1 << 2;
@@ -127,8 +128,9 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       const uint8_t f = fc_.flags(now_ms);
       const uint32_t boxes = f & (1u << static_cast<uint8_t>(Flags::armed) |
                                   1u << static_cast<uint8_t>(Flags::hil_active));
-      const StatusOut r = {fc_.counters.loop_us, board_.i2c_errors(),
-                           static_cast<uint16_t>(fc_.imu_present() ? kSensorAcc : 0), boxes, 0};
+      const uint16_t sensors = static_cast<uint16_t>((fc_.imu_present() ? kSensorAcc : 0) |
+                                                     (fc_.baro_present() ? kSensorBaro : 0));
+      const StatusOut r = {fc_.counters.loop_us, board_.i2c_errors(), sensors, boxes, 0};
       return reply(out, cmd, r);
     }
     case kMspRawImu: {
@@ -290,9 +292,16 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
                                 board_.build_hash()};
       return reply(out, cmd, r);
     }
+    case kMspQhBaro: {
+      QhBaroOut r;
+      board_.baro(r);
+      return reply(out, cmd, r);
+    }
   }
   return refuse(out, cmd);
 }
+
+void Board::baro(QhBaroOut& out) { memset(&out, 0, sizeof out); }
 
 uint8_t MspHandler::traj_status(uint8_t cmd, uint32_t now_ms, uint8_t* out) {
   const Trajectory& t = fc_.trajectory();

@@ -21,6 +21,8 @@ class Board {
   virtual uint8_t vbat() = 0;                       // battery voltage, 0.1 V (0: not read yet)
   virtual void save_config(const Config& c) = 0;    // EEPROM_WRITE, QH_TRAJ_CMD save
   virtual void save_lock(bool locked) = 0;          // QH_LOCK, kept beside the config
+  // QH_BARO: the barometer's latest reading; a board without one reports all zeros.
+  virtual void baro(proto::QhBaroOut& out);
 
  protected:
   ~Board() = default;

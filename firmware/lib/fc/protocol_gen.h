@@ -193,6 +193,7 @@ enum MspId : uint8_t {
   kMspQhTrajPoint = 60,
   kMspQhTrajCmd = 61,
   kMspQhLock = 62,
+  kMspQhBaro = 63,
 };
 
 struct __attribute__((packed)) IdentOut {
@@ -436,6 +437,15 @@ struct __attribute__((packed)) QhLockOut {
 };
 static_assert(sizeof(QhLockOut) == 3, "QhLockOut layout");
 
+struct __attribute__((packed)) QhBaroOut {
+  uint8_t present;
+  int32_t pressure;  // Pa/16
+  int16_t temperature;  // 0.01 degC
+  uint16_t samples;
+  uint16_t errors;
+};
+static_assert(sizeof(QhBaroOut) == 11, "QhBaroOut layout");
+
 // The request payload size of every known id (reads carry none); -1: unknown.
 static constexpr int8_t request_size(uint8_t cmd) {
   switch (cmd) {
@@ -468,6 +478,7 @@ static constexpr int8_t request_size(uint8_t cmd) {
     case kMspQhTrajPoint: return sizeof(QhTrajPointIn);
     case kMspQhTrajCmd: return sizeof(QhTrajCmdIn);
     case kMspQhLock: return sizeof(QhLockIn);
+    case kMspQhBaro: return 0;
     default: return -1;
   }
 }

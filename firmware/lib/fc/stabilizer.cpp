@@ -50,6 +50,12 @@ void Stabilizer::onboard_state(const State& est, uint32_t now_ms) {
   due_ = true;
 }
 
+void Stabilizer::onboard_altitude(int16_t z, int16_t vz) {
+  if (source() != proto::Source::onboard || !baro_present_) return;
+  state_.z = z;
+  state_.vz = vz;
+}
+
 void Stabilizer::rc_edge(uint16_t ticks, uint32_t now_ms) {
   switch (ppm_.edge(ticks, now_ms)) {
     case PpmDecoder::kFrame:
@@ -85,7 +91,7 @@ void Stabilizer::rc_sample(uint32_t now_ms) {
   if (act & kRcTrajStart) traj_start(now_ms);
   if (!armed_) rc_map_.reset(state_);  // heading and anchor follow the vehicle on the ground
   if (setpoint_source() == proto::SetpointSource::rc) {
-    rc_map_.update(ch, state_, now_ms, source() != proto::Source::onboard,
+    rc_map_.update(ch, state_, now_ms, source() != proto::Source::onboard || baro_present_,
                    config_.sys.motor_idle_us, config_.sys.motor_max_us, rc_sp_);
   }
 }
@@ -225,11 +231,11 @@ __attribute__((noinline)) const Setpoint* Stabilizer::other_setpoint(Setpoint& a
       sp = &alt;
     }
   }
-  if (source() == proto::Source::onboard) {  // no position, no altitude measurement
+  if (source() == proto::Source::onboard) {  // no position; altitude only with a barometer
     if (sp != &alt) alt = *sp;
     if (alt.mode == proto::Mode::position) alt.roll = alt.pitch = 0;
     alt.mode = proto::Mode::attitude;
-    if (!alt.collective_us) alt.collective_us = config_.sys.hover_us;
+    if (!alt.collective_us && !baro_present_) alt.collective_us = config_.sys.hover_us;
     sp = &alt;
   }
   return sp;

@@ -7,9 +7,11 @@
 //              roll, pitch, p, q, r    yaw            x, y, z, vx, vy, vz   control law runs on
 //   hil        HIL frame               HIL frame      HIL frame             each HIL frame
 //   mocap      IMU + filter            HIL frame      HIL frame             each IMU sample
-//   onboard    IMU + filter            IMU (gyro)     none: held at 0       each IMU sample
-// With onboard there is no position or altitude measurement: position mode flies as attitude
-// mode with level roll and pitch, and the collective is the RC throttle (or hover_us).
+//   onboard    IMU + filter            IMU (gyro)     x, y, vx, vy: 0;      each IMU sample
+//                                                     z, vz: baro + acc
+// With onboard there is no position measurement: position mode flies as attitude mode with
+// level roll and pitch. Altitude is held on the barometer's estimate (altitude_estimator.h)
+// when the board has one; without it the collective is the RC throttle (or hover_us).
 //
 // Failsafes (motors to minimum, disarm, flag failsafe; re-arming needs an explicit arm with a
 // fresh input): the HIL/mocap stream silent for failsafe_ms (sources hil, mocap); no IMU sample
@@ -44,6 +46,9 @@ class Stabilizer {
   // The onboard estimate (roll, pitch, yaw, p, q, r of est): all of the attitude with source
   // onboard, all but yaw with mocap; ignored with hil.
   void onboard_state(const State& est, uint32_t now_ms);
+  // The onboard altitude estimate (z, vz), used with source onboard when a barometer is present.
+  void onboard_altitude(int16_t z, int16_t vz);
+  void set_baro_present(bool present) { baro_present_ = present; }
 
   // Pilot input. A PPM falling-edge capture (Timer5 ticks); rc_idle() on ticks without one.
   void rc_edge(uint16_t ticks, uint32_t now_ms);
@@ -91,6 +96,7 @@ class Stabilizer {
   uint8_t motors_version() const { return motors_version_; }
   bool armed() const { return armed_; }
   bool imu_present() const { return imu_present_; }
+  bool baro_present() const { return baro_present_; }
   uint8_t flags(uint32_t now_ms) const;  // proto::Flags bits
   // HIL states arrive (the hil_active flag): none older than the failsafe period
   bool hil_streaming(uint32_t now_ms) const {
@@ -128,6 +134,7 @@ class Stabilizer {
   uint32_t now_ms_ = 0;  // the latest tick's time
   proto::Mode flown_ = proto::Mode::attitude;  // the mode of the last run()
   bool armed_ = false, failsafe_ = false, imu_present_ = false, due_ = false;
+  bool baro_present_ = false;
 };
 
 }  // namespace fc

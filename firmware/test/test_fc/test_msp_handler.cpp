@@ -296,6 +296,16 @@ TEST_CASE("STATUS: cycle time, i2c errors, sensors, ARM and HIL boxes") {
   fc::config_defaults(c);
   b.fc.begin(c, ConfigStatus::loaded, true);
   CHECK(as<StatusOut>(b.send(kMspStatus)).sensors == 1);
+  b.fc.set_baro_present(true);
+  CHECK(as<StatusOut>(b.send(kMspStatus)).sensors == 3);  // ACC | BARO
+}
+
+TEST_CASE("QH_BARO: a board without a barometer reports zeros") {
+  Bench b;
+  const QhBaroOut r = as<QhBaroOut>(b.send(kMspQhBaro));
+  CHECK(+r.present == 0);
+  CHECK(+r.pressure == 0);
+  CHECK(+r.samples == 0);
 }
 
 TEST_CASE("RAW_IMU and ANALOG's vbat come from the board; BOX: ARM on AUX1 high") {

@@ -122,6 +122,30 @@ TEST_CASE("onboard: position setpoints fly level in attitude mode on hover_us (n
   CHECK((st.flags(0) & position_bit) == 0);
 }
 
+TEST_CASE("onboard with a barometer: the altitude loop holds its estimate's z") {
+  fc::Stabilizer st = make_stabilizer(Source::onboard);
+  st.set_baro_present(true);
+  const QhSetpointIn sp = {1, 2000, 0, -1500, 0, 0, 0};
+  REQUIRE(st.set_setpoint(sp));
+  st.onboard_state(imu(0, 0), 0);
+  REQUIRE(st.arm(0));
+  st.onboard_state(imu(0, 0), 4);
+  st.onboard_altitude(-1000, 0);  // 1 m up, 0.5 m below the setpoint
+  st.run();
+  CHECK(st.state().z == -1000);
+  CHECK(st.controller().target().pitch == 0);  // still no position: level
+  CHECK(st.control().uz > static_cast<int16_t>(kHoverUs));  // climbs towards -1.5 m
+  st.onboard_altitude(-2000, 0);
+  st.onboard_state(imu(0, 0), 8);
+  st.run();
+  CHECK(st.control().uz < static_cast<int16_t>(kHoverUs));
+
+  fc::Stabilizer mocap = make_stabilizer(Source::mocap);  // mocap's z is the HIL frame's
+  mocap.set_baro_present(true);
+  mocap.onboard_altitude(-1000, 0);
+  CHECK(mocap.state().z == 0);
+}
+
 TEST_CASE("switching the source drops what the old one measured") {
   fc::Stabilizer st = make_stabilizer(Source::hil);
   st.hil_state(hil(100, 200, 300, -400), 0);

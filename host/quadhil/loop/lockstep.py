@@ -30,7 +30,7 @@ from quadhil.loop.setup import SetupSession
 from quadhil.loop.viewer import ViewerLink
 from quadhil.scenario import Scenario
 from quadhil.vehicle.plant import make_plant, plant_meta
-from quadhil.vehicle.sensors import ImuModel
+from quadhil.vehicle.sensors import BaroModel, ImuModel
 
 SPOOL_S = 0.5           # after arming the vehicle stays clamped while the rotors spin up
 ARM_MODES = ("host", "none")    # QH_ARM from the runner, or none (the pilot arms by RC)
@@ -65,14 +65,16 @@ class LockstepRun:
                  gains: dict[str, dict] | None = None, progress=None, live=None,
                  pace: float | None = None, on_step=None, imu: ImuModel | None = None,
                  rc_schedule=None, source: str | None = None,
-                 setpoint_source: str | None = None, arm: str = "host") -> None:
+                 setpoint_source: str | None = None, arm: str = "host",
+                 baro: BaroModel | None = None, with_baro: bool = True) -> None:
         """dt: the step (default the HIL period). board: the emulated board's EEPROM image and
         gain file (default: factory); the run flies a copy, the image is never modified. gains:
         loop -> gains written at boot on top of the board's (partial: the rest from the
         firmware defaults). source / setpoint_source (protocol enums;
         None: leave the board's config alone): set with QH_SET_CONFIG during boot and verified
         by a QH_CONFIG read-back; source mocap or onboard needs the MPU-6050 (imu, default
-        ImuModel()). arm "host": the runner arms with QH_ARM after boot; "none": it does not
+        ImuModel()); the MS5611 comes with it (baro, default BaroModel seeded by the scenario's
+        seed) unless with_baro is False (a board without one). arm "host": the runner arms with QH_ARM after boot; "none": it does not
         (the rc_schedule's sticks or AUX1 arm). rc_schedule: t -> 8 RC pulses [us], or None
         for signal lost; t = 0 before the flight. on_step(run) is called after every step."""
         self.elf = Path(elf)
@@ -96,9 +98,14 @@ class LockstepRun:
             self._eeprom_dir = Path(tempfile.mkdtemp(prefix="quadhil-eeprom-"))
             eeprom = self._eeprom_dir / "eeprom.bin"
             eeprom.write_bytes(self.board.eeprom)
+        if imu is None or not with_baro:
+            baro = None
+        elif baro is None:
+            baro = BaroModel(seed=scenario.seed)
         self.emu = Emulator(str(self.elf), eeprom_path=str(eeprom) if eeprom else None,
-                            mpu6050=imu is not None)
+                            mpu6050=imu is not None, ms5611=baro is not None)
         self.imu = imu                  # the board's MPU-6050, fed from the plant every step
+        self.baro = baro                # its MS5611, likewise
         self.rc_schedule = rc_schedule
         self.plant = make_plant(scenario, self.dt, plant_params or {})
         self.encoder = HilFrameEncoder()
@@ -143,16 +150,21 @@ class LockstepRun:
                 "firmware_sha256": file_sha256(self.elf), "plant": plant_meta(self.plant),
                 "gain_overrides": self.overrides, "gains_source": self.board.describe(),
                 "imu": self.imu.meta() if self.imu else None,
+                "baro": self.baro.meta() if self.baro else None,
                 "rc_schedule": self.rc_schedule is not None,
                 "source": self.source, "setpoint_source": self.setpoint_source, "arm": self.arm,
                 "quadhil_version": __version__, "numpy_version": np.__version__}
 
     def _onboard_inputs(self, t: float) -> None:
         """The board's own sensors for the coming step: the MPU-6050 sample from the plant
-        state (on the stand only gravity acts) and the RC receiver's pulses at t."""
+        state (on the stand only gravity acts), the MS5611's pressure at its altitude and the
+        RC receiver's pulses at t."""
         if self.imu:
             gyro, acc = self.imu.from_state(self.plant.plant.state, self.plant.resting)
             self.emu.mpu6050_set(gyro, acc, self.imu.temp_c)
+        if self.baro:
+            self.emu.ms5611_set(self.baro.measure(self.plant.plant.state["pos"][2]),
+                                self.baro.temp_c)
         if self.rc_schedule:
             channels = self.rc_schedule(t)
             if channels is not None:

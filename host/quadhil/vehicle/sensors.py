@@ -1,5 +1,6 @@
 """Onboard sensors of the emulated vehicle: the MPU-6050's gyro and accelerometer readings from
-the plant's state, in the chip's own axes, with seeded bias and white noise.
+the plant's state, in the chip's own axes, with seeded bias and white noise; the MS5611's
+pressure from the plant's altitude in the standard atmosphere, with seeded white noise.
 
 The chip is mounted x forward, z up (the firmware's imu.cpp assumes so), i.e. rotated 180 deg
 about the body x axis: sensor = R_MOUNT @ body, with the body frame B x forward, y right, z down.
@@ -19,6 +20,18 @@ from quadhil import _dynamics
 STANDARD_G = 9.80665
 G_N = np.array([0.0, 0.0, STANDARD_G])
 R_MOUNT = np.diag([1.0, -1.0, -1.0])    # sensor = R_MOUNT @ body
+
+# The ISA troposphere (ICAO Doc 7488): sea-level pressure and temperature, lapse rate, and the
+# exponent g M / (R L) of p = p0 (1 - L h / T0)^exponent.
+ISA_P0_PA, ISA_T0_K, ISA_LAPSE_K_PER_M = 101325.0, 288.15, 0.0065
+ISA_EXPONENT = STANDARD_G * 0.0289644 / (8.31446 * ISA_LAPSE_K_PER_M)
+FIELD_ELEVATION_M = 100.0       # the flying field above sea level (a lowland one)
+MS5611_NOISE_PA = 1.2           # the datasheet's RMS resolution at OSR 4096 (0.012 mbar)
+
+
+def isa_pressure_pa(altitude_m: float) -> float:
+    """Static pressure of the standard atmosphere at a geopotential altitude (troposphere)."""
+    return ISA_P0_PA * (1.0 - ISA_LAPSE_K_PER_M * altitude_m / ISA_T0_K) ** ISA_EXPONENT
 
 
 def _vec3(v, name: str) -> np.ndarray:
@@ -71,3 +84,33 @@ class ImuModel:
         if at_rest:
             return self.measure((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), state["quat"])
         return self.measure(state["rates"], state["acc"], state["quat"])
+
+
+class BaroModel:
+    """One MS5611 pressure per call from the plant's N-frame z (down): the standard atmosphere
+    at field_elevation_m - z, plus white noise of noise_pa standard deviation per sample. The
+    same seed repeats the same noise; the chip's temperature is constant."""
+
+    def __init__(self, noise_pa: float = MS5611_NOISE_PA,
+                 field_elevation_m: float = FIELD_ELEVATION_M, temp_c: float = 25.0,
+                 seed: int = 0) -> None:
+        if not noise_pa >= 0:
+            raise ValueError("noise_pa must be >= 0")
+        if not -400.0 <= field_elevation_m <= 9000.0:
+            raise ValueError(f"field_elevation_m {field_elevation_m!r} is outside -400..9000 m")
+        self.noise_pa, self.field_elevation_m = float(noise_pa), float(field_elevation_m)
+        self.temp_c = float(temp_c)
+        self.seed = seed
+        self.rng = np.random.default_rng([seed, 3])
+
+    def meta(self) -> dict:
+        """The model's parameters, for a run log."""
+        return {"noise_pa": self.noise_pa, "field_elevation_m": self.field_elevation_m,
+                "temp_c": self.temp_c, "seed": self.seed}
+
+    def measure(self, z_m: float) -> float:
+        """Pressure [Pa] at N-frame z [m] (down) above the field."""
+        p = isa_pressure_pa(self.field_elevation_m - z_m)
+        if self.noise_pa:
+            p += self.noise_pa * self.rng.standard_normal()
+        return p

@@ -1,0 +1,35 @@
+// MS5611 barometer on I2C (0x77, CSB low), beside the MPU-6050 as on MultiWii's CRIUS AIOP
+// boards. Non-blocking: poll() each tick starts a conversion, comes back once its time is up
+// and reads it, so the loop never waits on the chip; Wire's timeout (set by the IMU's begin())
+// bounds a transfer to a stuck or missing one. A chip that does not answer at boot, or whose
+// PROM fails its CRC, is absent and never polled.
+#pragma once
+#include <stdint.h>
+
+#include "baro_compensation.h"
+
+class Ms5611 {
+ public:
+  bool begin();  // after Mpu6050::begin() (Wire): reset, PROM, CRC-4
+  // Every tick while the barometer is used; true when a new pressure sample is ready.
+  bool poll(uint32_t now_ms);
+  bool present() const { return present_; }
+  int32_t pressure_x16() const { return pressure_x16_; }  // Pa / 16
+  int32_t temp_cdeg() const { return comp_.temp_cdeg(); }  // 0.01 deg C
+  uint16_t samples() const { return samples_; }            // pressure samples, wrapping
+  uint16_t errors() const { return errors_; }              // failed transfers, zero results
+  uint8_t elapsed_ms() const { return elapsed_ms_; }       // since the previous sample
+
+ private:
+  bool command(uint8_t cmd);
+  bool read_adc(uint32_t& value);
+
+  fc::BaroCompensation comp_;
+  int32_t pressure_x16_ = 0;
+  uint32_t started_ms_ = 0, last_sample_ms_ = 0;
+  uint16_t samples_ = 0, errors_ = 0;
+  uint8_t since_temperature_ = 0;  // pressure conversions since the last temperature one
+  uint8_t elapsed_ms_ = 0;
+  bool started_ = false, converting_pressure_ = false, have_temperature_ = false;
+  bool present_ = false;
+};
