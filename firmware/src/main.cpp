@@ -2,8 +2,8 @@
 // ticks; interrupts (UART bytes, PPM edge captures, the tick itself) only fill buffers.
 // Each tick drains the received bytes through the ports' MSP parsers and the PPM captures
 // through the RC decoder, checks the failsafes, samples the IMU and polls the barometer when
-// the state is onboard, and runs the control law if a new state has arrived: a HIL frame reaches the OCRs within one
-// tick plus the compute time. Working once per tick instead of once per byte keeps a wake-up to
+// the state is onboard, and runs the control law if a new state has arrived: a HIL frame
+// reaches the OCRs within one tick plus the compute time. Working once per tick instead of once per byte keeps a wake-up to
 // a few instructions, which is what lets the emulator fast-forward.
 #include <Arduino.h>
 #include <avr/interrupt.h>
@@ -137,8 +137,9 @@ __attribute__((always_inline)) inline void output_motors() {
 }
 
 // Arduino's Timer0 overflow interrupt keeps millis() and micros(), which only Wire's timeouts
-// read: it runs while the IMU or barometer is read (a chip present, and the state onboard or no
-// HIL states streaming) and is off otherwise, ~760 cycles per 8 ms saved. The firmware's own clock is the tick.
+// read: it runs while the IMU (and with it the barometer) is read (a chip present, and the
+// state onboard or no HIL states streaming) and is off otherwise, ~760 cycles per 8 ms saved.
+// The firmware's own clock is the tick.
 __attribute__((noinline)) void run_arduino_clock(bool on) {
   arduino_clock = on;
   if (on) {
@@ -161,12 +162,10 @@ void on_tick(uint32_t tick) {
   // While HIL states stream, the IMU and barometer are not used and their I2C time stays out
   // of the HIL period; without them, a board on the desk shows its readings (RAW_IMU, QH_BARO)
   // like a real one.
-  const bool sensors_used =
-      stabilizer.source() != proto::Source::hil || !stabilizer.hil_streaming(now);
-  const bool imu_sampled = imu.present() && sensors_used;
-  const bool baro_polled = baro.present() && sensors_used;
-  if ((imu_sampled || baro_polled) != arduino_clock) run_arduino_clock(imu_sampled || baro_polled);
-  if (baro_polled) poll_baro(now);
+  const bool imu_sampled = imu.present() &&
+      (stabilizer.source() != proto::Source::hil || !stabilizer.hil_streaming(now));
+  if (imu_sampled != arduino_clock) run_arduino_clock(imu_sampled);
+  if (imu_sampled && baro.present()) poll_baro(now);
   if (imu_sampled && tick - last_imu_tick >= kImuEveryTicks) {
     last_imu_tick = tick;
     sample_imu(now);
@@ -208,7 +207,10 @@ void setup() {
   const proto::ConfigStatus status = AvrBoard::load_config(config);
   esc.begin(config.sys.motor_min_us);  // first, so the ESCs never see anything but min
   imu.begin();
-  baro.begin();  // after the IMU's begin(), which starts Wire and sets its timeout
+  // The barometer is fused with the IMU's attitude and accelerometer and serves only the
+  // onboard sources, which need the IMU: without one it is not probed. (After the IMU's
+  // begin(), which starts Wire and sets its timeout.)
+  if (imu.present()) baro.begin();
   stabilizer.begin(config, status, imu.present());
   stabilizer.set_baro_present(baro.present());
   msp.set_locked(AvrBoard::load_lock());

@@ -49,6 +49,10 @@ def test_the_wiring_table_matches_the_protocol_and_the_firmware():
     imu_address = re.search(r"kAddress = (0x[0-9A-Fa-f]+)",
                             (ROOT / "firmware" / "src" / "imu.cpp").read_text()).group(1)
     assert imu_address in table["MPU-6050 SDA / SCL"]
+    baro_address = re.search(r"kAddress = (0x[0-9A-Fa-f]+)",
+                             (ROOT / "firmware" / "src" / "baro.cpp").read_text()).group(1)
+    assert baro_address in table["MS5611 SDA / SCL"]
+    assert table["MS5611 SDA / SCL"].split()[:3] == table["MPU-6050 SDA / SCL"].split()[:3]
     battery = table["battery divider"]
     assert battery.startswith(f"A{board['vbat_adc']} ")
     assert f"{board['vbat_r_top_ohm'] // 1000} kOhm" in battery

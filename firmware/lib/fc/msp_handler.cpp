@@ -292,16 +292,20 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
                                 board_.build_hash()};
       return reply(out, cmd, r);
     }
-    case kMspQhBaro: {
-      QhBaroOut r;
-      board_.baro(r);
-      return reply(out, cmd, r);
-    }
+    case kMspQhBaro:
+      return baro(cmd, out);
   }
   return refuse(out, cmd);
 }
 
 void Board::baro(QhBaroOut& out) { memset(&out, 0, sizeof out); }
+
+// Out of line: the dispatcher's other paths (the HIL frames') keep their code as it was.
+__attribute__((noinline)) uint8_t MspHandler::baro(uint8_t cmd, uint8_t* out) {
+  QhBaroOut r;
+  board_.baro(r);
+  return reply(out, cmd, r);
+}
 
 uint8_t MspHandler::traj_status(uint8_t cmd, uint32_t now_ms, uint8_t* out) {
   const Trajectory& t = fc_.trajectory();

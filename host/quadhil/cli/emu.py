@@ -16,7 +16,7 @@ from quadhil.cli.output import warn
 from quadhil.cli.values import HostPort, IPv4, Number, PtyLink
 from quadhil.emulator import BOOTLOADER_HEX, serve_cli
 from quadhil.vehicle.rig import ClampedRigStream
-from quadhil.vehicle.sensors import ImuModel
+from quadhil.vehicle.sensors import BaroModel, ImuModel
 
 LOADCELL_SLICE_S = 0.002        # wall seconds between load-cell readings of the motors
 # The MPU-6050 on a desk: white noise of the order of the chip's datasheet figures (its gyro's
@@ -53,7 +53,7 @@ def register(sub) -> None:
     b.add_argument("--no-reset", action="store_true",
                    help="with --bootloader: opening the pty does not reset the board")
     e.add_argument("--seed", type=Number("--seed", 0, 2**64 - 1, integer=True), default=0,
-                   help="seed of the IMU's noise (default 0)")
+                   help="seed of the IMU's and the barometer's noise (default 0)")
     e.add_argument("--vbat", type=Number("--vbat", 0, 25.5, unit="V"), default=12.6,
                    help="battery voltage with the motors stopped, read by the firmware on its "
                         "divider (default 12.6: a charged 3S pack)")
@@ -82,7 +82,7 @@ def cmd_emu(args) -> int:
         with opt.open_target("emu", 0.5, elf, eeprom) as board:
             if message := config.not_loaded_warning(board):
                 warn(message)
-    kw = {"mpu6050": True, "battery": (args.vbat, args.vbat_sag)}
+    kw = {"mpu6050": True, "ms5611": True, "battery": (args.vbat, args.vbat_sag)}
     if args.bootloader:
         if not Path(BOOTLOADER_HEX).is_file():
             raise CliError(f"--bootloader: {BOOTLOADER_HEX} is missing: install the Debian "
@@ -94,9 +94,11 @@ def cmd_emu(args) -> int:
     if rig:
         print(f"load cell: udp://{rig.address[0]}:{rig.address[1]}", flush=True)
     imu = ImuModel(*DESK_NOISE, seed=args.seed)
+    baro = BaroModel(seed=args.seed)      # at rest on the field: its pressure and noise
 
     def on_slice(emu):
         emu.mpu6050_set(*imu.measure(*AT_REST), imu.temp_c)
+        emu.ms5611_set(baro.measure(0.0), baro.temp_c)
         if rig:
             rig.on_slice(emu)
 
