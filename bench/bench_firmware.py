@@ -34,7 +34,7 @@ def elf_sizes(elf: Path) -> dict:
     out = subprocess.run(["avr-size", "-A", str(elf)], capture_output=True, text=True,
                          check=True).stdout
     sec = {ln.split()[0]: int(ln.split()[1]) for ln in out.splitlines()
-           if ln.startswith(".") and len(ln.split()) >= 2}
+           if ln.startswith(".") and len(ln.split()) >= 2 and ln.split()[1].isdigit()}
     return {"flash": sec.get(".text", 0) + sec.get(".data", 0),
             "ram": sec.get(".data", 0) + sec.get(".bss", 0) + sec.get(".noinit", 0)}
 

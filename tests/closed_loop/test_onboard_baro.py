@@ -1,9 +1,10 @@
 """Altitude hold on the board's own barometer: in the onboard configuration (attitude from the
 MPU-6050, altitude and climb rate from the MS5611 fused with the accelerometer, nothing
 telemetered) the paper's z step is flown on the z rig and compared with the HIL configuration.
-Measured over seeds 0..3 (the barometer's 1.2 Pa noise and the IMU's seeded): within 5.3 cm of
-1.25 m from 10 s after the step, overshoot 3.0..4.7 % (HIL 1.4 %), 10-90 % rise 0.75..0.87 s
-(HIL 0.80 s), RMSE vs HIL 0.017..0.046 m, R 0.989..0.997. A board without a barometer boots,
+Measured over seeds 0..3 (the barometer's 1.2 Pa noise seeded): within 3.1..5.3 cm of 1.25 m
+from 10 s after the step (RMS 1.9..3.6 cm), final error -0.027..+0.018 m (HIL -0.013 m),
+overshoot 3.0..4.7 % (HIL 1.4 %), 10-90 % rise 0.76..0.89 s (HIL 0.80 s), RMSE vs HIL
+0.017..0.046 m, R 0.989..0.998. A board without a barometer boots,
 flies attitude mode on the hover collective and reports no BARO sensor."""
 
 import numpy as np
