@@ -1,10 +1,13 @@
 """Altitude hold on the board's own barometer: in the onboard configuration (attitude from the
 MPU-6050, altitude and climb rate from the MS5611 fused with the accelerometer, nothing
 telemetered) the paper's z step is flown on the z rig and compared with the HIL configuration.
-Measured over seeds 0..3 (the barometer's 1.2 Pa noise seeded): within 3.1..5.3 cm of 1.25 m
-from 10 s after the step (RMS 1.9..3.6 cm), final error -0.027..+0.018 m (HIL -0.013 m),
-overshoot 3.0..4.7 % (HIL 1.4 %), 10-90 % rise 0.76..0.89 s (HIL 0.80 s), RMSE vs HIL
-0.017..0.046 m, R 0.989..0.998. A board without a barometer boots,
+Measured over seeds 0..3 (the barometer's 1.2 Pa noise seeded): within 3.2..5.7 cm of 1.25 m
+from 10 s after the step (RMS 2.0..3.9 cm), final error -0.025..+0.014 m (HIL -0.013 m),
+overshoot 2.9..5.0 % (HIL 1.4 %), 10-90 % rise 0.75..0.90 s (HIL 0.80 s); against the HIL
+trace from the step command on, RMSE 0.016..0.031 m, R 0.995..0.998. (The paper pipeline's
+onset-aligned comparison, `quadhil step z --source hil,onboard`, detects motion at 2 % of the
+step, 2.5 cm: the onboard hold's wander before the step trips it early in seeds 1 and 2, and
+the misaligned traces give RMSE up to 0.094 m; hence the common time base here.) A board without a barometer boots,
 flies attitude mode on the hover collective and reports no BARO sensor."""
 
 import numpy as np
@@ -45,8 +48,10 @@ def test_onboard_z_step_holds_on_the_barometer(elf, tmp_path, hil_trace, seed):
     rise = metrics.rise_time(t, y, 0.0, target, lead)
     assert rise is not None and abs(rise - ht) <= 0.2, (rise, ht)
     assert metrics.overshoot(y[t >= lead], 0.0, target) <= 10.0
-    c = metrics.compare(hil_trace, (t, y), "z", target=target)
-    assert c.rmse <= 0.06 and c.r >= 0.98, (c.rmse, c.r)
+    grid = np.arange(lead, sc.duration, 0.01)
+    a, b = np.interp(grid, hil_t, hil_y), np.interp(grid, t, y)
+    rmse, r = metrics.rmse(a, b), metrics.pearson_r(a, b)
+    assert rmse <= 0.05 and r >= 0.98, (rmse, r)
 
 
 def test_without_a_barometer_onboard_flies_attitude_on_the_hover_collective(elf, tmp_path):

@@ -1,4 +1,5 @@
-"""The host-side MPU-6050 model: frames and signs, specific force, seeded noise and bias."""
+"""The host-side sensor models: the MPU-6050's frames and signs, specific force, seeded noise and
+bias; the MS5611's standard-atmosphere pressure over the field, its sign and seeded noise."""
 
 import math
 
@@ -6,7 +7,8 @@ import numpy as np
 import pytest
 
 from quadhil import _dynamics
-from quadhil.vehicle.sensors import G_N, R_MOUNT, STANDARD_G, ImuModel
+from quadhil.vehicle.sensors import (FIELD_ELEVATION_M, G_N, R_MOUNT, STANDARD_G, BaroModel,
+                                    ImuModel, isa_pressure_pa)
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 
@@ -78,3 +80,33 @@ def test_bias_and_seeded_noise():
 def test_bad_parameters(kw):
     with pytest.raises(ValueError):
         ImuModel(**kw)
+
+
+@pytest.mark.parametrize("altitude_m, pa", [(0.0, 101325.0), (1000.0, 89874.6), (-300.0, 104981.2),
+                                            (5000.0, 54019.9)])
+def test_isa_pressure_matches_the_standard_atmosphere_table(altitude_m, pa):
+    assert isa_pressure_pa(altitude_m) == pytest.approx(pa, abs=0.2)   # ICAO Doc 7488 values
+
+
+def test_baro_reads_the_field_pressure_falling_as_the_vehicle_climbs():
+    b = BaroModel(noise_pa=0.0)
+    assert b.measure(0.0) == isa_pressure_pa(FIELD_ELEVATION_M)
+    up = b.measure(-1.25)                  # z is down: 1.25 m above the field
+    assert isa_pressure_pa(FIELD_ELEVATION_M) - up == pytest.approx(14.8, abs=0.1)   # ~12 Pa/m
+
+
+def test_baro_noise_is_seeded_white_and_of_the_given_size():
+    a, b = BaroModel(seed=4), BaroModel(seed=4)
+    x = np.array([a.measure(0.0) for _ in range(4000)])
+    assert np.array_equal(x, [b.measure(0.0) for _ in range(4000)])
+    assert np.std(x) == pytest.approx(1.2, rel=0.05)
+    assert not np.array_equal(x, [BaroModel(seed=5).measure(0.0) for _ in range(4000)])
+    assert BaroModel(seed=4).meta() == {"noise_pa": 1.2, "field_elevation_m": FIELD_ELEVATION_M,
+                                        "temp_c": 25.0, "seed": 4}
+
+
+@pytest.mark.parametrize("kw, message", [({"noise_pa": -1.0}, "noise_pa must be >= 0"),
+                                         ({"field_elevation_m": 12000.0}, "outside -400..9000 m")])
+def test_baro_refuses_bad_parameters(kw, message):
+    with pytest.raises(ValueError, match=message):
+        BaroModel(**kw)

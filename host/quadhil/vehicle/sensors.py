@@ -24,7 +24,7 @@ R_MOUNT = np.diag([1.0, -1.0, -1.0])    # sensor = R_MOUNT @ body
 # The ISA troposphere (ICAO Doc 7488): sea-level pressure and temperature, lapse rate, and the
 # exponent g M / (R L) of p = p0 (1 - L h / T0)^exponent.
 ISA_P0_PA, ISA_T0_K, ISA_LAPSE_K_PER_M = 101325.0, 288.15, 0.0065
-ISA_EXPONENT = STANDARD_G * 0.0289644 / (8.31446 * ISA_LAPSE_K_PER_M)
+ISA_EXPONENT = STANDARD_G * 0.0289644 / (8.31432 * ISA_LAPSE_K_PER_M)   # its R* and M
 FIELD_ELEVATION_M = 100.0       # the flying field above sea level (a lowland one)
 MS5611_NOISE_PA = 1.2           # the datasheet's RMS resolution at OSR 4096 (0.012 mbar)
 
