@@ -171,6 +171,9 @@ int qe_ms5611_attach(qe_t *e, int addr);
 /* The pressure and temperature its next conversions measure (Pa within 1000..120000, deg C
  * within -40..85): the raw values are those the datasheet's compensation turns into them. */
 int qe_ms5611_set(qe_t *e, double pressure_pa, double temp_c);
+/* Another part's PROM, the eight 16-bit words as given (word 7's CRC-4 is not recomputed, so a
+ * corrupt PROM can be modelled); C1..C6 must be nonzero. */
+int qe_ms5611_prom_set(qe_t *e, const uint16_t prom[8]);
 
 /* RC receiver on ppm_pin: off (no receiver: the pin is untouched) until enabled. Channel values
  * in us (longer than the mark) take effect at the next frame. Disabling is a signal loss: the

@@ -36,7 +36,8 @@ enum {
 };
 
 /* PROM: word 0 factory data, 1..6 the coefficients C1..C6 (the datasheet's worked example),
- * word 7 a serial code with the CRC-4 in its low nibble (filled in at attach). */
+ * word 7 a serial code with the CRC-4 in its low nibble (filled in at attach). Another part's
+ * PROM can be set with qe_ms5611_prom_set. */
 static const uint16_t prom_words[QE_MS5611_PROM] = {
 	0x0070, 40127, 36924, 23317, 23282, 33464, 28312, 0x5a30,
 };
@@ -265,5 +266,23 @@ int qe_ms5611_set(qe_t *e, double pressure_pa, double temp_c)
 	}
 	b->pressure_pa = pressure_pa;
 	b->temp_c = temp_c;
+	return QE_OK;
+}
+
+int qe_ms5611_prom_set(qe_t *e, const uint16_t prom[QE_MS5611_PROM])
+{
+	qe_ms5611_t *b = &e->baro;
+	if (!b->addr) {
+		qe_set_error(e, "no MS5611 attached");
+		return QE_ERROR;
+	}
+	/* C1..C6 must keep the compensation monotonic in D1 and D2, as a real part's do */
+	for (int i = 1; i <= 6; i++) {
+		if (!prom[i]) {
+			qe_set_error(e, "MS5611 PROM word %d (C%d) is 0: no part has that", i, i);
+			return QE_ERROR;
+		}
+	}
+	memcpy(b->prom, prom, sizeof b->prom);
 	return QE_OK;
 }

@@ -166,6 +166,19 @@ def test_without_it_the_address_is_unanswered(fw):
         assert e.stats()["ms5611_conversions"] == 0
 
 
+def test_another_parts_prom_reads_back_as_set_and_still_compensates(fw):
+    words = [0x0042, 46372, 43981, 29059, 27842, 31553, 28165, 0x3a70]
+    words[7] |= crc4(words)
+    with Emulator(fw["mpu"], mpu6050=True, ms5611=True) as e:
+        e.ms5611_prom_set(words)
+        baro = Baro(Bus(e))
+        assert baro.prom() == words
+        e.ms5611_set(97000.4, 31.5)
+        d2 = baro.convert(D2[4096])
+        temp, p = compensate(words, baro.convert(D1[4096]), d2)
+        assert abs(temp - 3150) <= 1 and 97000.4 - 1 <= p <= 97000.4
+
+
 @pytest.mark.parametrize("args, message", [
     ((500.0, 25.0), "outside the chip's 1000..120000 Pa"),
     ((float("nan"), 25.0), "outside the chip's 1000..120000 Pa"),
@@ -187,3 +200,7 @@ def test_attach_checks(fw):
             e.ms5611_attach(0x76)
         with pytest.raises(EmulatorError, match="the MS5611 already answers at 0x77"):
             e.mpu6050_attach(0x77)
+        with pytest.raises(EmulatorError, match=r"PROM word 3 \(C3\) is 0"):
+            e.ms5611_prom_set([0, 1, 2, 0, 4, 5, 6, 7])
+        with pytest.raises(EmulatorError, match="eight 16-bit words"):
+            e.ms5611_prom_set([1] * 7)

@@ -1,8 +1,8 @@
-"""The firmware's MS5611 driver on the emulated chip: it reads the PROM at boot (its CRC-4 must
-match, else the chip counts as absent), converts pressure and temperature without errors, and
-its compensated readings (QH_BARO) are what the host set, to the datasheet's resolution; the
-STATUS sensors carry BARO. Started without the chip the board boots, reports no BARO and reads
-nothing."""
+"""The firmware's MS5611 driver on the emulated chip: it reads the PROM at boot and compensates
+with the coefficients it read (another part's too), a PROM failing its CRC-4 leaves the board
+without a barometer, it converts pressure and temperature without errors, and its compensated
+readings (QH_BARO) are what the host set, to the datasheet's resolution; the STATUS sensors
+carry BARO. Started without the chip the board boots, reports no BARO and reads nothing."""
 
 import pytest
 
@@ -45,6 +45,39 @@ def test_samples_arrive_at_the_conversion_rate(board):
     after = board.ask("QH_BARO")["samples"]
     # 10 ms per conversion, one temperature per eight pressures: 88.9 pressures per second
     assert 85 <= (after - before) % 65536 <= 92, (before, after)
+
+
+# another part's calibration (a CRC-4 that checks out): the driver compensates with what it read
+OTHER_PROM = [0x0042, 46372, 43981, 29059, 27842, 31553, 28165, 0x3a73]
+
+
+@pytest.fixture
+def other_part(elf, tmp_path):
+    def start(prom):
+        emu = emulator.Emulator(elf, eeprom_path=tmp_path / "eeprom.bin", mpu6050=True,
+                                ms5611=True)
+        emu.ms5611_prom_set(prom)
+        return emu
+    return start
+
+
+def test_the_driver_compensates_with_the_prom_it_read(other_part):
+    with other_part(OTHER_PROM) as emu:
+        emu.ms5611_set(97000.4, 31.5)
+        b = Board(emu)
+        b.steps(25)
+        r = b.ask("QH_BARO")
+    assert r["present"] == 1
+    assert abs(r["pressure"] / 16 - 97000.4) <= RESOLUTION_PA, r
+    assert abs(r["temperature"] - 3150) <= 1, r
+
+
+def test_a_prom_failing_its_crc_leaves_the_board_without_a_barometer(other_part):
+    with other_part([*OTHER_PROM[:7], OTHER_PROM[7] ^ 0x1]) as emu:
+        b = Board(emu)
+        assert b.ask("STATUS")["sensors"] == SENSOR_ACC
+        assert b.ask("QH_BARO")["present"] == 0
+        assert emu.stats()["ms5611_conversions"] == 0     # never polled
 
 
 def test_without_the_chip_no_baro_and_nothing_read(elf, tmp_path):

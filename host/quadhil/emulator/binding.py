@@ -163,6 +163,7 @@ def load_library() -> C.CDLL:
             ("qe_mpu6050_set", i, [h, p, p, d]),
             ("qe_ms5611_attach", i, [h, i]),
             ("qe_ms5611_set", i, [h, d, d]),
+            ("qe_ms5611_prom_set", i, [h, p]),
             ("qe_ppm_set", i, [h, p]),
             ("qe_battery_set", i, [h, i, d, d, d]),
             ("qe_ppm_enable", i, [h, i]),

@@ -209,6 +209,13 @@ class Emulator:
         if status:
             self._check(status)
 
+    def ms5611_prom_set(self, words: Sequence[int]) -> None:
+        """Another part's PROM: eight 16-bit words as given (word 7's CRC-4 nibble is not
+        recomputed, so a corrupt PROM can be modelled); the firmware reads it at boot."""
+        if len(words) != 8 or not all(0 <= w <= 0xFFFF for w in words):
+            raise EmulatorError(f"the MS5611 PROM is eight 16-bit words, got {list(words)!r}")
+        self._check(self._lib.qe_ms5611_prom_set(self._handle(), (C.c_uint16 * 8)(*words)))
+
     def set_rc(self, channels_us: Sequence[int]) -> None:
         """The receiver's channel pulses [us], protocol.toml's [rc] channels in order; they take
         effect at the next PPM frame."""
