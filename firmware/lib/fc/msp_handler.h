@@ -21,6 +21,8 @@ class Board {
   virtual uint8_t vbat() = 0;                       // battery voltage, 0.1 V (0: not read yet)
   virtual void save_config(const Config& c) = 0;    // EEPROM_WRITE, QH_TRAJ_CMD save
   virtual void save_lock(bool locked) = 0;          // QH_LOCK, kept beside the config
+  // QH_BARO: the barometer's latest reading; a board without one reports all zeros.
+  virtual void baro(proto::QhBaroOut& out);
 
  protected:
   ~Board() = default;
@@ -45,6 +47,7 @@ class MspHandler {
  private:
   uint8_t bad_value(uint8_t cmd, uint8_t* out);
   uint8_t traj_status(uint8_t cmd, uint32_t now_ms, uint8_t* out);
+  uint8_t baro(uint8_t cmd, uint8_t* out);
 
   uint8_t lock(uint8_t cmd, const proto::QhLockIn& in, uint8_t* out);
 
