@@ -7,7 +7,11 @@ time: the loop's RTF with a host that cost nothing) and the closed loop's fracti
 host's cost per step (dynamics + Python), and, from one more run sampled every step (exact,
 machine-independent), the firmware's busy cycles per 8 ms HIL period.
 
-    .venv/bin/python bench/bench_closed_loop.py [--axis x] [--repeat 5]
+The runs take the native fast path (docs/design.md); there "python" is the rest of the step:
+the kernel's own frame encoding, reply parsing and row formatting plus Python's work per
+segment. --general flies them on the general Python path instead (the figures before it).
+
+    .venv/bin/python bench/bench_closed_loop.py [--axis x] [--repeat 5] [--general]
 """
 
 from __future__ import annotations
@@ -29,15 +33,19 @@ def main() -> None:
     ap.add_argument("--axis", default="x")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--elf", default=str(firmware_elf_path()))
+    ap.add_argument("--general", action="store_true", help="the general Python path per step")
     a = ap.parse_args()
     sc = scenario.step(a.axis)
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(a.repeat):
-            results.append(LockstepRun(a.elf, sc, Path(tmp) / f"run{i}.csv").run())
+            run = LockstepRun(a.elf, sc, Path(tmp) / f"run{i}.csv", native=not a.general)
+            path = "general" if a.general else run.general_path_reason or "native"
+            results.append(run.run())
         busy = busy_per_period(a.elf, sc, Path(tmp) / "busy.csv")
     med = sorted(results, key=lambda r: r.realtime_factor)[len(results) // 2]
-    print(f"closed loop, {sc.name}, {med.sim_s:.1f} emulated s, {med.steps} steps of 8 ms")
+    print(f"closed loop, {sc.name}, {med.sim_s:.1f} emulated s, {med.steps} steps of 8 ms "
+          f"(path: {path})")
     print(f"real-time factor: median {med.realtime_factor:.1f}x "
           f"(runs: {', '.join(f'{r.realtime_factor:.1f}' for r in results)})")
     print(f"wall per step:    {1e6 * med.wall_s / med.steps:.0f} us")

@@ -17,6 +17,7 @@
 #include "quadhil/attitude.hpp"
 #include "quadhil/plant.hpp"
 #include "quadhil/rigid_body.hpp"
+#include "kernel_bindings.hpp"
 #include "numpy_cast.hpp"
 
 namespace nb = nanobind;
@@ -370,4 +371,6 @@ NB_MODULE(_dynamics, m) {
       std::memcpy(o, r.m, sizeof r.m);
     });
   }, "quat"_a, "(w, x, y, z) -> N_R_B (v_N = R v_B), the transpose of the paper's Eq. 11 B_R_N.");
+
+  bind_kernel(m);
 }

@@ -114,6 +114,11 @@ class Emulator:
             raise EmulatorError("the emulator is closed")
         return self._h
 
+    def check_status(self, rc: int) -> None:
+        """Raise what a library call's status rc means (FirmwareCrash, EmulatorError); OK
+        passes."""
+        self._check(rc)
+
     def _check(self, rc: int) -> None:
         if rc == OK:
             return
@@ -147,6 +152,14 @@ class Emulator:
         if rc:
             self._check(rc)
         return self._mot.copy()
+
+    def native_entry(self) -> tuple[int, int, int]:
+        """This emulator's handle and the addresses of qe_step_io and qe_uart_read in the
+        loaded library, for the native lockstep loop (quadhil._dynamics.LockstepKernel), which
+        steps it without a Python call per step."""
+        def address(f) -> int:
+            return C.cast(f, C.c_void_p).value
+        return self._handle(), address(self._step_io), address(self._lib.qe_uart_read)
 
     def uart_write(self, port: int, data: bytes) -> None:
         """Queue host->AVR bytes; they enter the AVR as fast as its UART takes them, none lost."""

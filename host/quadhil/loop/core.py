@@ -63,7 +63,9 @@ class ClosedLoop:
                  log: RunLog, encoder: HilFrameEncoder, dt: float, telemetry_every: int,
                  rng: np.random.Generator, viewer=None,
                  progress: Callable[[int, int], None] | None = None,
-                 on_step: Callable[[], None] | None = None) -> None:
+                 on_step: Callable[[], None] | None = None, native=None) -> None:
+        """native: a loop.native.NativeSteps that runs the steps instead (lockstep runs that
+        need no per-step Python hook), or None."""
         self.link, self.vehicle, self.clock = link, vehicle, clock
         self.sc, self.log, self.encoder = scenario, log, encoder
         self.dt = dt
@@ -72,6 +74,7 @@ class ClosedLoop:
         self.viewer = viewer
         self.progress = progress
         self.on_step = on_step
+        self.native = native
         self.board_s = self.vehicle_s = 0.0     # wall time in the exchange and in the vehicle
         self.steps = 0
 
@@ -84,6 +87,8 @@ class ClosedLoop:
 
     def run(self, n: int) -> np.ndarray:
         """Fly n steps; returns the last state."""
+        if self.native is not None and not self.link.matcher.waiting:
+            return self.native.run(self, n)
         dist = self.sc.disturbances
         delay = round(dist.latency / self.dt)
         pending: collections.deque[np.ndarray] = collections.deque()

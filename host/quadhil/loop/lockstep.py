@@ -26,6 +26,7 @@ from quadhil.loop.clocks import LockstepClock
 from quadhil.loop.core import ClosedLoop, RunError
 from quadhil.loop.hil_frame import HilFrameEncoder
 from quadhil.loop.links import EmulatorLink
+from quadhil.loop.native import NativeSteps, general_path_reason
 from quadhil.loop.setup import SetupSession
 from quadhil.loop.viewer import ViewerLink
 from quadhil.scenario import Scenario
@@ -65,7 +66,8 @@ class LockstepRun:
                  gains: dict[str, dict] | None = None, progress=None, live=None,
                  pace: float | None = None, on_step=None, imu: ImuModel | None = None,
                  rc_schedule=None, source: str | None = None,
-                 setpoint_source: str | None = None, arm: str = "host") -> None:
+                 setpoint_source: str | None = None, arm: str = "host",
+                 native: bool = True) -> None:
         """dt: the step (default the HIL period). board: the emulated board's EEPROM image and
         gain file (default: factory); the run flies a copy, the image is never modified. gains:
         loop -> gains written at boot on top of the board's (partial: the rest from the
@@ -74,7 +76,9 @@ class LockstepRun:
         by a QH_CONFIG read-back; source mocap or onboard needs the MPU-6050 (imu, default
         ImuModel()). arm "host": the runner arms with QH_ARM after boot; "none": it does not
         (the rc_schedule's sticks or AUX1 arm). rc_schedule: t -> 8 RC pulses [us], or None
-        for signal lost; t = 0 before the flight. on_step(run) is called after every step."""
+        for signal lost; t = 0 before the flight. on_step(run) is called after every step.
+        native: fly the steps in native code when no step needs a Python hook (loop/native.py;
+        False: always the general path, which writes the same log)."""
         self.elf = Path(elf)
         if not self.elf.exists():
             raise RunError(f"firmware ELF {self.elf} not found: build it with `quadhil build`")
@@ -107,6 +111,9 @@ class LockstepRun:
         self.link = EmulatorLink(self.emu, round(self.dt * self.emu.frequency),
                                  self._onboard_inputs, self.rng, jitter)
         self.clock = LockstepClock(self.dt, pace)
+        self.general_path_reason = "native off" if not native else general_path_reason(
+            live=live, on_step=on_step, pace=pace, imu=imu, rc_schedule=rc_schedule,
+            disturbances=scenario.disturbances, jitter_cycles=jitter)
         self.log = runlog.RunLog(log_path, self._meta(plant_params or {}))
         try:
             self.viewer = ViewerLink(live, self.link.matcher, self.log, self.encoder,
@@ -116,7 +123,9 @@ class LockstepRun:
                                    dt=self.dt, telemetry_every=max(1, round(
                                        1.0 / (telemetry_hz * self.dt))),
                                    rng=self.rng, viewer=self.viewer, progress=progress,
-                                   on_step=(lambda: on_step(self)) if on_step else None)
+                                   on_step=(lambda: on_step(self)) if on_step else None,
+                                   native=None if self.general_path_reason else
+                                   NativeSteps(self.link, self.plant))
         except BaseException as e:      # a signal here: the log is closed and marked
             self.log.close(e)
             self.emu.close()

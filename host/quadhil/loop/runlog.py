@@ -73,6 +73,19 @@ def close_open_logs(error: BaseException) -> None:
         log.close(error)
 
 
+def cells(values) -> list:
+    """Row values after the time as the log writes them: floats to 6 significant digits,
+    None empty, anything else as it is."""
+    return ["" if v is None else (f"{v:.6g}" if isinstance(v, float) else v) for v in values]
+
+
+def csv_cells(values) -> str:
+    """cells(values) as the CSV text that follows the cell before them: ",a,b,..."."""
+    out = io.StringIO()
+    csv.writer(out).writerow(cells(values))
+    return "," + out.getvalue().removesuffix("\r\n")
+
+
 class RunLog:
     """Append rows (sequences in COLUMNS order). The sidecar is written at open (status
     "running": a run that never closed its log was killed) and on close (see outcome)."""
@@ -113,10 +126,19 @@ class RunLog:
         """values[0] is the time: 10 significant digits keep 8 ms steps distinct for 10^6 s
         (6 would merge them after 1000 s); the rest are written to 6."""
         t, *rest = values
-        self.w.writerow([f"{t:.10g}", *("" if v is None else (f"{v:.6g}" if isinstance(v, float)
-                                                                 else v) for v in rest)])
+        self.w.writerow([f"{t:.10g}", *cells(rest)])
         self.rows += 1
         self.last_t = values[0]
+        self._flush_due()
+
+    def rows_text(self, text: str, count: int, last_t: float) -> None:
+        """count rows already written as CSV text (the native loop's), the last at last_t."""
+        self.pending.write(text)
+        self.rows += count
+        self.last_t = last_t
+        self._flush_due()
+
+    def _flush_due(self) -> None:
         now = time.monotonic()
         if now - self.last_flush >= 1.0:
             self.flush()

@@ -5,6 +5,16 @@ from __future__ import annotations
 from quadhil import protocol
 from quadhil.loop import runlog
 
+# Per firmware column: the QH_TELEMETRY fields summed into it and the [scale] key its LSB is
+# in (None: the integer as sent). The native loop (loop/native.py) writes the same table.
+COLUMNS: tuple[tuple[tuple[str, ...], str | None], ...] = (
+    (("flags",), None), (("roll_sp",), "angle"), (("pitch_sp",), "angle"),
+    (("yaw_sp",), "angle"), (("z_sp",), "pos"), (("uy",), None), (("up",), None),
+    (("ur",), None), (("uz",), None), (("cycle_us",), None), (("cycle_max_us",), None),
+    (("hil_frames",), None), (("rx_bad_crc", "rx_bad_size", "rx_bad_value", "rx_timeout"), None),
+)
+assert len(COLUMNS) == len(runlog.FIRMWARE_COLUMNS)
+
 _EMPTY = [None] * len(runlog.FIRMWARE_COLUMNS)
 
 
@@ -13,7 +23,5 @@ def telemetry_row(t: dict | None) -> list:
     if t is None:
         return _EMPTY
     s = protocol.load().scale
-    return [t["flags"], t["roll_sp"] * s["angle"], t["pitch_sp"] * s["angle"],
-            t["yaw_sp"] * s["angle"], t["z_sp"] * s["pos"], t["uy"], t["up"], t["ur"], t["uz"],
-            t["cycle_us"], t["cycle_max_us"], t["hil_frames"],
-            t["rx_bad_crc"] + t["rx_bad_size"] + t["rx_bad_value"] + t["rx_timeout"]]
+    return [(sum(t[f] for f in fields) * s[scale]) if scale else sum(t[f] for f in fields)
+            for fields, scale in COLUMNS]
