@@ -14,8 +14,8 @@ extern "C" volatile uint32_t qh_tick_count;
 void scheduler_begin();
 
 // The firmware's clock is the tick: one per millisecond exactly (Arduino's millis() steps by
-// 1.024 ms and needs Timer0's overflow interrupt, which main.cpp runs only while Wire's
-// timeouts may need micros()).
+// 1.024 ms and needs Timer0's overflow interrupt, which main.cpp turns off once the sensors'
+// set-up, the last user of delay(), is done).
 constexpr uint8_t kTickTop = 249;  // Timer2 counts 0..249 at 4 us per count
 
 // Microseconds, 4 us resolution, modulo 2^16: a stopwatch for spans far below 65 ms (a control

@@ -13,10 +13,9 @@ import numpy as np
 
 from quadhil import protocol
 from quadhil.emulator.binding import (FAULT, FAULT_KINDS, FLASH_BYTES, MOTORS, MPU6050_ADDR,
-                                      MSG, OK, RC_CHANNELS, STOPPED, UARTS, Config, EmulatorError,
-                                      Endpoints, Fault, FirmwareCrash, ProfileCount, ProfileFn,
-                                      Stats,
-                                      default_motor_outputs, load_library)
+                                      MS5611_ADDR, MSG, OK, RC_CHANNELS, STOPPED, UARTS, Config,
+                                      EmulatorError, Endpoints, Fault, FirmwareCrash, ProfileCount,
+                                      ProfileFn, Stats, default_motor_outputs, load_library)
 
 _EDGE_RING = 256
 
@@ -34,6 +33,8 @@ class Emulator:
     the first advance after start or a reset may take boot_ms.
     mpu6050: attach an MPU-6050 at 0x68 on the I2C bus (else the bus is empty), lying flat and
     still until mpu6050_set().
+    ms5611: attach an MS5611 barometer at 0x77 beside it, in the standard atmosphere at sea
+    level until ms5611_set().
     bootloader_hex: Intel hex of a bootloader for the boot section, where every reset starts (the
     Mega's BOOTRST fuse); elf_path None is then an erased application. reset_on_open: opening
     serve()'s pty resets the board, as the DTR line of a Mega's USB-serial chip does.
@@ -46,7 +47,7 @@ class Emulator:
                  vcd_signals: Sequence[str] | None = None, gdb_port: int | None = None, *,
                  heartbeat_symbol: str | None = None, heartbeat_ms: float = 50.0,
                  boot_ms: float = 1000.0, raise_on_reset: bool = False, log_level: int = 2,
-                 mpu6050: bool = False, bootloader_hex: str | os.PathLike | None = None,
+                 mpu6050: bool = False, ms5611: bool = False, bootloader_hex: str | os.PathLike | None = None,
                  reset_on_open: bool = False, battery: tuple[float, float] | None = None):
         self._h = None                  # before anything can fail: close() runs from __del__
         lib = load_library()
@@ -88,8 +89,11 @@ class Emulator:
         # bound once: the closed loop calls these thousands of times per second
         self._step_io = lib.qe_step_io
         self._mpu_set = lib.qe_mpu6050_set
+        self._baro_set = lib.qe_ms5611_set
         if mpu6050:
             self.mpu6050_attach()
+        if ms5611:
+            self.ms5611_attach()
         if battery:
             self.battery_set(*battery)
 
@@ -113,6 +117,11 @@ class Emulator:
         if not self._h:
             raise EmulatorError("the emulator is closed")
         return self._h
+
+    def check_status(self, rc: int) -> None:
+        """Raise what a library call's status rc means (FirmwareCrash, EmulatorError); OK
+        passes."""
+        self._check(rc)
 
     def _check(self, rc: int) -> None:
         if rc == OK:
@@ -147,6 +156,14 @@ class Emulator:
         if rc:
             self._check(rc)
         return self._mot.copy()
+
+    def native_entry(self) -> tuple[int, int, int]:
+        """This emulator's handle and the addresses of qe_step_io and qe_uart_read in the
+        loaded library, for the native lockstep loop (quadhil._dynamics.LockstepKernel), which
+        steps it without a Python call per step."""
+        def address(f) -> int:
+            return C.cast(f, C.c_void_p).value
+        return self._handle(), address(self._step_io), address(self._lib.qe_uart_read)
 
     def uart_write(self, port: int, data: bytes) -> None:
         """Queue host->AVR bytes; they enter the AVR as fast as its UART takes them, none lost."""
@@ -192,6 +209,25 @@ class Emulator:
         status = self._mpu_set(self._h or self._handle(), g, a, temp_c)
         if status:
             self._check(status)
+
+    def ms5611_attach(self, addr: int = MS5611_ADDR) -> None:
+        """Put an MS5611 barometer on the I2C bus (7-bit addr 0x77; 0x76 is CSB high). Once
+        per emulator."""
+        self._check(self._lib.qe_ms5611_attach(self._handle(), addr))
+
+    def ms5611_set(self, pressure_pa: float, temp_c: float = 25.0) -> None:
+        """What the MS5611's next conversions measure: pressure [Pa] and temperature [deg C],
+        the raw values being those the datasheet's compensation turns into them."""
+        status = self._baro_set(self._h or self._handle(), pressure_pa, temp_c)
+        if status:
+            self._check(status)
+
+    def ms5611_prom_set(self, words: Sequence[int]) -> None:
+        """Another part's PROM: eight 16-bit words as given (word 7's CRC-4 nibble is not
+        recomputed, so a corrupt PROM can be modelled); the firmware reads it at boot."""
+        if len(words) != 8 or not all(0 <= w <= 0xFFFF for w in words):
+            raise EmulatorError(f"the MS5611 PROM is eight 16-bit words, got {list(words)!r}")
+        self._check(self._lib.qe_ms5611_prom_set(self._handle(), (C.c_uint16 * 8)(*words)))
 
     def set_rc(self, channels_us: Sequence[int]) -> None:
         """The receiver's channel pulses [us], protocol.toml's [rc] channels in order; they take
@@ -247,6 +283,7 @@ class Emulator:
             "uart": [{"in": u.in_, "out": u.out, "queued": u.queued, "dropped": u.dropped,
                       "xoff": u.xoff} for u in s.uart],
             "mpu6050_reads": s.mpu6050_reads,
+            "ms5611_conversions": s.ms5611_conversions,
             "ppm_frames": s.ppm_frames,
             "ppm_late_max_cycles": s.ppm_late_max,
         }
