@@ -37,8 +37,9 @@ bool Mpu6050::start_read() {
 
 bool Mpu6050::finish_read() {
   reading_ = false;
-  if (!twi::idle()) twi::abort();  // a 14-byte burst takes ~0.5 ms; a tick is 1 ms
-  if (twi::result() != twi::Result::done) {
+  // A 14-byte burst takes ~0.5 ms and a tick is 1 ms, so it is normally long done; only a tick
+  // that started it late (behind a long drain) and ran into the next one waits for the rest.
+  if (twi::wait() != twi::Result::done) {
     ++errors_;
     return false;
   }

@@ -10,8 +10,9 @@ class Mpu6050 {
   bool begin();  // WHO_AM_I probe, then +-2000 deg/s, +-8 g, 42 Hz low-pass
   // Starts a sample's read; false (counted) if the bus is still busy.
   bool start_read();
-  // The sample start_read() asked for: true with it; false (counted) if the transfer failed or
-  // has not finished (the bus is then reset). reading(): a read is waiting to be collected.
+  // The sample start_read() asked for, waiting (bounded) for a transfer still under way: true
+  // with it; false (counted) if it failed or timed out (the bus is then reset). reading(): a
+  // read is waiting to be collected.
   bool finish_read();
   bool reading() const { return reading_; }
   bool present() const { return present_; }

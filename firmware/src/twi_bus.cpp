@@ -8,7 +8,7 @@ namespace twi {
 namespace {
 
 constexpr uint8_t kGo = _BV(TWINT) | _BV(TWEN) | _BV(TWIE);  // clear the flag: next bus step
-// ~5 ms of polling in transfer(), and a bound on the wait for a stop condition to leave the bus.
+// ~5 ms of polling in wait(), and a bound on the wait for a stop condition to leave the bus.
 constexpr uint16_t kWaitLoops = 4000;
 constexpr uint8_t kStopLoops = 200;
 
@@ -61,17 +61,18 @@ void abort() {
   state = Result::bus_error;
 }
 
-Result transfer(uint8_t address, const uint8_t* out, uint8_t n_out, uint8_t* in, uint8_t n_in) {
-  for (uint16_t i = kWaitLoops; !idle() && i; --i) {
-    delayMicroseconds(1);
-  }
-  if (!idle()) abort();
-  start(address, out, n_out, in, n_in);
+Result wait() {
   for (uint16_t i = kWaitLoops; !idle() && i; --i) {
     delayMicroseconds(1);
   }
   if (!idle()) abort();
   return state;
+}
+
+Result transfer(uint8_t address, const uint8_t* out, uint8_t n_out, uint8_t* in, uint8_t n_in) {
+  wait();
+  start(address, out, n_out, in, n_in);
+  return wait();
 }
 
 }  // namespace twi

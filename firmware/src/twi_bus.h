@@ -18,6 +18,9 @@ Result result();  // of the last transfer started
 bool idle();
 // The bus reset after a transfer that did not complete in time (a device holding the bus).
 void abort();
+// Waits for the transfer in progress, if any, and returns its result: bounded (one not done
+// within ~5 ms is aborted and reported as bus_error), never a hang.
+Result wait();
 // Start and wait, for boot-time probing and the rare slow command: bounded (a transfer not done
 // within ~5 ms is aborted and reported as bus_error), never a hang.
 Result transfer(uint8_t address, const uint8_t* out, uint8_t n_out, uint8_t* in, uint8_t n_in);
