@@ -1,13 +1,13 @@
 """Altitude hold on the board's own barometer: in the onboard configuration (attitude from the
 MPU-6050, altitude and climb rate from the MS5611 fused with the accelerometer, nothing
 telemetered) the paper's z step is flown on the z rig and compared with the HIL configuration.
-Measured over seeds 0..3 (the barometer's 1.2 Pa noise seeded): within 3.2..5.7 cm of 1.25 m
-from 10 s after the step (RMS 2.0..3.9 cm), final error -0.025..+0.014 m (HIL -0.013 m),
-overshoot 2.9..5.0 % (HIL 1.4 %), 10-90 % rise 0.75..0.90 s (HIL 0.80 s); against the HIL
-trace from the step command on, RMSE 0.016..0.031 m, R 0.995..0.998. (The paper pipeline's
+Measured over seeds 0..3 (the barometer's 1.2 Pa noise seeded): within 3.1..7.8 cm of 1.25 m
+from 10 s after the step (RMS 1.7..4.5 cm), final error -0.048..+0.026 m (HIL -0.013 m),
+overshoot 2.9..6.3 % (HIL 1.4 %), 10-90 % rise 0.74..0.95 s (HIL 0.80 s); against the HIL
+trace from the step command on, RMSE 0.018..0.031 m, R 0.994..0.998. (The paper pipeline's
 onset-aligned comparison, `quadhil step z --source hil,onboard`, detects motion at 2 % of the
-step, 2.5 cm: the onboard hold's wander before the step trips it early in seeds 1 and 2, and
-the misaligned traces give RMSE up to 0.094 m; hence the common time base here.) A board without a barometer boots,
+step, 2.5 cm: the onboard hold's wander before the step trips it early in seed 0, and the
+misaligned traces give RMSE up to 0.138 m; hence the common time base here.) A board without a barometer boots,
 flies attitude mode on the hover collective and reports no BARO sensor."""
 
 import numpy as np

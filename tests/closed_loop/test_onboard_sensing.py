@@ -1,5 +1,5 @@
 """The flight firmware on its own sensors: the emulated MPU-6050 fed every 8 ms step from the
-plant (host/quadhil/sensors.py), the firmware in source onboard or mocap. Its Wire driver must
+plant (host/quadhil/sensors.py), the firmware in source onboard or mocap. Its I2C driver (twi_bus) must
 find the chip, read it at 250 Hz, and its attitude estimator must see the plant's attitude,
 which checks the mounting rotation (sensor = R_MOUNT @ body) against the firmware's axes."""
 
