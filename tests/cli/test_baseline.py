@@ -63,7 +63,9 @@ def test_a_halved_pitch_kp_regresses_and_names_the_metrics(made, half_kp, capsys
     # On the pitch stand gravity's moment about the pivot still speeds the rise: the softer
     # loop shows in the overshoot (48 -> 71 %)
     assert "overshoot_pct" in regressed, out
-    assert "yaw      within tolerance" in out
+    # The yaw step never pitches (pitch exactly 0 throughout): the pitch gain can move at most
+    # its timing columns, within tolerance (bit-identical on the current firmware)
+    assert "yaw      bit-identical" in out or "yaw      within tolerance" in out, out
     assert (made / "bad" / "pitch-regressed.png").stat().st_size > 1000
 
     suite = ET.parse(made / "bad.xml").getroot()
