@@ -18,4 +18,6 @@ def test_a_worker_imports_only_the_run_machinery():
             "m.startswith(('quadhil.experiments', 'quadhil.analysis', 'scipy.signal'))))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True).stdout.split()
-    assert out == ["quadhil.experiments", "quadhil.experiments.errors", "quadhil.experiments.tasks"]
+    # the trace reader, to read the logs back, but not the metrics and their scipy
+    assert out == ["quadhil.analysis", "quadhil.analysis.traces", "quadhil.experiments",
+                   "quadhil.experiments.errors", "quadhil.experiments.tasks"]

@@ -12,7 +12,8 @@
 - the runs themselves (tasks.py), serially, on a local process pool or on a Dask distributed
   cluster (executors.py), with identical results: every run is a deterministic lockstep run
   whose inputs are all in its RunTask, and every metric is computed afterwards, in the calling
-  process, from the CSV logs.
+  process, from the CSV logs (their step traces read back by the worker that flew them, so the
+  parsing runs in parallel).
 
 The package's names are importable from here, as the CLI does."""
 

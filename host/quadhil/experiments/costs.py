@@ -11,6 +11,7 @@ import numpy as np
 from quadhil import axes
 from quadhil.analysis import metrics
 from quadhil.analysis.metrics import load_trace, overshoot
+from quadhil.analysis.traces import column_trace
 from quadhil.experiments.errors import ExperimentError
 from quadhil.scenario import Disturbances, Scenario, step
 
@@ -36,11 +37,18 @@ def check_objective(objective: str) -> str:
 
 
 def axis_trace(log, axis: str):
-    return load_trace(log, value_col=axes.get(axis).column)
+    """The axis's state trace of a run: log is its CSV path or the RunTraces its worker read."""
+    return column_trace(log, axes.get(axis).column)
 
 
 def setpoint_trace(log, axis: str):
-    return load_trace(log, value_col=axes.get(axis).setpoint_column)
+    return column_trace(log, axes.get(axis).setpoint_column)
+
+
+def step_columns(axis: str) -> tuple[str, str]:
+    """The log columns every step metric of the axis reads (for RunTask.traces)."""
+    a = axes.get(axis)
+    return a.column, a.setpoint_column
 
 
 def step_cost(log, axis: str, objective: str = "itae", overshoot_weight: float = 1.0) -> dict:

@@ -13,7 +13,7 @@ import numpy as np
 
 from quadhil.board.gains import GAIN_KEYS
 from quadhil.board.image import BoardImage
-from quadhil.experiments.costs import FAIL_COST
+from quadhil.experiments.costs import FAIL_COST, step_columns
 from quadhil.experiments.executors import run_tasks
 from quadhil.experiments.robust import Flight
 from quadhil.experiments.tasks import RunTask
@@ -146,7 +146,7 @@ class _Tuner:
         return RunTask(name=name, scenario=flight.scenario,
                        log_path=str(p.work_dir / f"{name}.csv"), elf=p.elf,
                        plant_params=dict(flight.plant), gains={**p.context, **g}, dt=p.dt,
-                       board=p.board,
+                       board=p.board, traces=step_columns(flight.axis),
                        meta={"kind": "tune-eval", "eval": n, "stage": p.stage, "axis": p.axis,
                              "loops": list(p.loops), "flight": flight.name, "gains": g})
 
@@ -167,7 +167,7 @@ class _Tuner:
                 errors.append(where + out.error)
                 continue
             try:
-                per[flight.name] = p.judge(task.log_path, flight.axis)
+                per[flight.name] = p.judge(out.log_or_traces(), flight.axis)
             except ValueError as e:
                 errors.append(f"{where}metrics: {e}")
         worst = max(per, key=lambda name: per[name]["cost"])

@@ -13,7 +13,8 @@ from pathlib import Path
 from quadhil import axes
 from quadhil.analysis import metrics
 from quadhil.board import gain_file
-from quadhil.experiments.costs import axis_trace, check_axis, setpoint_trace, step_scenario
+from quadhil.experiments.costs import (axis_trace, check_axis, setpoint_trace, step_columns,
+                                      step_scenario)
 from quadhil.experiments.errors import ExperimentError
 from quadhil.experiments.executors import open_batch, run_tasks
 from quadhil.experiments.params import (PARAM_AXIS, SweepSpec, fmt_value, parse_param_overrides,
@@ -182,6 +183,7 @@ def _add_tasks(plan: SweepPlan, out_abs: Path, elf: str | None, dt: float, board
             name=f"{label}={fmt_value(v)}", scenario=plan.scenario,
             log_path=str(out_abs / f"{label}-{fmt_value(v)}.csv"), elf=elf,
             plant_params={**plan.fixed, **spec.overrides(v)}, dt=dt, board=board,
+            traces=step_columns(plan.axis),
             meta={"kind": "sweep", **common, "value": v, "trial": trial}))
     if plan.ref_trace is not None:
         return
@@ -193,8 +195,8 @@ def _add_tasks(plan: SweepPlan, out_abs: Path, elf: str | None, dt: float, board
     plan.tasks.append(RunTask(
         name=f"{label}=default", scenario=plan.scenario,
         log_path=str(out_abs / f"{label}-default.csv"), elf=elf, plant_params=dict(plan.fixed),
-        dt=dt, board=board, meta={"kind": "sweep-reference", **common,
-                     "value": defaults[spec.names[0]]}))
+        dt=dt, board=board, traces=step_columns(plan.axis),
+        meta={"kind": "sweep-reference", **common, "value": defaults[spec.names[0]]}))
     plan.default_index = len(plan.tasks) - 1
 
 
@@ -240,8 +242,9 @@ def _compare_trials(plan: SweepPlan, outcomes, ref: _Reference,
         row = SweepRow(plan.trials[i], plan.spec.values[i], task.log_path, None, outcome.error)
         if outcome.ok:
             try:
-                target = float(setpoint_trace(task.log_path, plan.axis)[1][-1])
-                row.comparison = metrics.compare(axis_trace(task.log_path, plan.axis),
+                log = outcome.log_or_traces()
+                target = float(setpoint_trace(log, plan.axis)[1][-1])
+                row.comparison = metrics.compare(axis_trace(log, plan.axis),
                                                  ref.trace, plan.axis, target=target)
             except ValueError as e:
                 row.error = f"metrics: {e}"
@@ -265,7 +268,7 @@ def _default_reference(plan: SweepPlan, outcomes) -> _Reference:
     dv = ", ".join(f"{n} = {fmt_value(plan.default_values[n])}" for n in spec.names)
     if not outcome.ok:
         raise ExperimentError(f"the reference run at the default {dv} failed: {outcome.error}")
-    trace = axis_trace(task.log_path, plan.axis)
+    trace = axis_trace(outcome.log_or_traces(), plan.axis)
     where = f"{plan.trials[i]}, " if i < len(plan.trials) else ""
     label = f"Default {spec.label}={fmt_value(plan.default_values[spec.names[0]])}"
     note = (f"No --reference given: each run is compared with the run at the default "

@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from quadhil import protocol
+from quadhil.analysis.traces import RunTraces
 from quadhil.board.image import BoardImage
 from quadhil.experiments.errors import ExperimentError
 from quadhil.loop.lockstep import LockstepRun
@@ -41,6 +42,9 @@ class RunTask:
     telemetry_hz: float = 25.0
     ship: bool = False              # write to a worker-local temp dir and return the bytes
     elf_bytes: bytes | None = None  # the ELF, for workers that do not share the file system
+    # Log columns the worker reads back after a run that succeeded (outcome.traces), so the
+    # parsing the caller's metrics need happens in parallel
+    traces: tuple[str, ...] = ()
 
 
 @dataclass
@@ -53,6 +57,11 @@ class RunOutcome:
     worker: str
     csv_bytes: bytes | None = None
     sidecar_text: str | None = None
+    traces: RunTraces | None = None     # the task's traces columns
+
+    def log_or_traces(self):
+        """What the metrics read: the traces read where the run flew, else the log's path."""
+        return self.traces if self.traces is not None else self.log
 
     @property
     def ok(self) -> bool:
@@ -107,8 +116,10 @@ def execute_task(task: RunTask, runner=None) -> RunOutcome:
         sidecar = log_path.with_suffix(".json")
         if sidecar.exists():
             _annotate_sidecar(sidecar, task, error)
+        traces = RunTraces.of(log_path, task.traces, shown_as=task.log_path) \
+            if task.traces and error is None and log_path.exists() else None
         out = RunOutcome(task.name, task.log_path, error, time.perf_counter() - t0, info,
-                         f"{socket.gethostname()}:{os.getpid()}")
+                         f"{socket.gethostname()}:{os.getpid()}", traces=traces)
         if tmp is not None:
             out.csv_bytes = log_path.read_bytes() if log_path.exists() else None
             out.sidecar_text = sidecar.read_text() if sidecar.exists() else None
