@@ -26,6 +26,13 @@ void finish(Result r) {
 // The next read byte is ACKed unless it is the last.
 void receive_next() { TWCR = in_left > 1 ? kGo | _BV(TWEA) : kGo; }
 
+// The bus reset after a transfer that did not complete in time (a device holding the bus).
+void abort() {
+  TWCR = 0;  // releases SDA and SCL
+  TWCR = _BV(TWEN);
+  state = Result::bus_error;
+}
+
 }  // namespace
 
 void begin(uint32_t clock_hz) {
@@ -39,8 +46,6 @@ void begin(uint32_t clock_hz) {
 
 bool idle() { return state != Result::busy; }
 
-Result result() { return state; }
-
 bool start(uint8_t address, const uint8_t* out, uint8_t n_out, uint8_t* in, uint8_t n_in) {
   if (state == Result::busy) return false;
   for (uint8_t i = kStopLoops; (TWCR & _BV(TWSTO)) && i; --i) {
@@ -53,12 +58,6 @@ bool start(uint8_t address, const uint8_t* out, uint8_t n_out, uint8_t* in, uint
   state = Result::busy;
   TWCR = kGo | _BV(TWSTA);
   return true;
-}
-
-void abort() {
-  TWCR = 0;  // releases SDA and SCL
-  TWCR = _BV(TWEN);
-  state = Result::bus_error;
 }
 
 Result wait() {

@@ -14,10 +14,7 @@ enum class Result : uint8_t { busy, done, nack, bus_error };
 void begin(uint32_t clock_hz);
 // False if a transfer is in progress. out and in must stay valid until it completes.
 bool start(uint8_t address, const uint8_t* out, uint8_t n_out, uint8_t* in, uint8_t n_in);
-Result result();  // of the last transfer started
 bool idle();
-// The bus reset after a transfer that did not complete in time (a device holding the bus).
-void abort();
 // Waits for the transfer in progress, if any, and returns its result: bounded (one not done
 // within ~5 ms is aborted and reported as bus_error), never a hang.
 Result wait();
