@@ -18,6 +18,7 @@ STATE = P.enum("traj_state")
 FLAGS = P.enum("flags")
 INTERP = P.enum("interp")
 STEP_S = STEP / F_CPU
+TICK_S = 1.0 / P.raw["controller"]["tick_hz"]  # the board's clock: the table plays in ticks
 
 # Up 0.5 m at once, ramp to 1 m over a second, step to 2 m and 0.5 rad at 2.5 s, ramp the yaw
 # back through zero to -0.5 rad by 3.5 s (times in s, lengths in m, angles in rad).
@@ -89,8 +90,10 @@ def follow(b, seconds):
 
 def check_follows(samples):
     # The reply leaves in the period after the run that made it: the board's setpoint lags the
-    # sample time by one to three periods. Allow the table's largest change over that.
-    lag = 3 * STEP_S
+    # sample time by one to three periods, and by one tick more when a tick falls between the
+    # last bytes of the start command and of the telemetry request (the board counts the
+    # table's time from the tick that read the start). Allow the table's change over that.
+    lag = 3 * STEP_S + TICK_S
     for t, z, yaw, flags in samples:
         if any(abs(t - row[0]) < lag + 0.002 for row in TABLE[1:]):
             continue  # a step lands somewhere inside the window
