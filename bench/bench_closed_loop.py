@@ -11,7 +11,11 @@ The runs take the native fast path (docs/design.md); there "python" is the rest 
 the kernel's own frame encoding, reply parsing and row formatting plus Python's work per
 segment. --general flies them on the general Python path instead (the figures before it).
 
+--source mocap or onboard flies the board on its emulated MPU-6050 (the default IMU noise
+0.005 rad/s, 0.05 m/s^2, seed 1, as bench_firmware.py), which takes the general path.
+
     .venv/bin/python bench/bench_closed_loop.py [--axis x] [--repeat 5] [--general]
+                                                [--source hil|mocap|onboard]
 """
 
 from __future__ import annotations
@@ -22,9 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
-from quadhil import scenario
+from quadhil import protocol, scenario
 from quadhil.loop.lockstep import LockstepRun
 from quadhil.pio import firmware_elf_path
+from quadhil.vehicle.sensors import ImuModel
 
 
 def main() -> None:
@@ -34,18 +39,20 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--elf", default=str(firmware_elf_path()))
     ap.add_argument("--general", action="store_true", help="the general Python path per step")
+    ap.add_argument("--source", choices=protocol.load().enum("source"), default="hil")
     a = ap.parse_args()
     sc = scenario.step(a.axis)
     results = []
     with tempfile.TemporaryDirectory() as tmp:
         for i in range(a.repeat):
-            run = LockstepRun(a.elf, sc, Path(tmp) / f"run{i}.csv", native=not a.general)
+            run = LockstepRun(a.elf, sc, Path(tmp) / f"run{i}.csv", native=not a.general,
+                              **board_sensors(a.source))
             path = "general" if a.general else run.general_path_reason or "native"
             results.append(run.run())
-        busy = busy_per_period(a.elf, sc, Path(tmp) / "busy.csv")
+        busy = busy_per_period(a.elf, sc, Path(tmp) / "busy.csv", a.source)
     med = sorted(results, key=lambda r: r.realtime_factor)[len(results) // 2]
-    print(f"closed loop, {sc.name}, {med.sim_s:.1f} emulated s, {med.steps} steps of 8 ms "
-          f"(path: {path})")
+    print(f"closed loop, {sc.name}, source {a.source}, {med.sim_s:.1f} emulated s, {med.steps} "
+          f"steps of 8 ms (path: {path})")
     print(f"real-time factor: median {med.realtime_factor:.1f}x "
           f"(runs: {', '.join(f'{r.realtime_factor:.1f}' for r in results)})")
     print(f"wall per step:    {1e6 * med.wall_s / med.steps:.0f} us")
@@ -64,7 +71,13 @@ def main() -> None:
           f"({busy.mean() / 16:.0f} us), worst {busy.max():.0f} ({busy.max() / 16:.0f} us)")
 
 
-def busy_per_period(elf: str, sc, log: Path) -> np.ndarray:
+def board_sensors(source: str) -> dict:
+    """The run's state source and, off HIL, the MPU-6050 it needs (fresh: its noise restarts)."""
+    imu = None if source == "hil" else ImuModel(noise_gyro=0.005, noise_acc=0.05, seed=1)
+    return {"source": source, "imu": imu}
+
+
+def busy_per_period(elf: str, sc, log: Path, source: str) -> np.ndarray:
     """Busy cycles (emulated minus asleep) of every flight step but the first."""
     busy, prev = [], {}
 
@@ -74,7 +87,7 @@ def busy_per_period(elf: str, sc, log: Path) -> np.ndarray:
             busy.append((s["cycles"] - prev["c"]) - (s["sleep_cycles"] - prev["s"]))
         prev.update(c=s["cycles"], s=s["sleep_cycles"])
 
-    LockstepRun(elf, sc, log, on_step=sample).run()
+    LockstepRun(elf, sc, log, on_step=sample, **board_sensors(source)).run()
     return np.array(busy[1:], dtype=float)
 
 
