@@ -213,7 +213,7 @@ void setup() {
   // (delay()) nothing reads them: the firmware's clock is the tick. Off, ~760 cycles per 8 ms.
   TIMSK0 &= static_cast<uint8_t>(~_BV(TOIE0));
   // Last, with nothing slow between it and the first tick's drain: bytes a host streams while
-  // the board boots (as the closed loop does) collect in the 64-byte ring until then, and a
+  // the board boots (as the closed loop does) collect in the receive ring until then, and a
   // burst during the IMU probe could overflow it and leave the parser a partial frame.
   usb.begin(0, proto::kBaud);
   set_sleep_mode(SLEEP_MODE_IDLE);

@@ -13,7 +13,10 @@ class Uart {
   friend struct UartLayout;
 
  public:
-  static constexpr uint8_t kRxSize = 64;   // > one tick of bytes at 115200 baud (~12)
+  // Many ticks of bytes at 115200 baud (~12 each): a QH_SET_CONFIG's EEPROM writes keep the
+  // loop busy ~19 ms (3.4 ms per changed byte), through which the host's stream (~112 B of
+  // HIL frames and requests) must wait here; 64 B lost a frame.
+  static constexpr uint8_t kRxSize = 128;
   static constexpr uint8_t kTxSize = 128;  // MultiWii's TX buffer: two of the largest replies
 
   void begin(uint8_t usart, uint32_t baud);  // usart 0..3

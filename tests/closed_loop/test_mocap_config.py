@@ -27,6 +27,10 @@ def test_mocap_hover_holds_within_10cm_for_10s(elf, tmp_path):
     result = LockstepRun(elf, scenario.hover(10.0), log, source="mocap", imu=imu()).run()
     assert result.telemetry["source"] == SOURCES["mocap"]
     assert result.emulator["mpu6050_reads"] >= 250 * 10
+    # The source switch writes the EEPROM (~19 ms busy) while HIL frames keep arriving: the
+    # receive ring holds them, no frame is lost or cut
+    rx = ("rx_bad_crc", "rx_bad_size", "rx_bad_value", "rx_timeout")
+    assert {k: result.telemetry[k] for k in rx} == dict.fromkeys(rx, 0)
     for col in ("x_m", "y_m", "z_m"):
         t, y = metrics.load_trace(log, value_col=col)
         assert t[-1] >= 9.99
