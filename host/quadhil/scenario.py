@@ -83,6 +83,11 @@ class Scenario:
                 current = sp
         return current
 
+    @property
+    def step_time(self) -> float | None:
+        """When a step scenario commands its step (s, the log's time base); None otherwise."""
+        return self.schedule[1][0] if self.step_axis and len(self.schedule) > 1 else None
+
     def with_(self, **kw) -> "Scenario":
         return replace(self, **kw)
 

@@ -140,6 +140,31 @@ def test_onset_counts_only_motion_in_the_step_direction():
     assert metrics.motion_onset(t, y) == pytest.approx(0.5)
 
 
+def test_onset_after_the_command_ignores_a_wander_before_it():
+    t = np.arange(301) / 100.0
+    y = np.where(t < 1.0, 0.0, 1 - np.exp(-(t - 1.0) / 0.2))
+    y = y + np.where(t < 1.0, 0.05 * t, 0.05)   # a hold drifting 5 % of the step by the command
+    assert metrics.motion_onset(t, y, step=1.0) < 1.0             # the drift trips y[0]'s 2 %
+    # from the command on, motion counts from the 0.05 the trace holds there
+    assert metrics.motion_onset(t, y, step=1.0, commanded_at=1.0) == pytest.approx(1.01)
+    with pytest.raises(ValueError, match="ends at 3 s, before the step command at 4 s"):
+        metrics.motion_onset(t, y, step=1.0, commanded_at=4.0)
+
+
+def test_compare_from_the_command_aligns_runs_of_one_schedule():
+    t = np.arange(1000) / 100.0
+    a = (t, second_order_step(t - 1.0) + np.where(t < 1.0, 0.04 * t, 0.04))  # wanders, then steps
+    b = (t, second_order_step(t - 1.0))
+    wandered = metrics.compare(a, b, "pitch", target=1.0)
+    c = metrics.compare(a, b, "pitch", target=1.0, commanded_at=1.0)
+    assert wandered.onset_a_s < 1.0 and wandered.r < c.r
+    assert c.onset_a_s == c.onset_b_s and 1.0 < c.onset_a_s < 1.1
+    assert c.rmse == pytest.approx(0.04, abs=1e-3)       # a's step sits 0.04 higher
+    # each overshoot from its own value at the command: a's step is 0.96 to the target 1.0
+    assert c.overshoot_b_pct == pytest.approx(16.3, abs=0.05)
+    assert c.overshoot_a_pct == pytest.approx((1.04 + 0.163 - 1.0) / 0.96 * 100, abs=0.1)
+
+
 def test_onset_of_a_still_trace_is_an_error():
     with pytest.raises(ValueError, match="never moves"):
         metrics.motion_onset([0, 1, 2], [3, 3, 3])

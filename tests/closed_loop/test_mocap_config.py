@@ -74,7 +74,8 @@ def test_bad_source_options_are_refused(elf, tmp_path):
 def test_step_x_compares_hil_and_mocap(elf, tmp_path, capsys):
     """Issue 8 item 6: the same x step in both configurations, RMSE and R between the traces.
     With the onboard attitude estimator the mocap run agrees with the HIL run to R >= 0.98
-    (measured 0.991, RMSE 0.025 m; the float complementary filter gave 0.924, 0.069 m)."""
+    (measured 0.989, RMSE 0.029 m, each onset found from the step command on; the float
+    complementary filter gave 0.924, 0.069 m)."""
     code = cli_main(["step", "x", "--source", "hil,mocap", "--imu-noise", "0.005,0.05",
                      "--seed", "1", "--factory", "--elf", str(elf), "--out", str(tmp_path),
                      "--json"])

@@ -27,14 +27,20 @@ ONSET_FRACTION = 0.02
 
 
 def motion_onset(t, y, step: float | None = None, fraction: float = ONSET_FRACTION,
-                 threshold: float | None = None) -> float:
+                 threshold: float | None = None, commanded_at: float | None = None) -> float:
     """Time of the first sample that has moved more than a threshold from y[0].
 
     The threshold is `threshold` (absolute, in y's units) if given, else fraction * |step|
     (2 % by default). With a signed step only motion in the step's direction counts (the
     paper: "began moving in the desired direction"); without one, step defaults to the largest
-    excursion max|y - y[0]| in either direction."""
-    y = np.asarray(y, dtype=float)
+    excursion max|y - y[0]| in either direction. commanded_at (s, on t's time base): the search
+    starts at the step command and motion counts from the value there, so a hold that wandered
+    before the command does not trip it."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    if commanded_at is not None:
+        start_value(t, y, commanded_at)         # refuses a trace that ends before it
+        keep = t >= commanded_at
+        t, y = t[keep], y[keep]
     dev = y - y[0]
     if step is None:
         dev = np.abs(dev)
@@ -45,7 +51,7 @@ def motion_onset(t, y, step: float | None = None, fraction: float = ONSET_FRACTI
     moved = dev > thr
     if not moved.any():
         raise ValueError(f"trace never moves more than {thr:g} from its initial value {y[0]:g}")
-    return float(np.asarray(t)[moved.argmax()])
+    return float(t[moved.argmax()])
 
 
 def window(t, y, start: float, length: float) -> tuple[np.ndarray, np.ndarray]:
@@ -140,10 +146,11 @@ def median_power_frequency(y, hz: float) -> float:
     return float(f[np.searchsorted(area, area[-1] / 2)])
 
 
-def prepare(t, y, axis: str, step: float | None = None, hz: float = RESAMPLE_HZ):
+def prepare(t, y, axis: str, step: float | None = None, hz: float = RESAMPLE_HZ,
+            commanded_at: float | None = None):
     """The paper's preprocessing: truncate to motion onset, keep WINDOW_S[axis], resample.
     Returns (onset time, resampled t, resampled y)."""
-    onset = motion_onset(t, y, step)
+    onset = motion_onset(t, y, step, commanded_at=commanded_at)
     tw, yw = window(t, y, onset, WINDOW_S[check_axis(axis)])
     if len(tw) < 2:
         raise ValueError(f"fewer than 2 samples after motion onset at {onset:g} s")
@@ -174,27 +181,43 @@ class Comparison:
 
 
 def compare(trace_a, trace_b, axis: str, target: float | None = None,
-            hz: float = RESAMPLE_HZ) -> Comparison:
+            hz: float = RESAMPLE_HZ, commanded_at: float | None = None) -> Comparison:
     """Paper pipeline on two (t, y) traces. Each is truncated to its own motion onset (so the
     two need no common time base), windowed to WINDOW_S[axis], resampled to hz, and cut to the
     shorter of the two (duration_s = samples / hz). target is the commanded final value; each
-    trace's step runs from its own initial value y[0] to it."""
+    trace's step runs from its own initial value to it: y[0], or with commanded_at (both traces
+    are runs of one schedule, which commanded the step at that time of both) its value at the
+    command, from where its onset is searched (motion_onset)."""
     check_axis(axis)
-    prepared = []
+    prepared, starts = [], []
     for t, y in (trace_a, trace_b):
-        step = None if target is None else target - np.asarray(y)[0]
-        prepared.append(prepare(t, y, axis, step, hz))
+        y0 = start_value(t, y, commanded_at)
+        starts.append(y0)
+        step = None if target is None else target - y0
+        prepared.append(prepare(t, y, axis, step, hz, commanded_at))
     (oa, _, ya), (ob, _, yb) = prepared
     n = min(len(ya), len(yb))
     ya, yb = ya[:n], yb[:n]
     oa_pct = ob_pct = None
     if target is not None:
-        oa_pct = overshoot(ya, trace_a[1][0], target)
-        ob_pct = overshoot(yb, trace_b[1][0], target)
+        oa_pct = overshoot(ya, starts[0], target)
+        ob_pct = overshoot(yb, starts[1], target)
     return Comparison(axis=axis, onset_a_s=oa, onset_b_s=ob, duration_s=n / hz,
                       rmse=rmse(ya, yb), r=pearson_r(ya, yb), overshoot_a_pct=oa_pct,
                       overshoot_b_pct=ob_pct, fmed_a_hz=median_power_frequency(ya, hz),
                       fmed_b_hz=median_power_frequency(yb, hz))
+
+
+def start_value(t, y, commanded_at: float | None = None) -> float:
+    """Where a step starts from: y[0], or the first sample at or after commanded_at."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    if commanded_at is None:
+        return float(y[0])
+    after = np.nonzero(t >= commanded_at)[0]
+    if not len(after):
+        raise ValueError(f"the trace ends at {t[-1]:g} s, before the step command at "
+                         f"{commanded_at:g} s")
+    return float(y[after[0]])
 
 
 def sweep_table(rows, markdown: bool = False, reference_label: str = "Experimental") -> str:

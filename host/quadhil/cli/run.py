@@ -192,7 +192,10 @@ def compare_sources(args, fly, scenario, sources: list[str]) -> int:
     comparison = {}
     for src in sources[1:]:
         trace = metrics.load_trace(runs[src]["log"], axis=scenario.step_axis)
-        c = metrics.compare(trace, ref_trace, scenario.step_axis, target=runs[ref]["target"])
+        # One schedule: each run's onset is searched from the step command on, so an onboard
+        # hold's wander before it does not count as the step's motion
+        c = metrics.compare(trace, ref_trace, scenario.step_axis, target=runs[ref]["target"],
+                            commanded_at=scenario.step_time)
         comparison[f"{src}_vs_{ref}"] = c.to_row()
     summary = {"axis": scenario.step_axis, "sources": sources, "runs": runs,
                "comparison": comparison}
