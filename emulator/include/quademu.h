@@ -185,13 +185,17 @@ int qe_ppm_enable(qe_t *e, int on);
  * no load, sagging linearly by `sag_v` at full throttle on all motors. None until set. */
 int qe_battery_set(qe_t *e, int channel, double divider, double volts, double sag_v);
 /* Cycle profiler of the lockstep calls: every cycle not asleep is charged to the function of the
- * ELF's symbol table it ran in. Counters accumulate from the first enable on; disabled (the
+ * ELF's symbol table it ran in and to the flash word it ran at. Counters accumulate from the first enable on; disabled (the
  * default) the run loop is the plain one. Not with the GDB server, not in the bridge. */
 int qe_profile_enable(qe_t *e, int on);
 /* The rows, by address, the last being the unattributed code; return the row count (copies at
  * most cap), 0 before the first enable. */
 size_t qe_profile_functions(const qe_t *e, qe_profile_fn_t *out, size_t cap);
 size_t qe_profile_counts(const qe_t *e, qe_profile_count_t *out, size_t cap);
+/* Cycles per flash word, an interrupt's entry at its vector slot; returns the word count. */
+size_t qe_profile_word_cycles(const qe_t *e, uint64_t *out, size_t cap);
+/* The row of every flash word (its function's index in the rows); returns the word count. */
+size_t qe_profile_word_rows(const qe_t *e, uint32_t *out, size_t cap);
 
 /* Free-running bridge of UART0: a pty and/or a TCP server (port 0 picks one). */
 int qe_bridge_open(qe_t *e, int pty, const char *bind_addr, int tcp_port, qe_endpoints_t *out);

@@ -1,6 +1,6 @@
 /*
  * Cycle profiler: charges every executed cycle to the firmware function it ran in, from the ELF's
- * symbol table. Enabled, the lockstep loop runs instructions through profiled_run() below, a copy
+ * symbol table, and to the flash word it ran at (the host maps words to source lines). Enabled, the lockstep loop runs instructions through profiled_run() below, a copy
  * of simavr 1.6's avr_callback_run_raw() with counters; disabled, the loop calls avr_run() as
  * before and nothing here runs.
  */
@@ -25,6 +25,7 @@ struct qe_profile {
 	qe_profile_count_t *count;
 	uint32_t words;
 	uint32_t *word_fn;		/* row of every flash word */
+	uint64_t *word_cycles;		/* cycles charged at every flash word */
 };
 
 typedef struct {
@@ -148,6 +149,7 @@ static qe_profile_t *build(qe_t *e)
 		p->count = calloc(p->n, sizeof *p->count);
 		p->words = (e->avr->flashend + 1) / 2;
 		p->word_fn = malloc(p->words * sizeof *p->word_fn);
+		p->word_cycles = calloc(p->words, sizeof *p->word_cycles);
 		for (uint32_t w = 0; w < p->words; w++)
 			p->word_fn[w] = n;
 		snprintf(p->fn[n].name, sizeof p->fn[n].name, "(unattributed)");
@@ -201,39 +203,54 @@ void qe_profile_free(qe_t *e)
 	free(e->prof->fn);
 	free(e->prof->count);
 	free(e->prof->word_fn);
+	free(e->prof->word_cycles);
 	free(e->prof);
 	e->prof = NULL;
 }
 
-static size_t copy_rows(const qe_t *e, void *out, const void *rows, size_t row_size, size_t cap)
+static size_t copy_out(void *out, const void *from, size_t n, size_t size, size_t cap)
 {
-	if (!e->prof)
-		return 0;
 	if (out)
-		memcpy(out, rows, (e->prof->n < cap ? e->prof->n : cap) * row_size);
-	return e->prof->n;
+		memcpy(out, from, (n < cap ? n : cap) * size);
+	return n;
 }
 
 size_t qe_profile_functions(const qe_t *e, qe_profile_fn_t *out, size_t cap)
 {
-	return copy_rows(e, out, e->prof ? e->prof->fn : NULL, sizeof *out, cap);
+	return e->prof ? copy_out(out, e->prof->fn, e->prof->n, sizeof *out, cap) : 0;
 }
 
 size_t qe_profile_counts(const qe_t *e, qe_profile_count_t *out, size_t cap)
 {
-	return copy_rows(e, out, e->prof ? e->prof->count : NULL, sizeof *out, cap);
+	return e->prof ? copy_out(out, e->prof->count, e->prof->n, sizeof *out, cap) : 0;
 }
 
-static inline void charge(qe_profile_count_t *c, uint64_t cycles, int in_isr)
+size_t qe_profile_word_cycles(const qe_t *e, uint64_t *out, size_t cap)
 {
+	return e->prof ? copy_out(out, e->prof->word_cycles, e->prof->words, sizeof *out, cap) : 0;
+}
+
+size_t qe_profile_word_rows(const qe_t *e, uint32_t *out, size_t cap)
+{
+	return e->prof ? copy_out(out, e->prof->word_fn, e->prof->words, sizeof *out, cap) : 0;
+}
+
+/* Cycles run at pc go to its row and its word; a pc beyond flash (a crash under way) has no
+ * word, only the unattributed row. */
+static inline void charge(qe_profile_t *p, avr_flashaddr_t pc, uint64_t cycles, int in_isr)
+{
+	qe_profile_count_t *c = &p->count[row_at(p, pc)];
 	c->cycles += cycles;
 	if (in_isr)
 		c->isr_cycles += cycles;
+	if (pc / 2 < p->words)
+		p->word_cycles[pc / 2] += cycles;
 }
 
 /* simavr 1.6's avr_callback_run_raw() step by step, so each part's cycles are known: the
- * instruction's go to its function, an interrupt's entry to its handler, a sleep to the sleep
- * counter (sleep_cb in core.c). */
+ * instruction's go to its function and its first word, an interrupt's entry to its handler and
+ * the vector slot's word (where the core jumps; the slot's jmp to the handler is charged there
+ * too), a sleep to the sleep counter (sleep_cb in core.c). */
 int qe_profiled_run(avr_t *avr)
 {
 	qe_profile_t *p = qe_of(avr)->prof;
@@ -244,7 +261,7 @@ int qe_profiled_run(avr_t *avr)
 		uint64_t c0 = avr->cycle;
 		int in_isr = avr->interrupts.running_ptr > 0;
 		new_pc = avr_run_one(avr);
-		charge(&p->count[from], avr->cycle - c0, in_isr);
+		charge(p, pc, avr->cycle - c0, in_isr);
 	}
 	avr_cycle_count_t sleep = avr_cycle_timer_process(avr);
 	avr->pc = new_pc;
@@ -262,12 +279,11 @@ int qe_profiled_run(avr_t *avr)
 		uint64_t c1 = avr->cycle;
 		avr_service_interrupts(avr);
 		if (avr->interrupts.running_ptr > depth) {
-			qe_profile_count_t *c = &p->count[row_at(p, avr->pc)];
-			c->interrupts++;
-			charge(c, avr->cycle - c1, 1);
+			p->count[row_at(p, avr->pc)].interrupts++;
+			charge(p, avr->pc, avr->cycle - c1, 1);
 			entered = 1;
 		} else {
-			charge(&p->count[row_at(p, avr->pc)], avr->cycle - c1, depth > 0);
+			charge(p, avr->pc, avr->cycle - c1, depth > 0);
 		}
 	}
 	if (ran && !entered) {

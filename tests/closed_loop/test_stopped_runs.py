@@ -26,8 +26,10 @@ QUADHIL = [sys.executable, "-m", "quadhil.cli"]
 EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143}
 
 
-def sim(elf, out: Path) -> subprocess.Popen:
-    return subprocess.Popen([*QUADHIL, "sim", "--axis", "hover", "--window", "60",
+def sim(elf, out: Path, speed: float | None = None) -> subprocess.Popen:
+    """A 60 s hover, paced at `speed` x real time (default: as fast as possible)."""
+    pace = ["--speed", str(speed)] if speed else []
+    return subprocess.Popen([*QUADHIL, "sim", "--axis", "hover", "--window", "60", *pace,
                              "--elf", str(elf), "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
@@ -68,7 +70,8 @@ def check_log(csv: Path, reason: str) -> list[bytes]:
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signal_mid_run_closes_and_marks_the_log(elf, tmp_path, sig):
     csv = tmp_path / "hover.csv"
-    p = sim(elf, tmp_path)
+    # paced, so the signal lands mid-run: unpaced, a fast machine flies the 60 s in under one
+    p = sim(elf, tmp_path, speed=20)
     wait_for(lambda: csv.exists() and csv.read_bytes().count(b"\n") > 100)
     stop(p, sig)
     rows = check_log(csv, sig.name)

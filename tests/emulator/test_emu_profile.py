@@ -12,6 +12,7 @@ from quadhil.analysis.profile import CALLS, CYCLES, INTERRUPTS, ISR_CYCLES
 from quadhil.emulator import Emulator, EmulatorError
 
 TIMER0_COMPA, USART0_RX = 21, 25       # the echo firmware's tick and receive vectors
+VECTORS = 57                            # the ATmega2560's vector table, reset included
 
 
 def echo_run(elf, profile: bool, load: int = 30, ms: int = 200):
@@ -91,3 +92,24 @@ def test_not_with_gdb(fw):
     with Emulator(fw["echo"], gdb_port=port) as emu:
         with pytest.raises(EmulatorError, match="GDB"):
             emu.profile_enable()
+
+
+def test_every_cycle_is_charged_to_a_word_of_its_function(fw):
+    """The per-word counters add up, function by function, to the rows' cycles: each word is
+    the row its address falls in, so the host can map them to source lines."""
+    with Emulator(fw["echo"]) as emu:
+        emu.profile_enable()
+        emu.uart_write(0, bytes([0xA6, 30]) + bytes(range(40)))
+        for _ in range(25):
+            emu.step_with_input(8 * MS, 0, b"hello")
+        rows, counts = emu.profile_functions(), emu.profile_counts()
+        words, word_rows = emu.profile_word_cycles(), emu.profile_word_rows()
+    assert len(words) == len(word_rows) == 128 * 1024       # the ATmega2560's flash, in words
+    per_row = np.bincount(word_rows, weights=words.astype(float), minlength=len(rows))
+    np.testing.assert_array_equal(per_row, counts[:, CYCLES].astype(float))
+    # a vector slot (4 bytes each) is its handler's; beyond the table, code is its symbol's
+    assert rows[word_rows[USART0_RX * 2]]["vector"] == USART0_RX
+    addr, at = np.array([f["addr"] for f in rows])[word_rows], np.arange(len(words)) * 2
+    mine = (at >= VECTORS * 4) & (word_rows < len(rows) - 1)
+    assert (addr[mine] <= at[mine]).all()
+    assert words.sum() == counts[:, CYCLES].sum() > 0

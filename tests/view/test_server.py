@@ -179,17 +179,18 @@ def raw_websocket(port: int) -> socket.socket:
 
 def test_viewers_dropping_or_freezing_do_not_disturb_the_run(elf, tmp_path, view):
     """The same run with pages that vanish mid-run (reset, polite close) or freeze (never read)
-    logs byte for byte what it logs with no view at all."""
+    logs byte for byte what it logs with no view at all, unpaced. The watched run is paced at
+    10x, so it lasts ~1.3 s whatever the machine and the page stays for dozens of samples."""
     sc = scenario.step("pitch")
 
-    def run(name, channel):
-        return LockstepRun(elf, sc, tmp_path / f"{name}.csv", live=channel)
+    def run(name, channel, pace=None):
+        return LockstepRun(elf, sc, tmp_path / f"{name}.csv", live=channel, pace=pace)
 
     plain = run("plain", LiveChannel()).run()
 
     ch = LiveChannel()
     s = view(ch)
-    watched = run("watched", ch)
+    watched = run("watched", ch, pace=10.0)
 
     async def go():
         async with aiohttp.ClientSession() as session:

@@ -191,7 +191,9 @@ def test_page_keeps_up_with_a_20x_run(elf, browser, live, tmp_path, record_prope
     run = LiveRun(elf, tmp_path / "fast.csv", pace=20.0)
     try:
         browser.get(run.view.url)
-        until(browser, "window.__view.connected && window.__view.samples > 5", 15)
+        # the page's rates are counted per second: from its first whole second on
+        until(browser, "window.__view.connected && window.__view.samples > 5 && "
+                       "window.__view.fps > 0", 15)
         s0, q0, t0 = js(browser, "window.__view.samples"), js(browser, "window.__view.seq"), \
             time.monotonic()
         fps = []

@@ -13,7 +13,7 @@ import numpy as np
 CYCLES, ISR_CYCLES, CALLS, INTERRUPTS = range(4)      # the columns of profile_counts()
 F_CPU = 16e6
 FORMAT = "quadhil-profile"
-VERSION = 1
+VERSION = 2             # 2: the line profile, "lines" (analysis/source_lines.py)
 
 
 def demangle(names: list[str]) -> list[str]:
@@ -73,13 +73,19 @@ class PeriodProfile:
             self.attributed.append(int(d[:, CYCLES].sum()))
         self._prev = (counts.copy(), cycles, sleep_cycles)
 
+    def names(self) -> list[str]:
+        """Every row's function as the table shows it: demangled, handlers by their vector."""
+        names = demangle([f["name"] for f in self.functions])
+        vectors = vector_names()
+        return [readable(name, f["vector"] if f["vector"] >= 0 else None, vectors)
+                for name, f in zip(names, self.functions)]
+
     def report(self, meta: dict | None = None) -> dict:
         """The profile as JSON-ready data, rows by cycles (then address): deterministic."""
         if not self.periods:
             raise ValueError("the profile has no complete period")
         n, busy = self.periods, np.array(self.busy, dtype=float)
-        names = demangle([f["name"] for f in self.functions])
-        vectors = vector_names()
+        names = self.names()
         total_busy = float(busy.sum())
         rows = []
         for i, f in enumerate(self.functions):
@@ -87,7 +93,7 @@ class PeriodProfile:
             if not t[CYCLES] and not t[CALLS]:
                 continue
             vector = f["vector"] if f["vector"] >= 0 else None
-            rows.append({"function": readable(names[i], vector, vectors), "symbol": f["name"],
+            rows.append({"function": names[i], "symbol": f["name"],
                          "addr": f["addr"], "size": f["size"], "vector": vector,
                          "cycles_mean": float(t[CYCLES]) / n,
                          "cycles_max": int(self.max_cycles[i]),

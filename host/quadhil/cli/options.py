@@ -29,7 +29,7 @@ HOVER = "hover"
 RUN_AXES = (*axes.NAMES, HOVER)         # what a run flies: a step on one axis, or a hover
 MAX_FLIGHT_S = 3600.0       # the longest run: an hour of emulated flight
 FORCE_MAX = 100.0           # disturbance forces and moments, N and N m: 8x the vehicle's weight
-# A lockstep run's pace; beyond the emulator's ~35x it is as fast as possible.
+# A lockstep run's pace; beyond what the machine reaches it is as fast as possible.
 SPEED = Number("--speed", 0, 1000, lo_open=True, unit="x real time")
 # The view server's own range (view.server.RATE_RANGE, which loads aiohttp), checked at parse.
 VIEW_RATE = Number("--view-rate", 20, 60, unit="samples/s")

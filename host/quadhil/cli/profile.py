@@ -1,22 +1,27 @@
 """`quadhil profile`: a scenario flown under the emulator with its cycle profiler on; every
-cycle charged to the firmware function it ran in, the flat profile per HIL period printed and
-written as JSON."""
+cycle charged to the firmware function and the flash word it ran at, the flat profile per HIL
+period and (--lines) its hottest source lines printed, both written as JSON."""
 
 from __future__ import annotations
 
 import json
+import sys
 import tempfile
 from pathlib import Path
 
 from quadhil import protocol
 from quadhil.analysis.profile import PeriodProfile, format_table
+from quadhil.analysis.source_lines import (LineInfoError, LineTable, SourceText, format_lines,
+                                           line_rows)
 from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
 from quadhil.cli.run import parse_sources
 from quadhil.cli.values import Number
 from quadhil.loop.lockstep import LockstepRun
+from quadhil.pio import repo_root
 
 TOP = Number("--top", 1, 10000, integer=True)
+LINES = Number("--lines", 0, 100000, integer=True)
 
 
 def register(sub) -> None:
@@ -31,6 +36,9 @@ def register(sub) -> None:
                                     "the board's config)")
     p.add_argument("--top", type=TOP, default=25,
                    help="functions printed, the most cycles first (default 25; the JSON has all)")
+    p.add_argument("--lines", type=LINES, default=0, metavar="N",
+                   help="also print the N hottest source lines, from the ELF's DWARF line "
+                        "table (default 0: none; the JSON has all)")
     opt.add_dof_option(p)
     opt.add_plant_options(p)
     opt.add_board_image_options(p)
@@ -40,19 +48,27 @@ def register(sub) -> None:
     p.set_defaults(func=cmd_profile)
 
 
-def profile_run(elf, scenario, log: Path, **run_options) -> dict:
-    """Fly scenario with the profiler on from boot; the profile of its flight's HIL periods."""
+def profile_run(elf, scenario, log: Path, lines: LineTable | None = None,
+                **run_options) -> dict:
+    """Fly scenario with the profiler on from boot; the profile of its flight's HIL periods,
+    with their line profile by `lines` (empty without)."""
     def sample(r) -> None:
         s = r.emu.stats()
         prof.sample(r.emu.profile_counts(), s["cycles"], s["sleep_cycles"])
+        if lines:       # the word counters at the first and (so far) the last boundary
+            words[min(len(words), 1):] = [r.emu.profile_word_cycles()]
 
     run = LockstepRun(elf, scenario, log, on_step=sample, **run_options)
     run.emu.profile_enable()
     prof = PeriodProfile(run.emu.profile_functions())
+    word_rows, words = run.emu.profile_word_rows(), []
     run.run()
-    return prof.report({"scenario": scenario.name, "firmware": str(elf),
-                        "firmware_sha256": run.log.meta["firmware_sha256"],
-                        "period_cycles": round(run.dt * run.emu.frequency)})
+    report = prof.report({"scenario": scenario.name, "firmware": str(elf),
+                          "firmware_sha256": run.log.meta["firmware_sha256"],
+                          "period_cycles": round(run.dt * run.emu.frequency)})
+    report["lines"] = line_rows(lines, words[-1] - words[0], word_rows, prof.names(),
+                                prof.periods, report["busy_cycles"]["total"]) if lines else []
+    return report
 
 
 def cmd_profile(args) -> int:
@@ -62,10 +78,18 @@ def cmd_profile(args) -> int:
     if len(source) > 1:
         raise CliError("--source: profile flies one run: give a single source")
     elf = opt.elf_path(args)
+    root = repo_root()
+    try:
+        lines = LineTable(elf, root)
+    except LineInfoError as e:
+        if args.lines:
+            raise CliError(f"--lines: {e}") from None
+        print(f"profile: no line profile: {e}", file=sys.stderr)
+        lines = None
     params, board = opt.plant_params(args), opt.board_image(args)
     out = Path(args.out) if args.out else Path("runs") / f"profile-{scenario.name}.json"
     with tempfile.TemporaryDirectory(prefix="quadhil-profile-") as tmp:
-        report = profile_run(elf, scenario, Path(tmp) / "run.csv", plant_params=params,
+        report = profile_run(elf, scenario, Path(tmp) / "run.csv", lines, plant_params=params,
                              board=board, source=source[0])
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(json.dumps(report, indent=1) + "\n")
@@ -73,5 +97,7 @@ def cmd_profile(args) -> int:
         print(json.dumps(report, indent=1))
     else:
         print(format_table(report, args.top))
+        if args.lines:
+            print(format_lines(report["lines"], args.lines, SourceText(root)))
         print(f"profile: {out}")
     return 0

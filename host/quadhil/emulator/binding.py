@@ -174,6 +174,8 @@ def load_library() -> C.CDLL:
             ("qe_profile_enable", i, [h, i]),
             ("qe_profile_functions", sz, [h, p, sz]),
             ("qe_profile_counts", sz, [h, p, sz]),
+            ("qe_profile_word_cycles", sz, [h, p, sz]),
+            ("qe_profile_word_rows", sz, [h, p, sz]),
         ]:
             try:
                 fn = getattr(so, name)

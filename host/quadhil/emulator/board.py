@@ -315,6 +315,22 @@ class Emulator:
         self._lib.qe_profile_counts(h, out.ctypes.data, n)
         return out
 
+    def profile_word_cycles(self) -> np.ndarray:
+        """Cycles so far at every flash word (uint64, index = byte address / 2): an
+        instruction's at its first word, an interrupt's entry at its vector slot. Empty before
+        profile_enable()."""
+        return self._profile_words(self._lib.qe_profile_word_cycles, np.uint64)
+
+    def profile_word_rows(self) -> np.ndarray:
+        """The profile_functions() row every flash word belongs to (uint32)."""
+        return self._profile_words(self._lib.qe_profile_word_rows, np.uint32)
+
+    def _profile_words(self, fn, dtype) -> np.ndarray:
+        h = self._handle()
+        out = np.zeros(fn(h, None, 0), dtype=dtype)
+        fn(h, out.ctypes.data, len(out))
+        return out
+
     # -- free-running ----------------------------------------------------------------------
     def serve(self, pty: bool = True, tcp_port: int | None = None, bind: str = "127.0.0.1",
               realtime_factor: float = 1.0, duration: float | None = None,
