@@ -9,7 +9,6 @@ namespace {
 constexpr uint8_t kAddress = 0x77;
 constexpr uint8_t kReset = 0x1E, kConvertD1 = 0x48, kConvertD2 = 0x58, kAdcRead = 0x00,
                   kPromRead = 0xA0;  // conversions at OSR 4096 (0.012 mbar RMS)
-constexpr uint8_t kConversionMs = 10;  // the datasheet's 9.04 ms at OSR 4096, in whole ticks
 constexpr uint8_t kResetMs = 3;        // PROM reload after a reset: 2.8 ms
 // Temperature moves slowly: one conversion of it per this many of pressure keeps the
 // pressure samples ~8 in 9 of the conversion slots.
@@ -52,7 +51,7 @@ bool Ms5611::poll(uint32_t now_ms) {
     started_ms_ = last_sample_ms_ = now_ms;
     return false;
   }
-  if (now_ms - started_ms_ < kConversionMs) return false;
+  if (converting(now_ms)) return false;
   uint32_t raw = 0;
   const bool ok = read(kAdcRead, 3, raw) && raw != 0;  // 0: the conversion was not done
   bool sample = false;

@@ -17,6 +17,11 @@ class Ms5611 {
   // Every tick while the barometer is used; true when a new pressure sample is ready. A bus
   // still busy defers the poll to the next tick.
   bool poll(uint32_t now_ms);
+  // A conversion still under way, so poll() would return false at once: inline, the tick's
+  // common case is this compare instead of a call (~180 cycles on 9 ticks of 10).
+  bool converting(uint32_t now_ms) const {
+    return started_ && now_ms - started_ms_ < kConversionMs;
+  }
   bool present() const { return present_; }
   int32_t pressure_x16() const { return pressure_x16_; }  // Pa / 16
   int32_t temp_cdeg() const { return comp_.temp_cdeg(); }  // 0.01 deg C
@@ -25,6 +30,8 @@ class Ms5611 {
   uint8_t elapsed_ms() const { return elapsed_ms_; }       // since the previous sample
 
  private:
+  static constexpr uint8_t kConversionMs = 10;  // the datasheet's 9.04 ms at OSR 4096, in ticks
+
   bool command(uint8_t cmd);
   bool read(uint8_t cmd, uint8_t n, uint32_t& value);
 

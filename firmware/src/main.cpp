@@ -115,7 +115,7 @@ __attribute__((noinline)) void sample_imu(uint32_t now) {
   stabilizer.onboard_altitude(altitude.z(), altitude.vz());
 }
 
-// Out of line: most ticks only compare the conversion's start time.
+// Out of line: called only once a conversion's time is up (Ms5611::converting inline).
 __attribute__((noinline)) void poll_baro(uint32_t now) {
   if (baro.poll(now)) altitude.baro(baro.pressure_x16(), baro.elapsed_ms());
 }
@@ -156,7 +156,7 @@ void on_tick(uint32_t tick) {
   if (imu.reading()) sample_imu(now);
   const bool imu_sampled = imu.present() &&
       (stabilizer.source() != proto::Source::hil || !stabilizer.hil_streaming(now));
-  if (imu_sampled && baro.present()) poll_baro(now);
+  if (imu_sampled && baro.present() && !baro.converting(now)) poll_baro(now);
   if (imu_sampled && tick - last_imu_tick >= kImuEveryTicks) {
     last_imu_tick = tick;
     imu.start_read();

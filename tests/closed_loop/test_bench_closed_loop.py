@@ -28,7 +28,10 @@ def test_the_bench_prints_every_figure(elf, source, path):
     mean, mean_us, worst, worst_us = map(float, re.search(
         rf"busy per 8 ms HIL period: mean {NUMBER} cycles \({NUMBER} us\), worst {NUMBER} "
         rf"\({NUMBER} us\)", out).groups())
-    assert 0 < rtf <= ceiling and ratio == pytest.approx(rtf / ceiling, abs=0.006)
+    # the factors are printed to 0.1 and the ratio to 0.01: the ratio of the printed factors
+    # may differ from the printed ratio by those roundings carried through the quotient
+    rounding = 0.005 + 0.05 / ceiling + 0.05 * rtf / ceiling ** 2 + 1e-9
+    assert 0 < rtf <= ceiling and ratio == pytest.approx(rtf / ceiling, abs=rounding)
     assert host > 0
     assert 0 < mean <= worst < 128000                      # cycles of one 8 ms period at 16 MHz
     assert mean_us == pytest.approx(mean / 16, abs=0.5) and worst_us == pytest.approx(worst / 16,

@@ -27,11 +27,12 @@ constexpr int32_t kCountsToQ16 = 10042;     // 9.80665 / 4096 m/s^2 per count x 
 
 int32_t clamp(int32_t v, int32_t lim) { return v > lim ? lim : v < -lim ? -lim : v; }
 
-// Q16 x dt, rounded.
-int32_t per_sample(int32_t v) { return (v * kDtQ15 + (INT32_C(1) << 14)) >> 15; }
+// Q16 x dt, rounded. The shifts are fastmath's: a plain >> 15 or >> 13 of an int32 is a bit
+// loop (~100 cycles), four of each per IMU sample.
+int32_t per_sample(int32_t v) { return round_q15(v * kDtQ15); }
 
 // Q16 metres (or m/s) to wire mm (mm/s), N-frame down.
-int16_t down_mm(int32_t up_q16) { return sat16(-((up_q16 * 125 + (1 << 12)) >> 13)); }
+int16_t down_mm(int32_t up_q16) { return sat16(-shr_words<13>(up_q16 * 125 + (1 << 12))); }
 
 }  // namespace
 

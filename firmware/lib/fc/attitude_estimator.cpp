@@ -61,17 +61,13 @@ int16_t atan_unit(int32_t z) {
 
 }  // namespace
 
+// The root's 16 bits from the top, each kept if its trial squares to at most v: a hardware
+// product and a compare a bit (~30 cycles), where 32-bit digit-by-digit steps took ~45.
 uint32_t isqrt32(uint32_t v) {
-  uint32_t root = 0, bit = UINT32_C(1) << 30;
-  while (bit > v) bit >>= 2;
-  while (bit) {
-    if (v >= root + bit) {
-      v -= root + bit;
-      root = (root >> 1) + bit;
-    } else {
-      root >>= 1;
-    }
-    bit >>= 2;
+  uint16_t root = 0;
+  for (uint16_t bit = 0x8000; bit; bit >>= 1) {
+    const uint16_t trial = root | bit;
+    if (mul16uu(trial, trial) <= v) root = trial;
   }
   return root;
 }

@@ -58,6 +58,21 @@ __attribute__((always_inline)) inline int32_t mul16u(uint16_t a, int16_t b) {
 #endif
 }
 
+// Both unsigned: four unsigned products, the cross terms carried into the high word.
+__attribute__((always_inline)) inline uint32_t mul16uu(uint16_t a, uint16_t b) {
+#ifdef __AVR_HAVE_MUL__
+  uint32_t p;
+  uint8_t zero;
+  asm(QH_MUL_LOW "mul %B[a], %B[b]\n\tmovw %C[p], r0\n\t"
+      "mul %B[a], %A[b]\n\t" QH_MUL_ADD_CROSS "mul %B[b], %A[a]\n\t" QH_MUL_ADD_CROSS "clr r1"
+      : [p] "=&r"(p), [z] "=&r"(zero)
+      : [a] "r"(a), [b] "r"(b));
+  return p;
+#else
+  return static_cast<uint32_t>(a) * b;
+#endif
+}
+
 // The high 16 bits of a Q15 product's 31: (int16_t)(v >> 15). avr-gcc shifts an int32 by 15 one
 // bit at a time (~75 cycles); this is one left shift and the high word.
 inline int16_t q15_high(int32_t v) {
@@ -68,6 +83,15 @@ inline int16_t q15_high(int32_t v) {
 // the high word doubled plus bit 15, the same value for every v.
 inline int32_t shr15(int32_t v) {
   return static_cast<int32_t>(static_cast<int16_t>(v >> 16)) * 2 + (static_cast<uint16_t>(v) >> 15);
+}
+
+// v >> N (floor) for 8 < N < 16 the same way: the high word times 2^(16 - N) plus the low
+// word's top bits.
+template <uint8_t N>
+inline int32_t shr_words(int32_t v) {
+  static_assert(N > 8 && N < 16, "a shift within the low word");
+  return static_cast<int32_t>(static_cast<int16_t>(v >> 16)) * (INT32_C(1) << (16 - N)) +
+         (static_cast<uint16_t>(v) >> N);
 }
 
 // A Q15 product back to integer units, rounded: (v + 2^14) >> 15, v + 2^14 within int32.

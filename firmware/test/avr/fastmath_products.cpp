@@ -23,12 +23,19 @@ __attribute__((noinline)) int32_t reference(int16_t a, int16_t b) {
 __attribute__((noinline)) int32_t reference_u(uint16_t a, int16_t b) {
   return static_cast<int32_t>(a) * b;
 }
+__attribute__((noinline)) uint32_t reference_uu(uint16_t a, uint16_t b) {
+  return static_cast<uint32_t>(a) * b;
+}
 
 uint32_t mismatches(int16_t a, int16_t b) {
   return (fc::mul16(a, b) != reference(a, b)) + (fc::mul16(a, a) != reference(a, a)) +
          (fc::mul16u(static_cast<uint16_t>(a), b) != reference_u(static_cast<uint16_t>(a), b)) +
+         (fc::mul16uu(static_cast<uint16_t>(a), static_cast<uint16_t>(b)) !=
+          reference_uu(static_cast<uint16_t>(a), static_cast<uint16_t>(b))) +
          (fc::q15_high(reference(a, b)) != static_cast<int16_t>(reference(a, b) >> 15)) +
-         (fc::shr15(reference(a, b) * 3) != (reference(a, b) * 3) >> 15);
+         (fc::shr15(reference(a, b) * 3) != (reference(a, b) * 3) >> 15) +
+         (fc::shr_words<13>(reference(a, b) ^ 0x5A5A5) != (reference(a, b) ^ 0x5A5A5) >> 13) +
+         (fc::shr_words<9>(reference(a, b) ^ -77) != (reference(a, b) ^ -77) >> 9);
 }
 
 void put(char c) {

@@ -81,8 +81,11 @@ TEST_CASE("isqrt32 is floor(sqrt)") {
   std::mt19937 rng(1);
   int wrong = 0;
   uint32_t first_wrong = 0;
+  // small values, the squares at the top of the range and beside them, then random ones
+  const uint32_t edges[] = {0xFFFFFFFFu, 0xFFFE0001u, 0xFFFE0000u, 0xFFFE0002u, 0x40000000u,
+                            0x3FFFFFFFu, 0x10000u, 0xFFFFu};
   for (int k = 0; k < 20000; ++k) {
-    const uint32_t v = k < 1000 ? static_cast<uint32_t>(k) : rng();
+    const uint32_t v = k < 1000 ? static_cast<uint32_t>(k) : k < 1008 ? edges[k - 1000] : rng();
     const uint64_t r = fc::isqrt32(v);
     if (r * r > v || (r + 1) * (r + 1) <= v) {
       if (!wrong++) first_wrong = v;
