@@ -12,7 +12,8 @@ the kernel's own frame encoding, reply parsing and row formatting plus Python's 
 segment. --general flies them on the general Python path instead (the figures before it).
 
 --source mocap or onboard flies the board on its emulated MPU-6050 (the default IMU noise
-0.005 rad/s, 0.05 m/s^2, seed 1, as bench_firmware.py), which takes the general path.
+0.005 rad/s, 0.05 m/s^2, seed 1, as bench_firmware.py), on the native path too (the kernel
+feeds the MPU-6050 and MS5611 from the plant).
 
     .venv/bin/python bench/bench_closed_loop.py [--axis x] [--repeat 5] [--general]
                                                 [--source hil|mocap|onboard]

@@ -19,6 +19,7 @@ add_library(quadhil_dynamics STATIC
   src/load_cell.cpp
   src/lockstep_kernel.cpp
   src/msp_reader.cpp
+  src/onboard_sensors.cpp
   src/plant.cpp
   src/rigid_body.cpp
   src/rotor.cpp

@@ -1,8 +1,8 @@
 """bench/bench_closed_loop.py in one short run per configuration: it prints every figure the
 README's benchmark table quotes (the closed-loop real-time factor, the firmware-alone ceiling,
 their ratio, the host's cost per step, busy cycles per HIL period mean and worst) and names the
-path its runs took: native for the HIL x step, the general path with the IMU fed from the
-plant."""
+path its runs took: native, for the HIL x step and for the motion-capture one (the MPU-6050
+fed from the plant by the kernel)."""
 
 import re
 import subprocess
@@ -15,7 +15,7 @@ BENCH = Path(__file__).resolve().parents[2] / "bench" / "bench_closed_loop.py"
 NUMBER = r"([0-9]+(?:\.[0-9]+)?)"
 
 
-@pytest.mark.parametrize("source, path", [("hil", "native"), ("mocap", "IMU fed from the plant")])
+@pytest.mark.parametrize("source, path", [("hil", "native"), ("mocap", "native")])
 def test_the_bench_prints_every_figure(elf, source, path):
     out = subprocess.run([sys.executable, str(BENCH), "--repeat", "1", "--elf", str(elf),
                           "--source", source], capture_output=True, text=True, check=True).stdout

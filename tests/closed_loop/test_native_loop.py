@@ -15,7 +15,17 @@ from quadhil import _dynamics, protocol, scenario
 from quadhil.loop import native, telemetry
 from quadhil.loop.hil_frame import StateOutOfRange
 from quadhil.loop.lockstep import LockstepRun
-from quadhil.vehicle.sensors import ImuModel
+from quadhil.vehicle import sensors
+from quadhil.vehicle.sensors import BaroModel, ImuModel
+
+
+def sensors_acc_at_rest():
+    """The level chip at rest: +1 g on its z axis."""
+    return sensors.R_MOUNT @ (-sensors.G_N)
+
+
+def isa(z):
+    return sensors.isa_pressure_pa(sensors.FIELD_ELEVATION_M - z)
 
 WALL_KEYS = {"wall_s", "realtime_factor"}
 
@@ -81,6 +91,30 @@ def test_latency_cut_wind_and_load_cell_noise_on_the_native_path(elf, tmp_path):
     assert frames[-1] == frames[-2] > 0         # the cut stopped the stream
 
 
+def test_mocap_with_noise_and_biases_native_and_general_write_the_same_log(elf, tmp_path):
+    """The MPU-6050 and MS5611 fed from the plant natively: the same doubles as the Python
+    models, their noise drawn from the same generators in the same order."""
+    imu = dict(noise_gyro=0.005, noise_acc=0.05, bias_gyro=(0.002, -0.001, 0.003),
+               bias_acc=(0.05, -0.02, 0.1), seed=4, temp_c=31.0)
+    out = []
+    for on in (True, False):
+        log = tmp_path / f"{'native' if on else 'general'}.csv"
+        run = LockstepRun(elf, scenario.step("x"), log, native=on, source="mocap",
+                          imu=ImuModel(**imu), baro=BaroModel(noise_pa=2.0, seed=9))
+        out.append((run.general_path_reason, run.run(), log.read_bytes(),
+                    json.loads(log.with_suffix(".json").read_text()), []))
+    assert out[0][0] is None and out[1][0] == "native off"
+    assert_same(*out, tmp_path)
+    header, *rows = out[0][2].decode().splitlines()     # the whole flight
+    assert len(rows) == round(scenario.step("x").duration / 0.008)
+
+
+def test_onboard_z_step_native_and_general_write_the_same_log(elf, tmp_path):
+    a, b = fly_both(elf, tmp_path, scenario.step("z").with_(seed=2), source="onboard")
+    assert a[0] is None
+    assert_same(a, b, tmp_path)
+
+
 def test_a_run_leaving_the_frame_range_stops_alike(elf, tmp_path):
     a, b = fly_both(elf, tmp_path, scenario.hover(6.0), plant_params={"mass": 10.0})
     assert a[0] is None
@@ -101,24 +135,43 @@ def test_a_schedule_with_setpoint_changes_off_the_step_grid(elf, tmp_path):
 
 @pytest.mark.parametrize("kw, reason", [
     ({"live": object()}, "live view"), ({"on_step": print}, "on_step"), ({"pace": 2.0}, "paced"),
-    ({"imu": ImuModel()}, "IMU fed from the plant"), ({"rc_schedule": print}, "RC schedule"),
+    ({"rc_schedule": print}, "RC schedule"),
     ({"drop": 0.1}, "HIL frame drops"), ({"jitter_cycles": 7}, "HIL jitter"),
     ({"gust": 0.5}, "gusts")])
 def test_runs_with_a_per_step_hook_take_the_general_path(kw, reason):
     d = scenario.step("x").disturbances
     hooked = d.__class__(**{**vars(d), "drop": kw.pop("drop", 0.0),
                             "gust_std": kw.pop("gust", 0.0)})
-    args = dict(live=None, on_step=None, pace=None, imu=None, rc_schedule=None, disturbances=d,
+    args = dict(live=None, on_step=None, pace=None, rc_schedule=None, disturbances=d,
                 jitter_cycles=0)
     assert native.general_path_reason(**args) is None
     assert native.general_path_reason(**{**args, "disturbances": hooked, **kw}) == reason
 
 
-def test_mocap_source_and_rc_schedule_runs_are_general(elf, tmp_path):
+def test_mocap_runs_are_native_and_rc_schedule_runs_general(elf, tmp_path):
     run = LockstepRun(elf, scenario.step("x"), tmp_path / "m.csv", source="mocap")
-    assert run.general_path_reason == "IMU fed from the plant" and run.loop.native is None
+    assert run.general_path_reason is None and run.loop.native.imu is run.imu
     run.emu.close()
     run.log.close()
+    run = LockstepRun(elf, scenario.step("x"), tmp_path / "r.csv", rc_schedule=lambda t: None)
+    assert run.general_path_reason == "RC schedule" and run.loop.native is None
+    run.emu.close()
+    run.log.close()
+
+
+def test_noise_drawn_a_segment_at_a_time_is_what_measure_draws():
+    a, b = ImuModel(noise_gyro=0.01, noise_acc=0.1, seed=3), ImuModel(noise_gyro=0.01,
+                                                                       noise_acc=0.1, seed=3)
+    baro_a, baro_b = BaroModel(seed=5), BaroModel(seed=5)
+    imu_bytes, baro_bytes = native.noise_draws(a, baro_a, 7)
+    drawn = np.frombuffer(imu_bytes).reshape(7, 6)
+    q = np.array([1.0, 0.0, 0.0, 0.0])
+    for k in range(7):
+        gyro, acc = b.measure((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), q)
+        np.testing.assert_array_equal(gyro, 0.01 * drawn[k, :3])
+        np.testing.assert_array_equal(acc, sensors_acc_at_rest() + 0.1 * drawn[k, 3:])
+        assert baro_b.measure(0.0) == isa(0.0) + baro_b.noise_pa * np.frombuffer(baro_bytes)[k]
+    assert native.noise_draws(ImuModel(), None, 5) == (b"", b"")
 
 
 def test_cells_are_formatted_as_python_formats_them():

@@ -8,6 +8,7 @@
 #include <nanobind/stl/tuple.h>
 #include <nanobind/stl/vector.h>
 
+#include <cstring>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -41,6 +42,39 @@ nb::object state_array(const StateVector& s) {
   return quadhil::numpy_cast::new_array(s.data(), {s.size()});
 }
 
+double number(nb::dict d, const char* key) {
+  if (!d.contains(key)) throw std::invalid_argument(std::string("sensor model without ") + key);
+  return nb::cast<double>(d[key]);
+}
+
+// ImuModel's parameters as native.py hands them over: mount (3x3, row by row), gravity_n,
+// bias_gyro, bias_acc, noise_gyro, noise_acc, temp_c.
+ImuModelParams imu_params(nb::dict d) {
+  ImuModelParams p;
+  const auto mount = doubles<9>(d["mount"], "mount");
+  for (int i = 0; i < 9; ++i) p.mount.m[i / 3][i % 3] = mount[i];
+  p.gravity_n = doubles<3>(d["gravity_n"], "gravity_n");
+  p.bias_gyro = doubles<3>(d["bias_gyro"], "bias_gyro");
+  p.bias_acc = doubles<3>(d["bias_acc"], "bias_acc");
+  p.noise_gyro = number(d, "noise_gyro");
+  p.noise_acc = number(d, "noise_acc");
+  p.temp_c = number(d, "temp_c");
+  return p;
+}
+
+// BaroModel's: p0_pa, t0_k, lapse_k_per_m, exponent, field_elevation_m, noise_pa, temp_c.
+BaroModelParams baro_params(nb::dict d) {
+  return {number(d, "p0_pa"), number(d, "t0_k"), number(d, "lapse_k_per_m"), number(d, "exponent"),
+          number(d, "field_elevation_m"), number(d, "noise_pa"), number(d, "temp_c")};
+}
+
+std::vector<double> draws(nb::bytes b, const char* what) {
+  if (b.size() % sizeof(double)) throw std::invalid_argument(std::string(what) + ": not float64 values");
+  std::vector<double> out(b.size() / sizeof(double));
+  std::memcpy(out.data(), b.c_str(), b.size());
+  return out;
+}
+
 using Field = std::pair<std::size_t, std::string>;              // offset, struct code
 using Column = std::pair<std::vector<int>, std::optional<double>>;  // fields, scale
 
@@ -54,8 +88,11 @@ void make_kernel(LockstepKernel* self, Plant& plant, std::uintptr_t handle, std:
                             std::vector<Field> telemetry_fields,
                             std::vector<Column> telemetry_columns, nb::handle state,
                             std::uint8_t seq, bool resting, std::optional<nb::bytes> telemetry,
-                            bool fresh) {
+                            bool fresh, std::optional<nb::dict> imu, std::optional<nb::dict> baro,
+                            std::uintptr_t mpu6050_set, std::uintptr_t ms5611_set) {
   if (!handle || !step_io || !uart_read) throw std::invalid_argument("emulator entry points missing");
+  if ((imu && !mpu6050_set) || (baro && !ms5611_set))
+    throw std::invalid_argument("a sensor fed without its emulator entry point");
   if (telemetry_every < 1) throw std::invalid_argument("telemetry_every must be >= 1");
   KernelConfig c;
   c.emulator.handle = reinterpret_cast<qe_t*>(handle);
@@ -69,6 +106,12 @@ void make_kernel(LockstepKernel* self, Plant& plant, std::uintptr_t handle, std:
   c.has_cut = cut_t.has_value();
   c.cut_t = cut_t.value_or(0.0);
   c.motor_min_us = motor_min_us;
+  c.emulator.mpu6050_set = reinterpret_cast<decltype(&qe_mpu6050_set)>(mpu6050_set);
+  c.emulator.ms5611_set = reinterpret_cast<decltype(&qe_ms5611_set)>(ms5611_set);
+  c.has_imu = imu.has_value();
+  if (imu) c.imu = imu_params(*imu);
+  c.has_baro = baro.has_value();
+  if (baro) c.baro = baro_params(*baro);
   c.hil.id = hil_id;
   if (hil_wire_index.size() != 12) throw std::invalid_argument("hil_wire_index: wrong length");
   for (std::size_t i = 0; i < 12; ++i) {
@@ -121,7 +164,16 @@ void bind_kernel(nb::module_& m) {
            "cut_t"_a, "motor_min_us"_a, "hil_id"_a, "hil_wire_index"_a, "hil_inv_lsb"_a,
            "telemetry_id"_a, "telemetry_size"_a, "telemetry_fields"_a, "telemetry_columns"_a,
            "state"_a, "seq"_a, "resting"_a, "telemetry"_a.none(), "fresh"_a,
-           nb::keep_alive<1, 2>())
+           "imu"_a.none() = nb::none(), "baro"_a.none() = nb::none(), "mpu6050_set"_a = 0,
+           "ms5611_set"_a = 0, nb::keep_alive<1, 2>())
+      .def(
+          "set_noise",
+          [](LockstepKernel& k, nb::bytes imu, nb::bytes baro) {
+            k.set_noise(draws(imu, "imu"), draws(baro, "baro"));
+          },
+          "imu"_a, "baro"_a,
+          "The next run's standard normal draws (float64 bytes): per step the IMU model's, "
+          "and the barometer's, in the order the Python models draw them.")
       .def(
           "run",
           [](LockstepKernel& k, long k0, long k1, nb::bytes first_bytes, const std::string& sp) {

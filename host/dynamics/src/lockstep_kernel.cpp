@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <stdexcept>
 #include <utility>
 
 #include "quadhil/attitude.hpp"
@@ -35,8 +36,17 @@ LockstepKernel::LockstepKernel(Plant& plant, KernelConfig config, const StateVec
   empty_telemetry_.assign(cfg_.telemetry.columns.size(), ',');
 }
 
+void LockstepKernel::set_noise(std::vector<double> imu, std::vector<double> baro) {
+  imu_noise_ = std::move(imu);
+  baro_noise_ = std::move(baro);
+}
+
 LockstepKernel::Stop LockstepKernel::run(long k0, long k1, const std::string& first_bytes,
                                          const std::string& setpoint_cells) {
+  const std::size_t n = k1 > k0 ? static_cast<std::size_t>(k1 - k0) : 0;
+  if ((cfg_.has_imu && imu_noise_.size() != n * cfg_.imu.draws()) ||
+      (cfg_.has_baro && baro_noise_.size() != n * cfg_.baro.draws()))
+    throw std::invalid_argument("set_noise: not one set of draws per step of the run");
   std::uint8_t rx[4096];
   for (long k = k0; k < k1; ++k) {
     const double t = static_cast<double>(k) * cfg_.dt;
@@ -54,6 +64,7 @@ LockstepKernel::Stop LockstepKernel::run(long k0, long k1, const std::string& fi
     if (k % cfg_.telemetry_every == 0) data_ += cfg_.telemetry_request;
 
     const double a = now_s();
+    if (!feed_sensors(static_cast<std::size_t>(k - k0))) return Stop::kEmulatorError;
     std::array<double, 4> motors{};
     emulator_status = cfg_.emulator.step_io(cfg_.emulator.handle, cfg_.cycles, 0,
                                             reinterpret_cast<const std::uint8_t*>(data_.data()),
@@ -96,6 +107,28 @@ LockstepKernel::Stop LockstepKernel::run(long k0, long k1, const std::string& fi
     steps = k + 1;
   }
   return Stop::kDone;
+}
+
+// The chips' inputs for the coming step from the plant as it is now; on the stand only
+// gravity acts, whatever the free body's acceleration says.
+bool LockstepKernel::feed_sensors(std::size_t i) {
+  const State& s = plant_.body().state();
+  if (cfg_.has_imu) {
+    const Vec3 zero{0.0, 0.0, 0.0};
+    const ImuReading r = imu_reading(cfg_.imu, s.quat, resting ? zero : s.rates,
+                                     resting ? zero : plant_.body().acceleration().linear,
+                                     imu_noise_.data() + i * cfg_.imu.draws());
+    emulator_status = cfg_.emulator.mpu6050_set(cfg_.emulator.handle, r.gyro.data(),
+                                                r.acc.data(), cfg_.imu.temp_c);
+    if (emulator_status != 0) return false;
+  }
+  if (cfg_.has_baro) {
+    emulator_status = cfg_.emulator.ms5611_set(
+        cfg_.emulator.handle, baro_pressure(cfg_.baro, s.pos.z, baro_noise_.data() + i * cfg_.baro.draws()),
+        cfg_.baro.temp_c);
+    if (emulator_status != 0) return false;
+  }
+  return true;
 }
 
 void LockstepKernel::route(std::vector<MspFrame>& frames) {

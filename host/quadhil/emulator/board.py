@@ -157,13 +157,14 @@ class Emulator:
             self._check(rc)
         return self._mot.copy()
 
-    def native_entry(self) -> tuple[int, int, int]:
-        """This emulator's handle and the addresses of qe_step_io and qe_uart_read in the
-        loaded library, for the native lockstep loop (quadhil._dynamics.LockstepKernel), which
-        steps it without a Python call per step."""
+    def native_entry(self) -> tuple[int, int, int, int, int]:
+        """This emulator's handle and the addresses of qe_step_io, qe_uart_read,
+        qe_mpu6050_set and qe_ms5611_set in the loaded library, for the native lockstep loop
+        (quadhil._dynamics.LockstepKernel), which steps it without a Python call per step."""
         def address(f) -> int:
             return C.cast(f, C.c_void_p).value
-        return self._handle(), address(self._step_io), address(self._lib.qe_uart_read)
+        return (self._handle(), address(self._step_io), address(self._lib.qe_uart_read),
+                address(self._mpu_set), address(self._baro_set))
 
     def uart_write(self, port: int, data: bytes) -> None:
         """Queue host->AVR bytes; they enter the AVR as fast as its UART takes them, none lost."""

@@ -120,7 +120,7 @@ class LockstepRun:
                                  self._onboard_inputs, self.rng, jitter)
         self.clock = LockstepClock(self.dt, pace)
         self.general_path_reason = "native off" if not native else general_path_reason(
-            live=live, on_step=on_step, pace=pace, imu=imu, rc_schedule=rc_schedule,
+            live=live, on_step=on_step, pace=pace, rc_schedule=rc_schedule,
             disturbances=scenario.disturbances, jitter_cycles=jitter)
         self.log = runlog.RunLog(log_path, self._meta(plant_params or {}))
         try:
@@ -133,7 +133,7 @@ class LockstepRun:
                                    rng=self.rng, viewer=self.viewer, progress=progress,
                                    on_step=(lambda: on_step(self)) if on_step else None,
                                    native=None if self.general_path_reason else
-                                   NativeSteps(self.link, self.plant))
+                                   NativeSteps(self.link, self.plant, self.imu, self.baro))
         except BaseException as e:      # a signal here: the log is closed and marked
             self.log.close(e)
             self.emu.close()

@@ -3,9 +3,11 @@
 segment of steps between the events Python must see, not once per step.
 
 A run takes it when no step needs a Python hook (`general_path_reason` is None): no live view,
-no on_step callback, no pacing, no MPU-6050 fed from the plant (mocap / onboard sources, IMU
-noise), no RC schedule, no HIL frame drops or jitter (their seeded draws are numpy's), no
-gusts (likewise). Link latency and a link cut are done natively. A segment ends at every
+no on_step callback, no pacing, no RC schedule, no HIL frame drops or jitter (their seeded
+draws are numpy's, one at a time between other draws), no gusts (likewise). Link latency, a
+link cut and the board's own sensors fed from the plant (the MPU-6050 and MS5611 of the mocap /
+onboard sources: their models' arithmetic in host/dynamics/src/onboard_sensors.cpp, their
+noise drawn from the models' own generators a segment at a time) are done natively. A segment ends at every
 setpoint change, after every progress report's step (one a second of emulated time, so the log
 still reaches the disk at least once per wall second) and at the end of the run. Everything
 the kernel writes is what the general path writes, byte for byte (tests/closed_loop/
@@ -24,6 +26,8 @@ from quadhil import _dynamics, protocol
 from quadhil.board.msp import request_frame
 from quadhil.loop import telemetry
 from quadhil.loop.runlog import csv_cells
+from quadhil.vehicle import sensors
+from quadhil.vehicle.sensors import BaroModel, ImuModel
 
 if TYPE_CHECKING:
     from quadhil.loop.core import ClosedLoop
@@ -33,12 +37,12 @@ if TYPE_CHECKING:
 Stop = _dynamics.KernelStop
 
 
-def general_path_reason(*, live, on_step, pace, imu, rc_schedule, disturbances,
+def general_path_reason(*, live, on_step, pace, rc_schedule, disturbances,
                         jitter_cycles: int) -> str | None:
     """Why a lockstep run needs Python on every step, or None when it can take the fast path."""
     d = disturbances
     for reason, needed in (("live view", live is not None), ("on_step", on_step is not None),
-                           ("paced", bool(pace)), ("IMU fed from the plant", imu is not None),
+                           ("paced", bool(pace)),
                            ("RC schedule", rc_schedule is not None), ("HIL frame drops", bool(d.drop)),
                            ("HIL jitter", jitter_cycles != 0), ("gusts", bool(d.gust_std))):
         if needed:
@@ -77,18 +81,46 @@ def telemetry_layout(msg) -> tuple[list[tuple[int, str]], list[tuple[list[int], 
     return fields, columns
 
 
-class NativeSteps:
-    """The fast path of one LockstepRun: its emulator, plant and HIL encoder."""
+def imu_params(imu: ImuModel) -> dict:
+    """The IMU model's parameters for the kernel (its measure() arithmetic's inputs)."""
+    return {"mount": sensors.R_MOUNT.ravel().tolist(), "gravity_n": sensors.G_N.tolist(),
+            "bias_gyro": imu.bias_gyro.tolist(), "bias_acc": imu.bias_acc.tolist(),
+            "noise_gyro": imu.noise_gyro, "noise_acc": imu.noise_acc, "temp_c": imu.temp_c}
 
-    def __init__(self, link: EmulatorLink, vehicle: SimPlant) -> None:
+
+def baro_params(baro: BaroModel) -> dict:
+    """The barometer model's, with the standard atmosphere's constants."""
+    return {"p0_pa": sensors.ISA_P0_PA, "t0_k": sensors.ISA_T0_K,
+            "lapse_k_per_m": sensors.ISA_LAPSE_K_PER_M, "exponent": sensors.ISA_EXPONENT,
+            "field_elevation_m": baro.field_elevation_m, "noise_pa": baro.noise_pa,
+            "temp_c": baro.temp_c}
+
+
+def noise_draws(imu: ImuModel | None, baro: BaroModel | None, steps: int) -> tuple[bytes, bytes]:
+    """The standard normal draws `steps` calls of the models' measure() would make, from their
+    generators, in their order: the same values (numpy's generator fills an array as it draws
+    one value after another)."""
+    def draw(rng, per_step: int) -> bytes:
+        return rng.standard_normal(steps * per_step).tobytes() if per_step else b""
+    return (draw(imu.rng, 3 * bool(imu.noise_gyro) + 3 * bool(imu.noise_acc)) if imu else b"",
+            draw(baro.rng, int(bool(baro.noise_pa))) if baro else b"")
+
+
+class NativeSteps:
+    """The fast path of one LockstepRun: its emulator, plant, HIL encoder and the board's
+    sensors fed from the plant."""
+
+    def __init__(self, link: EmulatorLink, vehicle: SimPlant, imu: ImuModel | None = None,
+                 baro: BaroModel | None = None) -> None:
         self.link, self.vehicle = link, vehicle
+        self.imu, self.baro = imu, baro
 
     def _kernel(self, loop: ClosedLoop) -> _dynamics.LockstepKernel:
         enc, matcher = loop.encoder, self.link.matcher
         # The kernel writes the frame as a sequence byte and twelve int16 LSBs.
         assert enc.fmt.format == "<B" + "h" * len(enc.wire_index), enc.fmt.format
         fields, columns = telemetry_layout(matcher.telemetry)
-        handle, step_io, uart_read = self.link.emu.native_entry()
+        handle, step_io, uart_read, mpu6050_set, ms5611_set = self.link.emu.native_entry()
         dist = loop.sc.disturbances
         kernel = _dynamics.LockstepKernel(
             plant=self.vehicle.plant, handle=handle, step_io=step_io, uart_read=uart_read,
@@ -103,7 +135,10 @@ class NativeSteps:
             seq=enc.seq, resting=self.vehicle.resting,
             telemetry=(matcher.telemetry.out.pack(matcher.latest)
                        if matcher.latest is not None else None),
-            fresh=matcher.fresh)
+            fresh=matcher.fresh,
+            imu=imu_params(self.imu) if self.imu else None,
+            baro=baro_params(self.baro) if self.baro else None,
+            mpu6050_set=mpu6050_set, ms5611_set=ms5611_set)
         kernel.parser_buffer = bytes(matcher.parser.buf)
         kernel.bad_checksums = matcher.parser.bad_checksums
         return kernel
@@ -127,6 +162,7 @@ class NativeSteps:
                 if sp != sp_prev:
                     first = request_frame("QH_SETPOINT", sp.msp())
                     sp_prev = sp
+                kernel.set_noise(*noise_draws(self.imu, self.baro, k1 - k0))
                 stop = kernel.run(k0, k1, first, csv_cells(sp.row()))
                 self._hand_over(kernel, loop)
                 if stop != Stop.done:

@@ -2,8 +2,9 @@
 // Python hook (quadhil/loop/native.py says which runs qualify and hands over the segments
 // between the events Python must see: setpoint changes and progress reports). Per step, as
 // quadhil/loop/core.py ClosedLoop.run does it: the HIL frame of the state through the link
-// latency and cut, the telemetry poll, the emulator's step (through the function addresses of
-// the loaded libquademu, so one copy of the emulator is in the process), the board's replies
+// latency and cut, the telemetry poll, the board's own sensors from the plant (MPU-6050,
+// MS5611: onboard_sensors.hpp), the emulator's step (through the function addresses of the
+// loaded libquademu, so one copy of the emulator is in the process), the board's replies
 // parsed, the plant's step unless it rests disarmed, and the log row.
 #pragma once
 
@@ -15,6 +16,7 @@
 
 #include "quadhil/hil_frame.hpp"
 #include "quadhil/msp_reader.hpp"
+#include "quadhil/onboard_sensors.hpp"
 #include "quadhil/plant.hpp"
 #include "quadhil/telemetry_cells.hpp"
 
@@ -28,6 +30,8 @@ struct EmulatorEntry {
   qe_t* handle = nullptr;
   decltype(&qe_step_io) step_io = nullptr;
   decltype(&qe_uart_read) uart_read = nullptr;
+  decltype(&qe_mpu6050_set) mpu6050_set = nullptr;
+  decltype(&qe_ms5611_set) ms5611_set = nullptr;
 };
 
 struct KernelConfig {
@@ -42,6 +46,9 @@ struct KernelConfig {
   double motor_min_us = 0.0;    // all pulses at or below it: the plant rests on the stand
   HilFrameLayout hil;
   TelemetryLayout telemetry;
+  bool has_imu = false, has_baro = false;  // the chips fed from the plant before every step
+  ImuModelParams imu;
+  BaroModelParams baro;
 };
 
 class LockstepKernel {
@@ -54,6 +61,9 @@ class LockstepKernel {
   // board ahead of step k0's frames (a changed setpoint). Stops early at a step the Python side
   // must finish (see Stop); that step's row is not written. Throws what Plant::step throws.
   Stop run(long k0, long k1, const std::string& first_bytes, const std::string& setpoint_cells);
+  // The sensors' standard normal draws for the next run's steps, in the order the Python
+  // models draw them: per step the IMU's draws() values, and the barometer's.
+  void set_noise(std::vector<double> imu, std::vector<double> baro);
 
   // What the loop leaves for Python: rows since the last take, frames other than telemetry.
   std::string take_rows();
@@ -77,6 +87,7 @@ class LockstepKernel {
 
  private:
   void route(std::vector<MspFrame>& frames);
+  bool feed_sensors(std::size_t i);  // i: the step's index in the run
 
   Plant& plant_;
   KernelConfig cfg_;
@@ -86,6 +97,7 @@ class LockstepKernel {
   std::vector<MspFrame> frames_;
   std::string data_;
   std::string empty_telemetry_;
+  std::vector<double> imu_noise_, baro_noise_;
 };
 
 }  // namespace quadhil
