@@ -77,9 +77,18 @@ Result transfer(uint8_t address, const uint8_t* out, uint8_t n_out, uint8_t* in,
 }  // namespace twi
 
 // One interrupt per bus event (start sent, address or byte acknowledged or not, byte received).
+// A byte received and acknowledged, 13 of an IMU read's 19 events, is tested before the switch
+// (whose compare tree reached it after seven tests).
 ISR(TWI_vect) {
   using namespace twi;
-  switch (TW_STATUS) {
+  const uint8_t status = TW_STATUS;
+  if (status == TW_MR_DATA_ACK) {
+    *in_p++ = TWDR;
+    --in_left;
+    receive_next();
+    return;
+  }
+  switch (status) {
     case TW_START:
     case TW_REP_START:
       TWDR = sla;
@@ -99,11 +108,6 @@ ISR(TWI_vect) {
       }
       break;
     case TW_MR_SLA_ACK:
-      receive_next();
-      break;
-    case TW_MR_DATA_ACK:
-      *in_p++ = TWDR;
-      --in_left;
       receive_next();
       break;
     case TW_MR_DATA_NACK:

@@ -61,11 +61,19 @@ int16_t atan_unit(int32_t z) {
 
 }  // namespace
 
-// The root's 16 bits from the top, each kept if its trial squares to at most v: a hardware
-// product and a compare a bit (~30 cycles), where 32-bit digit-by-digit steps took ~45.
+// The root's bits from the top, each kept if its trial squares to at most v. Its high byte is
+// the root of v's high word (floor(sqrt(v)) >> 8 == floor(sqrt(v >> 16))), found on 8 x 8-bit
+// products (one MUL a bit); the low byte on 16 x 16-bit ones (~35 cycles a bit, where 32-bit
+// digit-by-digit steps took ~45).
 uint32_t isqrt32(uint32_t v) {
-  uint16_t root = 0;
-  for (uint16_t bit = 0x8000; bit; bit >>= 1) {
+  const uint16_t high_word = static_cast<uint16_t>(v >> 16);
+  uint8_t high = 0;
+  for (uint8_t bit = 0x80; bit; bit >>= 1) {
+    const uint8_t trial = high | bit;
+    if (static_cast<uint16_t>(trial * trial) <= high_word) high = trial;
+  }
+  uint16_t root = static_cast<uint16_t>(high << 8);
+  for (uint8_t bit = 0x80; bit; bit >>= 1) {
     const uint16_t trial = root | bit;
     if (mul16uu(trial, trial) <= v) root = trial;
   }
@@ -155,8 +163,11 @@ void AttitudeEstimator::update(const int16_t gyro[3], const int16_t acc[3]) {
 void AttitudeEstimator::write(State& s) const {
   const int32_t gy = shr15(g_[1]), gz = shr15(g_[2]);
   s.roll = atan2_lsb(gy, gz);
-  s.pitch = atan2_lsb(-shr15(g_[0]), static_cast<int32_t>(isqrt32(
-                                           static_cast<uint32_t>(gy * gy + gz * gz))));
+  // |gy|, |gz| <= 46340 wherever gy^2 + gz^2 fits: the unsigned 16-bit products are exact
+  const uint16_t uy = static_cast<uint16_t>(gy < 0 ? -gy : gy);
+  const uint16_t uz = static_cast<uint16_t>(gz < 0 ? -gz : gz);
+  const uint32_t horizontal2 = mul16uu(uy, uy) + mul16uu(uz, uz);
+  s.pitch = atan2_lsb(-shr15(g_[0]), static_cast<int32_t>(isqrt32(horizontal2)));
   s.yaw = static_cast<int16_t>(round_q15(yaw_));
   int32_t out[3];
   for (uint8_t i = 0; i < 3; ++i) {
