@@ -9,6 +9,7 @@
 #include <time.h>
 
 #include <avr_extint.h>
+#include <sim_core.h>
 
 #include "qe_internal.h"
 
@@ -208,6 +209,37 @@ static void arm_boundary(qe_t *e, uint64_t target)
 		avr_cycle_timer_register(e->avr, target - e->avr->cycle, boundary_cb, e);
 }
 
+/* simavr's plain run step (avr_callback_run_raw: one instruction, the due cycle timers, a
+ * sleep to the next timer, pending interrupts) with the timer pool's head tested inline: on
+ * most instructions no timer is due, and then avr_cycle_timer_process() only sets
+ * run_cycle_count to its limit, which stays 1 (a larger one would let avr_run_one() run
+ * several instructions between the loop's checks). The same steps in the same order, and no
+ * call into the library per instruction but avr_run_one(): a fifth to a quarter less wall time
+ * per emulated cycle (bench/bench_closed_loop.py). Not under GDB, whose run step checks
+ * breakpoints. */
+static int lean_run(avr_t *avr)
+{
+	avr_flashaddr_t new_pc = avr->pc;
+	if (avr->state == cpu_Running)
+		new_pc = avr_run_one(avr);
+	avr_cycle_timer_slot_p next = avr->cycle_timers.timer;
+	avr_cycle_count_t sleep = next && next->when > avr->cycle ? next->when - avr->cycle
+								   : avr_cycle_timer_process(avr);
+	avr->pc = new_pc;
+	if (avr->state == cpu_Sleeping) {
+		if (!avr->sreg[S_I]) {
+			AVR_LOG(avr, LOG_TRACE, "simavr: sleeping with interrupts off, quitting gracefully\n");
+			avr->state = cpu_Done;
+			return avr->state;
+		}
+		avr->sleep(avr, sleep);
+		avr->cycle += 1 + sleep;
+	}
+	if ((avr->state == cpu_Running || avr->state == cpu_Sleeping) && avr->interrupt_state)
+		avr_service_interrupts(avr);
+	return avr->state;
+}
+
 /* Inlined once per run function, so the profiler costs nothing per instruction when it is off. */
 static inline __attribute__((always_inline)) void run_loop(qe_t *e, uint64_t target,
 		int (*run)(avr_t *))
@@ -235,6 +267,8 @@ int qe_run_to(qe_t *e, uint64_t target)
 	arm_boundary(e, target);
 	if (qe_profiling(e))
 		run_loop(e, target, qe_profiled_run);
+	else if (e->avr->run == avr_callback_run_raw && e->avr->run_cycle_limit == 1)
+		run_loop(e, target, lean_run);
 	else
 		run_loop(e, target, avr_run);
 	avr_cycle_timer_cancel(e->avr, boundary_cb, e);
