@@ -226,15 +226,8 @@ static int lean_run(avr_t *avr)
 	avr_cycle_count_t sleep = next && next->when > avr->cycle ? next->when - avr->cycle
 								   : avr_cycle_timer_process(avr);
 	avr->pc = new_pc;
-	if (avr->state == cpu_Sleeping) {
-		if (!avr->sreg[S_I]) {
-			AVR_LOG(avr, LOG_TRACE, "simavr: sleeping with interrupts off, quitting gracefully\n");
-			avr->state = cpu_Done;
-			return avr->state;
-		}
-		avr->sleep(avr, sleep);
-		avr->cycle += 1 + sleep;
-	}
+	if (!qe_sleep_step(avr, sleep))
+		return avr->state;
 	if ((avr->state == cpu_Running || avr->state == cpu_Sleeping) && avr->interrupt_state)
 		avr_service_interrupts(avr);
 	return avr->state;

@@ -265,15 +265,8 @@ int qe_profiled_run(avr_t *avr)
 	}
 	avr_cycle_count_t sleep = avr_cycle_timer_process(avr);
 	avr->pc = new_pc;
-	if (avr->state == cpu_Sleeping) {
-		if (!avr->sreg[S_I]) {
-			AVR_LOG(avr, LOG_TRACE, "profile: sleep with interrupts disabled ends the run\n");
-			avr->state = cpu_Done;
-			return avr->state;
-		}
-		avr->sleep(avr, sleep);
-		avr->cycle += 1 + sleep;
-	}
+	if (!qe_sleep_step(avr, sleep))
+		return avr->state;
 	if ((avr->state == cpu_Running || avr->state == cpu_Sleeping) && avr->interrupt_state) {
 		uint8_t depth = avr->interrupts.running_ptr;
 		uint64_t c1 = avr->cycle;

@@ -160,6 +160,22 @@ struct qe {
 static inline qe_t *qe_of(avr_t *avr) { return avr ? avr->custom.data : NULL; }
 
 /* Multi-byte AVR values are little-endian in data space. */
+/* The run step's sleep, as simavr's: a sleeping core with interrupts off can never wake and
+ * ends the run (cpu_Done); otherwise it sleeps to the next cycle timer. Returns 0 on cpu_Done. */
+static inline int qe_sleep_step(avr_t *avr, avr_cycle_count_t sleep)
+{
+	if (avr->state != cpu_Sleeping)
+		return 1;
+	if (!avr->sreg[S_I]) {
+		AVR_LOG(avr, LOG_TRACE, "sleeping with interrupts off: the run ends\n");
+		avr->state = cpu_Done;
+		return 0;
+	}
+	avr->sleep(avr, sleep);
+	avr->cycle += 1 + sleep;
+	return 1;
+}
+
 static inline uint16_t qe_read_u16(const avr_t *avr, uint16_t addr)
 {
 	return avr->data[addr] | avr->data[addr + 1] << 8;
