@@ -185,8 +185,9 @@ int qe_ppm_enable(qe_t *e, int on);
  * no load, sagging linearly by `sag_v` at full throttle on all motors. None until set. */
 int qe_battery_set(qe_t *e, int channel, double divider, double volts, double sag_v);
 /* Cycle profiler of the lockstep calls: every cycle not asleep is charged to the function of the
- * ELF's symbol table it ran in and to the flash word it ran at. Counters accumulate from the first enable on; disabled (the
- * default) the run loop is the plain one. Not with the GDB server, not in the bridge. */
+ * ELF's symbol table it ran in and to the flash word it ran at. Counters accumulate from the
+ * first enable on; disabled (the default) the run loop is the plain one. Not with the GDB
+ * server, not in the bridge. */
 int qe_profile_enable(qe_t *e, int on);
 /* The rows, by address, the last being the unattributed code; return the row count (copies at
  * most cap), 0 before the first enable. */

@@ -1,8 +1,8 @@
 /*
  * Cycle profiler: charges every executed cycle to the firmware function it ran in, from the ELF's
- * symbol table, and to the flash word it ran at (the host maps words to source lines). Enabled, the lockstep loop runs instructions through profiled_run() below, a copy
- * of simavr 1.6's avr_callback_run_raw() with counters; disabled, the loop calls avr_run() as
- * before and nothing here runs.
+ * symbol table, and to the flash word it ran at (the host maps words to source lines). Enabled,
+ * the lockstep loop runs instructions through profiled_run() below, simavr 1.6's run step with
+ * counters; disabled, the loop runs its plain step (core.c) and nothing here runs.
  */
 #include <fcntl.h>
 #include <gelf.h>

@@ -159,7 +159,6 @@ struct qe {
 
 static inline qe_t *qe_of(avr_t *avr) { return avr ? avr->custom.data : NULL; }
 
-/* Multi-byte AVR values are little-endian in data space. */
 /* The run step's sleep, as simavr's: a sleeping core with interrupts off can never wake and
  * ends the run (cpu_Done); otherwise it sleeps to the next cycle timer. Returns 0 on cpu_Done. */
 static inline int qe_sleep_step(avr_t *avr, avr_cycle_count_t sleep)
@@ -176,6 +175,7 @@ static inline int qe_sleep_step(avr_t *avr, avr_cycle_count_t sleep)
 	return 1;
 }
 
+/* Multi-byte AVR values are little-endian in data space. */
 static inline uint16_t qe_read_u16(const avr_t *avr, uint16_t addr)
 {
 	return avr->data[addr] | avr->data[addr + 1] << 8;

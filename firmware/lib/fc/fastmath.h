@@ -79,20 +79,17 @@ inline int16_t q15_high(int32_t v) {
   return static_cast<int16_t>((static_cast<uint32_t>(v) << 1) >> 16);
 }
 
-// v >> 15 (floor). avr-gcc shifts a 32-bit value by 15 one bit at a time (~105 cycles); this is
-// the high word doubled plus bit 15, the same value for every v.
-inline int32_t shr15(int32_t v) {
-  return static_cast<int32_t>(static_cast<int16_t>(v >> 16)) * 2 + (static_cast<uint16_t>(v) >> 15);
-}
-
-// v >> N (floor) for 8 < N < 16 the same way: the high word times 2^(16 - N) plus the low
-// word's top bits.
+// v >> N (floor) for 8 < N < 16. avr-gcc shifts a 32-bit value by a constant one bit at a
+// time (~105 cycles for 15); this is the high word times 2^(16 - N) plus the low word's top
+// bits, the same value for every v.
 template <uint8_t N>
 inline int32_t shr_words(int32_t v) {
   static_assert(N > 8 && N < 16, "a shift within the low word");
   return static_cast<int32_t>(static_cast<int16_t>(v >> 16)) * (INT32_C(1) << (16 - N)) +
          (static_cast<uint16_t>(v) >> N);
 }
+
+inline int32_t shr15(int32_t v) { return shr_words<15>(v); }
 
 // A Q15 product back to integer units, rounded: (v + 2^14) >> 15, v + 2^14 within int32.
 inline int32_t round_q15(int32_t v) { return shr15(v + 0x4000); }

@@ -4,7 +4,7 @@ ELF's DWARF line table, each line with the profile rows (functions) its code bel
 
 With link-time optimisation most of the flight code is inlined into main, so a line is where
 the compiler says an instruction came from, inlined code at its own source (a PID update inlined
-into main shows as firmware/lib/fc/pid.cpp). Code the line table does not cover (libgcc's
+into main shows as firmware/lib/fc/pid.h). Code the line table does not cover (libgcc's
 assembly routines, the C runtime, the vector table's jumps) is one row per function, its file
 and line None.
 

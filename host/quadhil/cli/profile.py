@@ -55,10 +55,11 @@ def profile_run(elf, scenario, log: Path, lines: LineTable | None = None,
     def sample(r) -> None:
         s = r.emu.stats()
         prof.sample(r.emu.profile_counts(), s["cycles"], s["sleep_cycles"])
-        if lines:       # the word counters at the first and (so far) the last boundary
-            words[min(len(words), 1):] = [r.emu.profile_word_cycles()]
+        if lines and (not words or r.loop.steps == steps):  # the first and the last boundary
+            words.append(r.emu.profile_word_cycles())
 
     run = LockstepRun(elf, scenario, log, on_step=sample, **run_options)
+    steps = round(scenario.duration / run.dt)
     run.emu.profile_enable()
     prof = PeriodProfile(run.emu.profile_functions())
     word_rows, words = run.emu.profile_word_rows(), []
