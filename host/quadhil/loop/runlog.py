@@ -27,6 +27,9 @@ FIRMWARE_COLUMNS = ["fw_flags", "fw_roll_sp_rad", "fw_pitch_sp_rad", "fw_yaw_sp_
                     "fw_cycle_max_us", "fw_hil_frames", "fw_rx_bad"]
 COLUMNS = ["t_s"] + STATE_COLUMNS + SETPOINT_COLUMNS + WRENCH_COLUMNS + MOTOR_COLUMNS \
     + FIRMWARE_COLUMNS
+# The firmware's own stopwatch: what the board's cycles cost, not what it flew. A change that
+# only makes the firmware faster moves these and nothing else.
+TIMING_COLUMNS = ["fw_cycle_us", "fw_cycle_max_us"]
 
 # Which state column and setpoint column belong to each step axis.
 AXIS_COLUMNS = {n: (a.column, a.setpoint_column) for n, a in axes.AXES.items()}
