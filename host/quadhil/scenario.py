@@ -65,12 +65,15 @@ class Disturbances:
     hil_cut: float | None = None    # s after arming: the HIL stream stops for good (link loss)
 
 
+DOF_LETTERS = "xyzrpy"      # x, y, z, roll, pitch, yaw: the order of _dynamics free_dof
+
+
 @dataclass(frozen=True)
 class Scenario:
     name: str
     duration: float                 # s after arming
     schedule: tuple[tuple[float, Setpoint], ...]   # (time, setpoint), sorted, first at 0
-    free_dof: str = "xyzrpy"        # subset of "xyzrpy" (x, y, z, roll, pitch, yaw)
+    free_dof: str = DOF_LETTERS     # the rig's free degrees of freedom, a subset
     disturbances: Disturbances = field(default_factory=Disturbances)
     seed: int = 0
     step_axis: str | None = None    # the axis a step scenario moves, for metrics and plots

@@ -8,7 +8,7 @@ from pathlib import Path
 from quadhil import protocol
 from quadhil.board.msp import BadChecksum, ErrorFrame, MspError, NoReply, NoSuchPort, request_frame
 from quadhil.board.replies import ReplyMatcher
-from quadhil.board.transport import EmulatorTransport, SerialTransport, Transport
+from quadhil.board.transport import EmulatorTransport, Transport, open_transport
 from quadhil.board.image import default_eeprom_path
 from quadhil.pio import firmware_elf_path
 
@@ -34,7 +34,7 @@ class MspClient:
 
     @classmethod
     def open(cls, url: str, **kw) -> "MspClient":
-        return cls(SerialTransport(url), **kw)
+        return cls(open_transport(url), **kw)
 
     def close(self) -> None:
         self.t.close()

@@ -1,9 +1,13 @@
-"""Byte transports to a board: a serial device or any pyserial URL (socket://, loop://), or the
-firmware ELF under the in-process emulator with its EEPROM in a file."""
+"""Byte transports to a board: a serial device or a pyserial URL (loop://, rfc2217://...), a
+TCP port (socket://HOST:PORT, as `quadhil emu --tcp` serves), or the firmware ELF under the
+in-process emulator with its EEPROM in a file."""
 
 from __future__ import annotations
 
+import select
+import socket
 import time
+from urllib.parse import urlsplit
 from pathlib import Path
 from typing import Protocol as TypingProtocol
 
@@ -63,6 +67,56 @@ class SerialTransport:
 
     def close(self) -> None:
         self.port.close()
+
+
+class SocketTransport:
+    """socket://HOST:PORT on a plain TCP socket (pyserial's socket handler sleeps 0.3 s in every
+    close, which a one-request command such as `pid get` would spend waiting). Wall time."""
+
+    CONNECT_S = 5.0
+
+    def __init__(self, url: str) -> None:
+        self.name = url
+        try:
+            parts = urlsplit(url)
+            address = (parts.hostname or "127.0.0.1", parts.port)
+            if parts.port is None:
+                raise ValueError("no port")
+            self.sock = socket.create_connection(address, timeout=self.CONNECT_S)
+        except (ValueError, OSError) as e:
+            raise NoSuchPort(f"cannot open {url}: {e}") from None
+        self.sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+
+    def write(self, data: bytes) -> None:
+        try:
+            self.sock.sendall(data)
+        except OSError as e:
+            raise LinkLost(f"{self.name}: link lost: {e}") from None
+
+    def read(self, timeout: float) -> bytes:
+        try:
+            if not select.select([self.sock], [], [], timeout)[0]:
+                return b""
+            data = self.sock.recv(65536)
+        except OSError as e:
+            raise LinkLost(f"{self.name}: link lost: {e}") from None
+        if not data:
+            raise LinkLost(f"{self.name}: link lost: the other end closed the connection")
+        return data
+
+    def read_nowait(self) -> bytes:
+        return self.read(0.0)
+
+    def now(self) -> float:
+        return time.monotonic()
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def open_transport(url: str) -> SerialTransport | SocketTransport:
+    """The transport for a device path or URL: socket:// on a plain socket, the rest pyserial."""
+    return SocketTransport(url) if url.startswith("socket://") else SerialTransport(url)
 
 
 class EmulatorTransport:

@@ -12,7 +12,6 @@ from quadhil.cli import options as opt
 from quadhil.cli.errors import EXIT_FAIL
 from quadhil.cli.values import InputFile, Number, OutputDir, OutputFile
 from quadhil.experiments import baseline as bl, baseline_report as report
-from quadhil.experiments.executors import make_executor
 
 BASELINE_EPILOG = f"""\
 examples:
@@ -56,6 +55,7 @@ def add_flight_options(p: argparse.ArgumentParser, logs: str) -> None:
 
 
 def cmd_baseline(args) -> int:
+    from quadhil.experiments.executors import make_executor
     out = Path(args.out)
     logs = Path(args.logs) if args.logs else out.parent / "baseline-logs"
     doc = bl.make(args.scenarios, opt.elf_path(args), opt.board_image(args), logs,
@@ -69,6 +69,7 @@ def cmd_baseline(args) -> int:
 
 
 def cmd_check(args) -> int:
+    from quadhil.experiments.executors import make_executor
     path = Path(args.baseline)
     doc = bl.load(path)
     elf = opt.elf_path(args)

@@ -2,33 +2,45 @@
 register(subparsers) adds its commands with their handler as `func`; exceptions are mapped to
 the exit codes here (the package's main() adds signals and a closed stdout)."""
 
-# The command modules import at their top, except scipy and matplotlib (quadhil.analysis), the
-# view server (aiohttp) and Dask, which load where they are used so that a command that does not
-# need them starts without them.
+# The command modules import only what their parsers need (the protocol, the axes, option
+# types); numpy, scipy, matplotlib, the emulator, the loop, the view server (aiohttp) and Dask
+# load in the command that uses them, so that --help and the light commands start at once
+# (tests/cli/test_cli_startup.py holds that; bench/bench_cli.py times it).
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from quadhil.board.msp import MspError
 from quadhil.cli import (analysis, baseline, board, emu, experiments, firmware, hil, identify,
                          profile, run, view)
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError
-from quadhil.emulator import EmulatorError
-from quadhil.experiments import ExperimentError
-from quadhil.loop.hil_frame import StateOutOfRange
-from quadhil.loop.lockstep import RunError
-from quadhil.pio import PioError
 
 GROUPS = (firmware, run, profile, emu, hil, board, analysis, experiments, baseline, identify, view)
 # The first match wins: StateOutOfRange is a ValueError, but a state the run flew out of range.
+# The project's errors are named by module: one whose module the command never loaded cannot
+# have been raised, and naming it here must not load it.
 EXIT_CODES = (
-    (MspError, EXIT_TARGET),
-    ((PioError, RunError, StateOutOfRange, EmulatorError), EXIT_FAIL),
-    ((ExperimentError, ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
-      PermissionError), EXIT_USAGE),
+    ((("quadhil.board.msp", "MspError"),), EXIT_TARGET),
+    ((("quadhil.pio", "PioError"), ("quadhil.loop.core", "RunError"),
+      ("quadhil.loop.hil_frame", "StateOutOfRange"), ("quadhil.emulator.binding", "EmulatorError")),
+     EXIT_FAIL),
+    ((("quadhil.experiments.errors", "ExperimentError"), ValueError, FileNotFoundError,
+      IsADirectoryError, NotADirectoryError, PermissionError), EXIT_USAGE),
 )
+
+
+def _loaded(kinds) -> tuple[type, ...]:
+    """The classes of `kinds` (a class, or a (module, name) pair) whose module is loaded."""
+    out = []
+    for k in kinds:
+        if isinstance(k, tuple):
+            module = sys.modules.get(k[0])
+            if module is not None:
+                out.append(getattr(module, k[1]))
+        else:
+            out.append(k)
+    return tuple(out)
 
 
 def build_parser(description: str | None = None) -> argparse.ArgumentParser:
@@ -51,7 +63,7 @@ def run(argv: list[str] | None, description: str | None = None) -> int:
         return e.code
     except Exception as e:
         for kinds, code in EXIT_CODES:
-            if isinstance(e, kinds):
+            if isinstance(e, _loaded(kinds)):
                 print(f"quadhil: error: {e}", file=sys.stderr)
                 return code
         if isinstance(e, OSError) and e.filename is not None:   # a path the command was given

@@ -14,9 +14,6 @@ from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
 from quadhil.cli.output import warn
 from quadhil.cli.values import HostPort, IPv4, Number, PtyLink
-from quadhil.emulator import BOOTLOADER_HEX, serve_cli
-from quadhil.vehicle.rig import ClampedRigStream
-from quadhil.vehicle.sensors import BaroModel, ImuModel
 
 LOADCELL_SLICE_S = 0.002        # wall seconds between load-cell readings of the motors
 # The MPU-6050 on a desk: white noise of the order of the chip's datasheet figures (its gyro's
@@ -65,6 +62,9 @@ def register(sub) -> None:
 
 
 def cmd_emu(args) -> int:
+    from quadhil.emulator import BOOTLOADER_HEX, serve_cli
+    from quadhil.vehicle.rig import ClampedRigStream
+    from quadhil.vehicle.sensors import BaroModel, ImuModel
     if not ipaddress.IPv4Address(args.bind).is_loopback and not args.allow_remote:
         raise CliError("MSP has no authentication and can arm motors and change gains: "
                        f"binding {args.bind} needs --allow-remote")

@@ -14,10 +14,12 @@ from quadhil.cli import options as opt
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError
 from quadhil.cli.output import print_gains, say
 from quadhil.cli.values import DaskAddress, InputFile, Number
-from quadhil.experiments import (PARAM_AXIS, STRATEGIES, VARIATIONS, ExperimentError,
-                                 make_executor, parse_sweep_spec, run_sweep, tune_gains)
-from quadhil.experiments.tune import check_inputs
-from quadhil.experiments.tune_report import summary_lines
+from quadhil.experiments.cascade import STRATEGIES
+from quadhil.experiments.errors import ExperimentError
+from quadhil.experiments.robust import VARIATIONS
+from quadhil.vehicle.params import PARAM_AXIS
+
+# The sweep, the tuner and the executors (numpy, scipy, the emulator) load in the commands.
 
 # Tests point this at a model of the loop; None flies the firmware ELF under the emulator.
 RUNNER = None
@@ -179,6 +181,7 @@ def register(sub) -> None:
 
 
 def executor(args):
+    from quadhil.experiments.executors import make_executor
     try:
         return make_executor(args.jobs, args.dask)
     except ExperimentError as e:
@@ -200,6 +203,8 @@ def run_inputs(args) -> dict:
 # --- sweep ---------------------------------------------------------------------------------------
 
 def cmd_sweep(args) -> int:
+    from quadhil.experiments.params import parse_sweep_spec
+    from quadhil.experiments.sweep import run_sweep
     spec = parse_sweep_spec(args.spec)
     args.axis = args.axis or PARAM_AXIS[spec.names[0]]
     inputs = run_inputs(args)
@@ -279,6 +284,8 @@ def start_gains(text: str | None) -> dict[str, float]:
 
 
 def cmd_tune(args) -> int:
+    from quadhil.experiments.tune import check_inputs, tune_gains
+    from quadhil.experiments.tune_report import summary_lines
     keys = gain_names([k.strip() for k in args.tune_keys.split(",") if k.strip()], "--tune")
     start = start_gains(args.start)
     bounds = parse_bounds(args.bounds)

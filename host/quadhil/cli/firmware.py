@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from quadhil.board import build_hash
 from quadhil.board.client import open_target
 from quadhil.board.flashing import FlashError, flash
 from quadhil.board.msp import MspError
@@ -40,6 +39,7 @@ def cmd_build(args) -> int:
 
 
 def cmd_flash(args) -> int:
+    from quadhil.board import build_hash      # pyelftools
     if args.target == "emu" or "://" in args.target:
         raise CliError(f"flash: --port must be a serial device, got {args.target!r}")
     if not Path(args.target).exists():

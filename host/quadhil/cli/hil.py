@@ -6,16 +6,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
-
 from quadhil import protocol
 from quadhil.cli import options as opt
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, CliError
 from quadhil.cli.output import progress_printer
 from quadhil.cli.run import finish, load_reference, step_metrics
 from quadhil.cli.values import InputFile, LoadCell, Number
-from quadhil.loop.realtime import HilError, RealtimeRun
-from quadhil.vehicle import loadcell
 
 
 def register(sub) -> None:
@@ -51,6 +47,8 @@ def register(sub) -> None:
 
 def open_loadcell(spec: str, calibration: str | None):
     """udp://HOST:PORT or a serial URL: lines of six values; replay:FILE; nidaq:CHANNELS."""
+    import numpy as np
+    from quadhil.vehicle import loadcell
     cal = None
     if calibration:
         try:
@@ -125,6 +123,7 @@ def summarize(result, scenario) -> dict:
 
 
 def cmd_hil(args) -> int:
+    from quadhil.loop.realtime import HilError, RealtimeRun
     if args.target == "emu":
         raise CliError("hil needs a board running in real time: start `quadhil emu --pty-link "
                        "PATH --loadcell-udp HOST:PORT` and give --target PATH --loadcell "

@@ -11,9 +11,10 @@ from quadhil import axes
 from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
 from quadhil.cli.values import InputFile, Number
-from quadhil.experiments import parse_sweep_spec
-from quadhil.identify import confirm, fit, flightlog, replay, report
-from quadhil.identify import verify as verification
+from quadhil.identify import INPUTS, SEGMENT_S
+from quadhil.vehicle.params import PARAMS, ROTOR_PARAMS
+
+# The fit, the replay and the reports (numpy, scipy, matplotlib) load in the commands.
 
 SEGMENT = Number("--segment", 0, 60, lo_open=True, unit="s")
 
@@ -23,7 +24,7 @@ examples:
   quadhil identify flight.csv --params kx,ky,kz,tau --start kx=2 --json
   quadhil identify runs/hil-step-pitch.csv --params cy,iyy --no-confirm
 
-Parameters: {', '.join(replay.PARAMS)} (any case). The log is a CSV with t_s, the state columns
+Parameters: {', '.join(PARAMS)} (any case). The log is a CSV with t_s, the state columns
 and the motor pulses m1_us..m4_us (replayed through rotors, load cell and body: every parameter)
 or the wrench fx_N..mz_Nm (through the rigid body: no tau, kt). A parameter the log does not
 determine is reported as not identifiable. With motor pulses alone, forces are only known up to
@@ -53,10 +54,10 @@ def register(sub) -> None:
     i.add_argument("--params", required=True, help="comma-separated parameters to fit")
     i.add_argument("--start", action="append", default=[], metavar="NAME=VALUE",
                    help="start value of a fitted parameter (default: the model's); repeatable")
-    i.add_argument("--input", choices=flightlog.INPUTS,
+    i.add_argument("--input", choices=INPUTS,
                    help="what to replay (default: motors when the log has them, else wrench)")
-    i.add_argument("--segment", type=SEGMENT, default=replay.SEGMENT_S,
-                   help=f"s of open-loop replay from each logged state (default {replay.SEGMENT_S:g})")
+    i.add_argument("--segment", type=SEGMENT, default=SEGMENT_S,
+                   help=f"s of open-loop replay from each logged state (default {SEGMENT_S:g})")
     opt.add_dof_option(i)
     i.add_argument("--axis", choices=axes.NAMES,
                    help="axis of the closed-loop table (default: the log's step axis); a log "
@@ -93,6 +94,7 @@ def parse_params(text: str, option: str) -> list[str]:
     names = [n for n in (s.strip() for s in text.split(",")) if n]
     if not names:
         raise CliError(f"{option}: no parameter named in {text!r}")
+    from quadhil.identify import replay
     try:
         out = list(dict.fromkeys(replay.canonical(n) for n in names))
     except ValueError as e:
@@ -101,6 +103,7 @@ def parse_params(text: str, option: str) -> list[str]:
 
 
 def start_values(items: list[str], names: list[str]) -> dict[str, float]:
+    from quadhil.identify import replay
     start = replay.defaults()
     for key, value in opt.parse_assignments(items, "--start").items():
         try:
@@ -116,6 +119,7 @@ def start_values(items: list[str], names: list[str]) -> dict[str, float]:
 
 
 def load_log(path: str, names: list[str], wanted: str | None):
+    from quadhil.identify import flightlog
     try:
         log = flightlog.load(path)
         kind = log.input_kind(wanted)
@@ -123,7 +127,7 @@ def load_log(path: str, names: list[str], wanted: str | None):
         raise CliError(f"LOG.csv {path}: {e.strerror or e}") from None
     except ValueError as e:
         raise CliError(str(e)) from None
-    rotor = [n for n in names if n in replay.ROTOR_PARAMS]
+    rotor = [n for n in names if n in ROTOR_PARAMS]
     if kind == "wrench" and rotor:
         raise CliError(f"{', '.join(rotor)}: act on the rotors, which a wrench replay does not "
                        f"model; {path} needs the motor pulses m1_us..m4_us")
@@ -131,6 +135,7 @@ def load_log(path: str, names: list[str], wanted: str | None):
 
 
 def cmd_identify(args) -> int:
+    from quadhil.identify import confirm, fit, replay, report
     names = parse_params(args.params, "--params")
     start = start_values(args.start, names)
     if args.dof is not None and (not args.dof or set(args.dof) - set("xyzrpy")):
@@ -174,6 +179,8 @@ def cmd_identify(args) -> int:
 
 
 def cmd_verify(args) -> int:
+    from quadhil.experiments.params import parse_sweep_spec
+    from quadhil.identify import report, verify as verification
     names = parse_params(args.identify, "--identify") if args.identify else None
     spec = parse_sweep_spec(args.sweep) if args.sweep else None
     size = opt.step_size(args.axis, args.size)

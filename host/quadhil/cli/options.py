@@ -13,6 +13,7 @@ from pathlib import Path
 
 from quadhil import axes, protocol
 from quadhil import scenario as sc
+from quadhil.scenario import DOF_LETTERS
 from quadhil.board.client import MspClient
 from quadhil.board.client import open_target as open_board
 from quadhil.board import gain_file, image
@@ -20,10 +21,8 @@ from quadhil.board.image import DEFAULT_EEPROM, BoardImage, default_eeprom_path
 from quadhil.cli.errors import EXIT_TARGET, CliError
 from quadhil.cli.values import (EepromImage, Firmware, InputFile, Number, OutputDir, OutputFile,
                                 Target, Vector)
-from quadhil.experiments import parse_param_overrides
 from quadhil.loop.live import LiveChannel
 from quadhil.pio import firmware_elf_path
-from quadhil.vehicle.plant import DOF_LETTERS
 
 HOVER = "hover"
 RUN_AXES = (*axes.NAMES, HOVER)         # what a run flies: a step on one axis, or a hover
@@ -188,6 +187,7 @@ def add_plant_options(p: argparse.ArgumentParser) -> None:
 
 def plant_params(args) -> dict[str, float]:
     """--param, checked against the plant's parameters and their physical ranges."""
+    from quadhil.experiments.params import parse_param_overrides
     return parse_param_overrides(parse_assignments(args.param, "--param"))
 
 

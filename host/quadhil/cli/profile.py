@@ -8,17 +8,17 @@ import json
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from quadhil import protocol
-from quadhil.analysis.profile import PeriodProfile, format_table
-from quadhil.analysis.source_lines import (LineInfoError, LineTable, SourceText, format_lines,
-                                           line_rows)
 from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
 from quadhil.cli.run import parse_sources
 from quadhil.cli.values import Number
-from quadhil.loop.lockstep import LockstepRun
 from quadhil.pio import repo_root
+
+if TYPE_CHECKING:           # the profiler's analysis loads pyelftools, the run the emulator
+    from quadhil.analysis.source_lines import LineTable
 
 TOP = Number("--top", 1, 10000, integer=True)
 LINES = Number("--lines", 0, 100000, integer=True)
@@ -52,6 +52,10 @@ def profile_run(elf, scenario, log: Path, lines: LineTable | None = None,
                 **run_options) -> dict:
     """Fly scenario with the profiler on from boot; the profile of its flight's HIL periods,
     with their line profile by `lines` (empty without)."""
+    from quadhil.analysis.profile import PeriodProfile
+    from quadhil.analysis.source_lines import line_rows
+    from quadhil.loop.lockstep import LockstepRun
+
     def sample(r) -> None:
         s = r.emu.stats()
         prof.sample(r.emu.profile_counts(), s["cycles"], s["sleep_cycles"])
@@ -73,6 +77,8 @@ def profile_run(elf, scenario, log: Path, lines: LineTable | None = None,
 
 
 def cmd_profile(args) -> int:
+    from quadhil.analysis.profile import format_table
+    from quadhil.analysis.source_lines import LineInfoError, LineTable, SourceText, format_lines
     scenario = opt.build_scenario(args.axis, size=args.size, window=args.window, dof=args.dof,
                                   seed=args.seed, disturbances=opt.disturbances(args))
     source = parse_sources(args.source)

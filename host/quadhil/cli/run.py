@@ -11,8 +11,6 @@ from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
 from quadhil.cli.output import comparison_lines, format_summary, progress_printer
 from quadhil.cli.values import InputFile, RunName, Vector
-from quadhil.loop.lockstep import LockstepRun
-from quadhil.vehicle.sensors import ImuModel
 
 SOURCES = protocol.load().enum("source")
 SOURCE_NAMES = {v: k for k, v in SOURCES.items()}
@@ -79,6 +77,8 @@ def check_imu_noise(noise: tuple[float, float] | None) -> tuple[float, float] | 
 
 def flight(args):
     """fly(scenario, source) -> RunResult with the run options, all checked before any run."""
+    from quadhil.loop.lockstep import LockstepRun
+    from quadhil.vehicle.sensors import ImuModel
     elf = opt.elf_path(args)
     params = opt.plant_params(args)
     noise = check_imu_noise(args.imu_noise)

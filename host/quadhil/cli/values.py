@@ -16,7 +16,6 @@ import stat
 from pathlib import Path
 
 from quadhil.cli.errors import CliError
-from quadhil.emulator import EEPROM_BYTES, Emulator, EmulatorError
 
 NAME_MAX_CHARS = 100        # a run name: file names add suffixes such as "-hil-mocap.png"
 
@@ -176,11 +175,17 @@ class Firmware(InputFile):
         if _stat(self.option, text) is None:
             raise CliError(f"{self.option}: firmware ELF {text} not found")
         super().__call__(text)
+        from quadhil.emulator import Emulator, EmulatorError
         try:
             Emulator(text).close()
         except EmulatorError as e:
             raise CliError(f"{self.option}: {e}") from None
         return text
+
+
+def _eeprom_bytes() -> int:
+    from quadhil.emulator.binding import EEPROM_BYTES   # ctypes only, not the emulator's numpy
+    return EEPROM_BYTES
 
 
 class EepromImage(Checked):
@@ -194,7 +199,7 @@ class EepromImage(Checked):
             _writable_folder(self.option, text)
         elif not stat.S_ISREG(st.st_mode):
             raise CliError(f"{self.option}: {text} is {_what(st.st_mode)}, not an EEPROM image")
-        elif st.st_size != EEPROM_BYTES:
+        elif st.st_size != (EEPROM_BYTES := _eeprom_bytes()):
             raise CliError(f"{self.option}: {text} holds {st.st_size} bytes; an EEPROM image "
                            f"holds the board's {EEPROM_BYTES}")
         return text

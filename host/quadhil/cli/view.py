@@ -16,7 +16,6 @@ from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
 from quadhil.cli.output import print_gains
 from quadhil.cli.values import Number
-from quadhil.loop.lockstep import LockstepRun
 from quadhil.scenario import Setpoint
 
 FOREVER_S = 24 * 3600.0     # "until Ctrl-C": a day of emulated flight
@@ -128,6 +127,7 @@ def print_reply(reply: dict) -> None:
 # --- the command ------------------------------------------------------------------------------
 
 def cmd_view(args) -> int:
+    from quadhil.loop.lockstep import LockstepRun
     lead = 0.0 if args.axis == opt.HOVER else STEP_LEAD_S
     duration = args.duration or FOREVER_S
     if duration <= lead:

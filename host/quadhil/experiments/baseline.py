@@ -14,12 +14,13 @@ import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from quadhil import __version__, api, axes, scenario
+from quadhil import __version__, axes, scenario
 from quadhil.experiments.errors import ExperimentError
-from quadhil.experiments.executors import opened
+
+if TYPE_CHECKING:           # the flights load numpy and the emulator; the CLI's parser does not
+    from quadhil import api
 
 FORMAT = "quadhil-flight-baseline"
 VERSION = 1
@@ -55,6 +56,7 @@ def tolerance(name: str, metric: str) -> float:
 
 
 def figures(flight: api.Flight, name: str) -> dict[str, float | None]:
+    import numpy as np
     if name != HOVER:
         m = flight.metrics(name)
         return {k: getattr(m, k) for k in STEP_METRICS}
@@ -82,11 +84,14 @@ class Job:
 
 def fly(job: Job) -> str:
     """One scenario on a worker; the log's path."""
+    from quadhil import api
     return str(api.run(scenario_of(job.name), board=job.board, elf=job.elf,
                        out=Path(job.out) / f"{job.name}.csv").log)
 
 
 def fly_all(names, elf: Path, board, out: Path, executor=None) -> dict[str, api.Flight]:
+    from quadhil import api
+    from quadhil.experiments.executors import opened
     jobs = [Job(n, str(elf), board, str(out)) for n in names]
     with opened(executor) as ex:
         logs = ex.map(fly, jobs)

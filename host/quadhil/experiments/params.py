@@ -6,25 +6,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
-
-from quadhil import _dynamics
 from quadhil.experiments.errors import ExperimentError
-from quadhil.vehicle.plant import PARAM_PATHS
-
-# The paper pairs each drag coefficient with the step that exposes it (Tables 2-5); inertias and
-# mass follow the same axes.
-PARAM_AXIS = {"kx": "x", "ky": "y", "kz": "z", "cx": "roll", "cy": "pitch", "cz": "yaw",
-              "ixx": "roll", "iyy": "pitch", "izz": "yaw", "mass": "z"}
+from quadhil.vehicle.params import PARAM_AXIS, PARAM_PATHS
 
 
 def plant_defaults() -> dict[str, float]:
     """The dynamics core's default value of every PARAM_PATHS parameter."""
+    from quadhil import _dynamics        # loaded where a value is needed, not by the CLI parser
     body = _dynamics.PlantParams().body
     out = {}
     for name, (attr, i) in PARAM_PATHS.items():
         v = getattr(body, attr)
-        out[name] = float(v if i is None else np.asarray(v)[i])
+        out[name] = float(v if i is None else v[i])
     return out
 
 

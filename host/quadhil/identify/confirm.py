@@ -15,7 +15,7 @@ from quadhil.analysis import metrics
 from quadhil.experiments.costs import axis_trace, step_scenario
 from quadhil.loop.lockstep import LockstepRun
 from quadhil.scenario import Disturbances, Scenario, Setpoint
-from quadhil.vehicle.plant import PARAM_PATHS
+from quadhil.vehicle.params import PARAM_PATHS
 
 
 @dataclass

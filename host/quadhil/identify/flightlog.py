@@ -16,10 +16,10 @@ import numpy as np
 
 from quadhil import state
 from quadhil.loop.runlog import MOTOR_COLUMNS, WRENCH_COLUMNS
-from quadhil.vehicle.plant import DOF_LETTERS
+from quadhil.identify import INPUTS
+from quadhil.scenario import DOF_LETTERS
 
 MIN_ROWS = 50           # 0.4 s at the HIL rate: less holds too little motion to fit anything
-INPUTS = ("motors", "wrench")
 
 
 @dataclass

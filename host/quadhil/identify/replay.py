@@ -15,19 +15,16 @@ import numpy as np
 from quadhil import _dynamics, protocol, state
 from quadhil.identify.flightlog import FlightLog
 from quadhil.experiments.params import plant_defaults
-from quadhil.vehicle.plant import DOF_LETTERS, PARAM_PATHS, set_body_params
+from quadhil.scenario import DOF_LETTERS
+from quadhil.identify import SEGMENT_S
+from quadhil.vehicle.params import PARAMS, ROTOR_PARAMS
+from quadhil.vehicle.plant import set_body_params
 
-ROTOR_PARAMS = ("tau", "kt")            # the same on all four rotors
-PARAMS = (*PARAM_PATHS, *ROTOR_PARAMS)
 DRAG = tuple(n for n in PARAMS if n[0] in "kc" and n != "kt")
 # A residual of 1 is this much state error: the weights of the first pass (the second pass
 # weighs each component by its own residual, see fit.py).
 SCALES = np.array([0.01] * 3 + [0.02] * 3 + [0.005] * 3 + [0.02] * 3)
 ANGLES = slice(6, 9)
-# s of open-loop replay per segment: of 0.5, 1 and 2 s on a noisy closed-loop flight, 0.5 s
-# gave the smallest errors (docs/identify.md).
-SEGMENT_S = 0.5
-
 
 def canonical(name: str) -> str:
     """A parameter name as typed (Ixx, KX) -> its canonical form; ValueError names the known."""

@@ -8,15 +8,9 @@ import math
 import numpy as np
 
 from quadhil import _dynamics, protocol, state
-from quadhil.scenario import Scenario
+from quadhil.scenario import DOF_LETTERS, Scenario
+from quadhil.vehicle.params import PARAM_PATHS
 
-DOF_LETTERS = "xyzrpy"      # x, y, z, roll, pitch, yaw: the order of _dynamics free_dof
-
-# --param names -> (where, attribute, index): the drag coefficients by the paper's names.
-PARAM_PATHS = {"kx": ("drag_force", 0), "ky": ("drag_force", 1), "kz": ("drag_force", 2),
-               "cx": ("drag_moment", 0), "cy": ("drag_moment", 1), "cz": ("drag_moment", 2),
-               "ixx": ("inertia", 0), "iyy": ("inertia", 1), "izz": ("inertia", 2),
-               "mass": ("mass", None)}
 
 
 class SimPlant:

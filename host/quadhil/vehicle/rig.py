@@ -13,7 +13,7 @@ import numpy as np
 
 from quadhil import _dynamics, state
 from quadhil.vehicle import loadcell
-from quadhil.vehicle.plant import DOF_LETTERS
+from quadhil.scenario import DOF_LETTERS
 
 STALE_S = 0.05          # a load-cell reading older than this means the stream is lost
 
