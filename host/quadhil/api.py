@@ -21,12 +21,9 @@ __all__ = ["EmulatedBoard", "Flight", "StepMetrics", "compare", "firmware", "run
 
 
 def firmware(env: str = "megaatmega2560") -> Path:
-    """The built firmware ELF of PlatformIO environment `env`; FileNotFoundError (saying how to
-    build it) when it is missing."""
-    path = pio.firmware_elf_path(env)
-    if not path.is_file():
-        raise FileNotFoundError(f"firmware ELF {path} not found: build it with `quadhil build`")
-    return path
+    """The built firmware ELF of PlatformIO environment `env`; pio.FirmwareNotFound (a
+    FileNotFoundError saying how to build it) when it is missing."""
+    return pio.firmware_elf(env=env)
 
 
 class EmulatedBoard:

@@ -53,7 +53,22 @@ def pio_env() -> dict:
 
 
 def firmware_elf_path(env: str = "megaatmega2560") -> Path:
+    """Where PlatformIO builds environment `env`'s firmware (it need not exist)."""
     return repo_root() / ".pio" / "build" / env / "firmware.elf"
+
+
+class FirmwareNotFound(FileNotFoundError):
+    """The firmware ELF to fly does not exist: not built yet, or a wrong path."""
+
+
+def firmware_elf(elf: str | Path | None = None, env: str = "megaatmega2560") -> Path:
+    """The firmware ELF every run, board and command flies: `elf`, else the build output of
+    `env`; FirmwareNotFound, saying how to get one, when it is missing."""
+    path = Path(elf) if elf else firmware_elf_path(env)
+    if not path.is_file():
+        how = "build it with `quadhil build`" if not elf else "give the path of a built ELF"
+        raise FirmwareNotFound(f"firmware ELF {path} not found: {how}")
+    return path
 
 
 def _pio_executable() -> str:

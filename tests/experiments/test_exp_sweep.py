@@ -8,6 +8,7 @@ import pytest
 
 import fakeloop
 from quadhil import experiments as ex
+from quadhil.pio import FirmwareNotFound
 
 
 def sweep(tmp_path, text="kx=0.65,1.25,2", name="sw", **kw):
@@ -104,6 +105,6 @@ def test_a_failed_run_is_reported_not_fatal(tmp_path):
 
 
 def test_missing_firmware_is_a_clear_error(tmp_path):
-    with pytest.raises(ex.ExperimentError, match="firmware ELF .* not found"):
+    with pytest.raises(FirmwareNotFound, match="firmware ELF .* not found"):
         ex.run_sweep(ex.parse_sweep_spec("kx=1,2"), out_dir=tmp_path, elf=tmp_path / "no.elf",
                      executor=ex.SerialExecutor(), progress=False)

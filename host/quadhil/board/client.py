@@ -10,7 +10,7 @@ from quadhil.board.msp import BadChecksum, ErrorFrame, MspError, NoReply, NoSuch
 from quadhil.board.replies import ReplyMatcher
 from quadhil.board.transport import EmulatorTransport, Transport, open_transport
 from quadhil.board.image import default_eeprom_path
-from quadhil.pio import firmware_elf_path
+from quadhil.pio import firmware_elf
 
 _POLL_S = 0.05
 # A partial frame a previous client left is dropped by the board once its bytes have stopped
@@ -88,7 +88,7 @@ def open_target(spec: str, timeout: float = 0.5, retries: int = 2, eeprom: Path 
     """An MSP client for a device path, a pyserial URL (socket://, loop://) or `emu` (the
     firmware ELF under the emulator, its EEPROM in `eeprom`, default .quadhil/emu-eeprom.bin)."""
     if spec == "emu":
-        transport = EmulatorTransport(elf or firmware_elf_path(),
+        transport = EmulatorTransport(firmware_elf(elf),
                                       eeprom or default_eeprom_path())
         return MspClient(transport, timeout=timeout, retries=retries)
     if "://" not in spec and not Path(spec).exists():

@@ -13,6 +13,7 @@ from typing import Protocol as TypingProtocol
 
 from quadhil import protocol
 from quadhil.board.msp import LinkLost, NoSuchPort
+from quadhil.pio import firmware_elf
 
 
 class Transport(TypingProtocol):
@@ -128,8 +129,7 @@ class EmulatorTransport:
     def __init__(self, elf: Path, eeprom: Path) -> None:
         from quadhil.emulator import Emulator   # loads libquademu: only for emulated targets
 
-        if not elf.exists():
-            raise NoSuchPort(f"emu: firmware ELF {elf} not found (run `quadhil build`)")
+        elf = firmware_elf(elf)
         eeprom.parent.mkdir(parents=True, exist_ok=True)
         self.name = f"emu:{elf.name}"
         self.emu = Emulator(str(elf), eeprom_path=str(eeprom))

@@ -22,7 +22,7 @@ from quadhil.cli.errors import EXIT_TARGET, CliError
 from quadhil.cli.values import (EepromImage, Firmware, InputFile, Number, OutputDir, OutputFile,
                                 Target, Vector)
 from quadhil.loop.live import LiveChannel
-from quadhil.pio import firmware_elf_path
+from quadhil.pio import firmware_elf
 
 HOVER = "hover"
 RUN_AXES = (*axes.NAMES, HOVER)         # what a run flies: a step on one axis, or a hover
@@ -151,12 +151,7 @@ def add_elf_option(p: argparse.ArgumentParser) -> None:
 
 def elf_path(args) -> Path:
     """--elf (checked as it was parsed), else the build output, which must exist."""
-    if args.elf:
-        return Path(args.elf)
-    elf = firmware_elf_path()
-    if not elf.exists():
-        raise CliError(f"firmware ELF {elf} not found: run `quadhil build`")
-    return elf
+    return firmware_elf(args.elf)
 
 
 def add_plant_options(p: argparse.ArgumentParser) -> None:

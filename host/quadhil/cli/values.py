@@ -172,8 +172,12 @@ class Firmware(InputFile):
     kind = "firmware"
 
     def __call__(self, text: str) -> str:
+        from quadhil.pio import FirmwareNotFound, firmware_elf
         if _stat(self.option, text) is None:
-            raise CliError(f"{self.option}: firmware ELF {text} not found")
+            try:
+                firmware_elf(text)
+            except FirmwareNotFound as e:
+                raise CliError(f"{self.option}: {e}") from None
         super().__call__(text)
         from quadhil.emulator import Emulator, EmulatorError
         try:

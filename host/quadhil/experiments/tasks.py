@@ -21,7 +21,7 @@ from quadhil.analysis.traces import RunTraces
 from quadhil.board.image import BoardImage
 from quadhil.experiments.errors import ExperimentError
 from quadhil.loop.lockstep import LockstepRun
-from quadhil.pio import firmware_elf_path
+from quadhil.pio import firmware_elf
 from quadhil.scenario import Scenario
 
 STEP_PERIOD_S = protocol.load().step_period_s       # one closed-loop step, the HIL state period
@@ -70,10 +70,7 @@ class RunOutcome:
 
 def check_elf(elf) -> str:
     """The firmware ELF to fly (default: the PlatformIO build output), which must exist."""
-    path = Path(elf).resolve() if elf else firmware_elf_path()
-    if not path.exists():
-        raise ExperimentError(f"firmware ELF {path} not found: build it with `quadhil build`")
-    return str(path)
+    return str(firmware_elf(elf).resolve())
 
 
 def task_elf(elf, runner) -> str | None:

@@ -29,6 +29,7 @@ from quadhil.loop.links import EmulatorLink
 from quadhil.loop.native import NativeSteps, general_path_reason
 from quadhil.loop.setup import SetupSession
 from quadhil.loop.viewer import ViewerLink
+from quadhil.pio import firmware_elf
 from quadhil.scenario import Scenario
 from quadhil.vehicle.plant import make_plant, plant_meta
 from quadhil.vehicle.sensors import BaroModel, ImuModel
@@ -82,9 +83,7 @@ class LockstepRun:
         for signal lost; t = 0 before the flight. on_step(run) is called after every step.
         native: fly the steps in native code when no step needs a Python hook (loop/native.py;
         False: always the general path, which writes the same log)."""
-        self.elf = Path(elf)
-        if not self.elf.exists():
-            raise RunError(f"firmware ELF {self.elf} not found: build it with `quadhil build`")
+        self.elf = firmware_elf(elf)
         self.sc = scenario
         self.proto = protocol.load()
         self.dt = self.proto.step_period_s if dt is None else dt
