@@ -6,7 +6,6 @@ import math
 import pytest
 
 from quadhil import emulator, protocol
-from quadhil.board import msp
 from quadhil.board.client import MspClient
 from quadhil.board import trajectory as tr
 from quadhil.board.trajectory import TrajectoryError, Waypoint

@@ -142,7 +142,7 @@ def test_the_firmware_accepts_exactly_the_range_protocol_toml_gives(tmp_path):
     from quadhil.board.msp import ErrorFrame
     with open_target("emu", eeprom=tmp_path / "ee.bin") as c:
         for loop in LOOPS:
-            for key, (lo, hi) in gain_file.limits(loop).items():
+            for key, (_, hi) in gain_file.limits(loop).items():
                 g = {**default_gains()[loop], key: hi}
                 c.request("QH_SET_GAINS", {"loop": LOOPS.index(loop), **g})
                 with pytest.raises(ErrorFrame):

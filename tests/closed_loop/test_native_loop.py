@@ -41,8 +41,8 @@ def fly_both(elf, tmp_path, sc, **kw):
     out = []
     for on in (True, False):
         log = tmp_path / f"{'native' if on else 'general'}.csv"
-        progress = []
-        run = LockstepRun(elf, sc, log, native=on, progress=lambda k, n: progress.append((k, n)),
+        progress: list[tuple[int, int]] = []
+        run = LockstepRun(elf, sc, log, native=on, progress=lambda k, n, p=progress: p.append((k, n)),
                           **kw)
         try:
             result = run.run()

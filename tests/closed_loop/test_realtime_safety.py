@@ -1,67 +1,14 @@
 """Real-time HIL safety against the emulated board over its pty: no arming without a stable
 tare, and a lost load-cell stream disarms the board and ends the run with a clear error."""
 
-import threading
-import time
 
-import numpy as np
 import pytest
 
-from quadhil.board import msp
-from quadhil.board.client import MspClient
 from quadhil import scenario
-from quadhil.emulator import Emulator
 from quadhil.loop.realtime import HilError, RealtimeRun
+from realtime_fakes import FakeCell, armed
 
 pytestmark = pytest.mark.realtime  # paced by the wall clock: runs alone (tests/conftest.py)
-
-
-class FakeCell:
-    """A load cell at hover thrust with chosen noise, that can go silent."""
-
-    def __init__(self, noise=0.0, silent_after=None):
-        self.rng = np.random.default_rng(1)
-        self.noise = noise
-        self.silent_after = silent_after
-        self.t0 = time.monotonic()
-        self.last = None
-        self.reads = 0
-
-    def read(self):
-        self.reads += 1
-        now = time.monotonic()
-        if self.silent_after is None or now - self.t0 < self.silent_after:
-            w = np.array([0, 0, -1.2 * 9.80665, 0, 0, 0]) + self.noise * self.rng.standard_normal(6)
-            self.last = (w, now)
-        return self.last
-
-    def close(self):
-        pass
-
-
-@pytest.fixture
-def board(elf, tmp_path):
-    emu = Emulator(str(elf), eeprom_path=str(tmp_path / "ee.bin"))
-    ready = threading.Event()
-    info = {}
-
-    def on_ready(ep):
-        info.update(ep)
-        ready.set()
-
-    th = threading.Thread(target=emu.serve, kwargs={"on_ready": on_ready, "duration": 30})
-    th.start()
-    assert ready.wait(5)
-    client = MspClient.open(info["pty"], timeout=0.5)
-    yield client
-    client.close()
-    emu.stop()
-    th.join(10)
-    emu.close()
-
-
-def armed(client):
-    return bool(client.request("STATUS")["flags"] & 1)
 
 
 def test_no_arming_without_a_stable_tare(board, tmp_path):

@@ -18,9 +18,7 @@ from quadhil import scenario
 from quadhil.cli import Interrupted, stop_on_signals
 from quadhil.loop.realtime import RealtimeRun
 from quadhil.loop.runlog import COLUMNS
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from test_realtime_safety import FakeCell, armed, board  # noqa: E402,F401 - board: a fixture
+from realtime_fakes import FakeCell, armed
 
 QUADHIL = [sys.executable, "-m", "quadhil.cli"]
 EXIT = {signal.SIGINT: 130, signal.SIGTERM: 143}

@@ -51,9 +51,9 @@ def model():
     omega_from_angles = B.ang_vel_in(N)
     B.set_ang_vel(N, u[0] * B.x + u[1] * B.y + u[2] * B.z)  # Eq. 9
 
-    O = me.Point("O")
-    O.set_vel(N, 0)
-    Bcm = O.locatenew("Bcm", x * N.x + y * N.y + z * N.z)
+    origin = me.Point("O")
+    origin.set_vel(N, 0)
+    Bcm = origin.locatenew("Bcm", x * N.x + y * N.y + z * N.z)
     Bcm.set_vel(N, u[3] * N.x + u[4] * N.y + u[5] * N.z)  # Eq. 8
     C = Bcm.locatenew("C", -(rx * B.x + ry * B.y + rz * B.z))  # r_C/Bcm = -r_Bcm/C
     C.v2pt_theory(Bcm, N, B)

@@ -3,11 +3,11 @@ measured for each log (docs/identify.md), and what a log cannot determine is fla
 
 import pytest
 
-from quadhil.identify import fit, flightlog, replay
+from quadhil.identify import SEGMENT_S, fit, flightlog, replay
 from ident_logs import HIDDEN
 
 
-def run(path, names, kind=None, segment_s=replay.SEGMENT_S):
+def run(path, names, kind=None, segment_s=SEGMENT_S):
     """Fit `names` from the defaults; the other hidden parameters are known (given)."""
     log = flightlog.load(path)
     rp = replay.Replay(log, log.input_kind(kind), segment_s)

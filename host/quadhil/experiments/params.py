@@ -7,7 +7,8 @@ import math
 from dataclasses import dataclass
 
 from quadhil.experiments.errors import ExperimentError
-from quadhil.vehicle.params import PARAM_AXIS, PARAM_PATHS
+from quadhil.vehicle.params import PARAM_AXIS as PARAM_AXIS  # the sweeps' axis per parameter
+from quadhil.vehicle.params import PARAM_PATHS
 
 
 def plant_defaults() -> dict[str, float]:

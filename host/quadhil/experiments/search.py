@@ -160,7 +160,7 @@ class _Tuner:
         rec = {"eval": n, "iteration": self.iteration,
                **{f"{loop}.{k}": g[loop][k] for loop, k in p.params}}
         per, errors = {}, []
-        for flight, task, out in zip(p.flights, tasks, outcomes):
+        for flight, out in zip(p.flights, outcomes):
             where = f"{flight.name}: " if many else ""
             per[flight.name] = {"cost": FAIL_COST}
             if not out.ok:

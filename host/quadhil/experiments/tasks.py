@@ -19,7 +19,6 @@ from pathlib import Path
 from quadhil import protocol
 from quadhil.analysis.traces import RunTraces
 from quadhil.board.image import BoardImage
-from quadhil.experiments.errors import ExperimentError
 from quadhil.loop.lockstep import LockstepRun
 from quadhil.pio import firmware_elf
 from quadhil.scenario import Scenario

@@ -16,7 +16,6 @@ from quadhil import _dynamics, protocol, state
 from quadhil.identify.flightlog import FlightLog
 from quadhil.experiments.params import plant_defaults
 from quadhil.scenario import DOF_LETTERS
-from quadhil.identify import SEGMENT_S
 from quadhil.vehicle.params import PARAMS, ROTOR_PARAMS
 from quadhil.vehicle.plant import set_body_params
 

@@ -15,7 +15,7 @@ from quadhil.experiments import run_sweep
 from quadhil.experiments.costs import axis_trace, load_reference, step_scenario
 from quadhil.experiments.document import Doc
 from quadhil.experiments.params import SweepSpec, fmt_value
-from quadhil.identify import fit, flightlog, replay
+from quadhil.identify import SEGMENT_S, fit, flightlog, replay
 from quadhil.identify.confirm import body_overrides
 from quadhil.identify.report import comparison_table
 from quadhil.loop.lockstep import LockstepRun
@@ -36,7 +36,7 @@ class Verification:
 def verify(measured: Path, axis: str, out_dir: Path, elf: str, ref_column: str | None = None,
            identify: list[str] | None = None, sweep: SweepSpec | None = None,
            size: float | None = None, window: float | None = None, html: bool = False,
-           segment_s: float = replay.SEGMENT_S, executor=None) -> Verification:
+           segment_s: float = SEGMENT_S, executor=None) -> Verification:
     measured = Path(measured)
     ref = load_reference(measured, axis, ref_column).trace
     log = flightlog.load(measured) if identify else None
