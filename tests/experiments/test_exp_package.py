@@ -20,4 +20,4 @@ def test_a_worker_imports_only_the_run_machinery():
                          check=True).stdout.split()
     # the trace reader, to read the logs back, but not the metrics and their scipy
     assert out == ["quadhil.analysis", "quadhil.analysis.traces", "quadhil.experiments",
-                   "quadhil.experiments.errors", "quadhil.experiments.tasks"]
+                   "quadhil.experiments.tasks"]
