@@ -37,7 +37,7 @@ def test_a_broken_limit_names_the_metric_its_limit_and_the_plot(tmp_path):
     r = pytest_in(tmp_path, "-q", "--basetemp", str(tmp_path / "runs"), "test_strict.py")
     assert r.returncode == 1
     line = next(ln for ln in r.stdout.splitlines() if "overshoot_pct =" in ln)
-    assert "limit 1 %" in line and "settling_time_s" not in line
+    assert "limit 1.00 %" in line and "settling_time_s" not in line
     png = line.rpartition("plot ")[2].rstrip(")")
     assert png.endswith(".png") and Path(png).is_file()
 

@@ -158,7 +158,7 @@ class Flight:
         """The step response on `axis` (default the scenario's step axis), from the step
         command to the end of the run; with a reference (a Flight, a (t, y) trace in SI or a
         CSV path readable by analysis.metrics.load_trace) also RMSE, R and f_med."""
-        from quadhil.experiments.costs import si_unit, step_metrics
+        from quadhil.analysis.metrics import si_unit, step_metrics
         ax = self._axis(axis)
         u = si_unit(ax.name)
         m = step_metrics(self.log, ax.name)

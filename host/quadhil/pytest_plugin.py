@@ -42,15 +42,16 @@ def assert_flight(flight, *, axis: str | None = None, overshoot_pct: float | Non
     |final error| in the axis's SI unit (rad or m). On failure the step plot is written beside
     the log and the message names each metric, its value, its limit and the plot."""
     __tracebackhide__ = True
+    from quadhil.analysis.metrics import shown
     m = flight.metrics(axis)
-    limits = {"overshoot_pct": (overshoot_pct, "%"), "settling_time_s": (settling_time_s, "s"),
-              "rise_time_s": (rise_time_s, "s"), "final_error": (final_error, m.unit)}
+    limits = {"overshoot_pct": overshoot_pct, "settling_time_s": settling_time_s,
+              "rise_time_s": rise_time_s, f"final_error_{m.unit}": final_error}
     broken = []
-    for name, (limit, unit) in limits.items():
-        value = getattr(m, name)
+    for key, limit in limits.items():
+        value = getattr(m, key.removesuffix(f"_{m.unit}"))
         if limit is not None and (value is None or abs(value) > limit):
-            shown = "never" if value is None else f"{value:.4g}"
-            broken.append(f"{m.axis} {name} = {shown} {unit}, limit {limit:g} {unit}")
+            broken.append(f"{m.axis} {key} = {shown(m.axis, key, value)}, limit "
+                          f"{shown(m.axis, key, limit).lstrip('+')}")
     if broken:
         png = flight.plot(flight.log.with_suffix(".png"), m.axis)
         raise AssertionError("; ".join(broken) + f" (run {flight.log}, plot {png})")

@@ -10,6 +10,9 @@ from pathlib import Path
 from quadhil import axes, protocol
 
 MODES = protocol.load().enum("mode")
+# A step run flies this long past its window, so that the paper's window after motion onset
+# (which follows the command by up to a few hundred ms) is complete in every command's run.
+TAIL_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -95,7 +98,8 @@ class Scenario:
 def step(axis: str, size: float | None = None, window: float | None = None,
          lead: float = 1.0, **kw) -> Scenario:
     """A step of `size` on `axis` (z: a climb of `size` metres, i.e. z decreases) after `lead`
-    seconds of hover at the origin, flown for `window` seconds after the step."""
+    seconds of hover at the origin, flown for `window` (default the axis's) and TAIL_S seconds
+    after the step: the one definition of a step run's length that every command flies."""
     if axis not in axes.AXES:
         raise ValueError(f"step axis must be one of {', '.join(axes.NAMES)}, not {axis!r}")
     a = axes.AXES[axis]
@@ -103,7 +107,7 @@ def step(axis: str, size: float | None = None, window: float | None = None,
     window = a.window_s if window is None else window
     hold = Setpoint(mode=a.mode)
     target = {"z": replace(hold, z=-size)}.get(axis) or replace(hold, **{axis: size})
-    return Scenario(name=f"step-{axis}", duration=lead + window,
+    return Scenario(name=f"step-{axis}", duration=lead + window + TAIL_S,
                     schedule=((0.0, hold), (lead, target)), free_dof=kw.pop("free_dof", a.rig),
                     step_axis=axis, step_size=size, **kw)
 

@@ -17,7 +17,8 @@ def test_sim_writes_log_sidecar_plot_and_metrics(tmp_path, capsys):
     for suffix in (".csv", ".json", ".png"):
         assert (tmp_path / f"step-pitch{suffix}").stat().st_size > 1000
     meta = json.loads((tmp_path / "step-pitch.json").read_text())
-    assert meta["firmware_sha256"] and meta["rows"] == 312 and meta["seed"] == 0
+    # 1 s hover, the 1.5 s window and the 1 s tail at 125 Hz
+    assert meta["firmware_sha256"] and meta["rows"] == 438 and meta["seed"] == 0
 
 
 def test_pid_set_save_survives_a_new_emulator(tmp_path, capsys):

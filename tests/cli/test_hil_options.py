@@ -9,6 +9,7 @@ import pytest
 from quadhil import axes
 from quadhil.cli import hil
 from quadhil.cli.errors import EXIT_FAIL, EXIT_USAGE, CliError
+from quadhil.scenario import TAIL_S
 
 
 class Stdin(io.StringIO):
@@ -59,8 +60,8 @@ def test_duration_is_the_time_flown_after_arming():
     assert scenario("--duration", "7.5").duration == 7.5                      # a hover
     s = scenario("--axis", "pitch", "--duration", "4")
     assert s.duration == 4 and s.step_axis == "pitch" and s.schedule[1][0] == 1.0
-    # without it: the step's lead and the paper's window
-    assert scenario("--axis", "pitch").duration == 1.0 + axes.AXES["pitch"].window_s
+    # without it: the step's lead, the paper's window and the tail every step run flies
+    assert scenario("--axis", "pitch").duration == 1.0 + axes.AXES["pitch"].window_s + TAIL_S
 
 
 @pytest.mark.parametrize("argv, needle", [

@@ -88,7 +88,7 @@ def test_step_x_compares_hil_and_mocap(elf, tmp_path, capsys):
     assert 0 < c["rmse"] < 0.04
     assert (tmp_path / "step-x-hil-mocap.png").stat().st_size > 10_000
     for run in s["runs"].values():
-        assert abs(run["final_error"]) <= 0.10
+        assert abs(run["final_error_m"]) <= 0.10
 
 
 def test_bad_source_list_is_a_usage_error(elf, tmp_path, capsys):

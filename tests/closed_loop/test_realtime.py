@@ -52,7 +52,7 @@ def test_hil_step_prints_metrics_compares_with_a_reference_and_plots(emulated_ri
     s = json.loads(hil.stdout)
     assert s["steps"] == 500 and s["rate_hz"] == 125
     assert s["axis"] == "pitch" and s["target"] == pytest.approx(target, abs=1e-4)  # wire lsb
-    assert abs(s["final_error"]) < np.radians(1.5), s     # the step was flown and held
+    assert abs(s["final_error_rad"]) < np.radians(1.5), s     # the step was flown and held
     assert s["settling_time_s"] is not None
     assert s["vs_reference"]["rmse"] < np.radians(5), s["vs_reference"]
     assert (tmp_path / "hil-step-pitch.png").stat().st_size > 10_000

@@ -25,7 +25,7 @@ def firmware_status() -> str | None:
         return f"no firmware ELF at {elf} (build it with `quadhil build`)"
     import tempfile
     with tempfile.TemporaryDirectory() as tmp:
-        task = ex.RunTask("probe", ex.step_scenario("pitch", None, 1.0, 0, tail=0.0),
+        task = ex.RunTask("probe", ex.step_scenario("pitch", None, 1.0, 0),
                           str(Path(tmp) / "probe.csv"), elf=str(elf))
         out = ex.execute_task(task)
         if not out.ok:

@@ -23,7 +23,7 @@ def pool():
 def worst_case(gains: dict, axis: str, window: float, elf: str, out: Path) -> float:
     """`gains` flown over the robust variation set, on its own (no tuning code): the worst
     step cost."""
-    sc = ex.step_scenario(axis, None, window, 0, tail=0.0)
+    sc = ex.step_scenario(axis, None, window, 0)
     costs = []
     for f in flights(axis, sc, {}, robust=True):
         task = ex.RunTask(f.file_name, f.scenario, str(out / f"{f.file_name}.csv"), elf=elf,
@@ -79,8 +79,7 @@ def test_reference_recovers_the_gains_that_flew_it(tmp_path, firmware, pool):
     true = {**default_gains()["pitch"], "kp": default_gains()["pitch"]["kp"] * 1.4,
             "kd": default_gains()["pitch"]["kd"] * 0.8}
     ref = tmp_path / "flight.csv"
-    out = ex.execute_task(ex.RunTask("flight", ex.step_scenario("pitch", None, 2.0, 0,
-                                                                tail=ex.TAIL_S),
+    out = ex.execute_task(ex.RunTask("flight", ex.step_scenario("pitch", None, 2.0, 0),
                                      str(ref), elf=firmware, gains={"pitch": true}))
     assert out.ok, out.error
     res = ex.tune_gains("pitch", keys=("kp", "kd"), budget=20, window=2.0, reference=ref,

@@ -59,14 +59,14 @@ def test_table_in_display_units_and_json_in_si(tmp_path, capsys):
             assert set(m) == {"cost", "overshoot_pct", "settling_time_s", f"settling_band_{unit}",
                               "rise_time_s", f"final_error_{unit}", f"rmse_{unit}"}
             cells = row_of(text, r["scenario"], which)
-            digits = 2 if show == "deg" else 3
+            digits = 3 if show == "deg" else 4
             assert cells[-4] == f"{m[f'settling_band_{unit}'] * scale:.{digits}f} {show}"
             err = float(cells[-2].split()[0])
             assert cells[-2].endswith(f" {show}")
-            assert err == pytest.approx(m[f"final_error_{unit}"] * scale, abs=0.006)
+            assert err == pytest.approx(m[f"final_error_{unit}"] * scale, abs=0.0006)
             assert float(cells[-1].split()[0]) == pytest.approx(m[f"rmse_{unit}"] * scale,
-                                                                abs=0.006)
-            assert cells[-6] == f"{m['overshoot_pct']:.1f} %"
+                                                                abs=0.0006)
+            assert cells[-6] == f"{m['overshoot_pct']:.2f} %"
     assert (tmp_path / "t" / "pitch" / "tune.png").exists()
     assert (tmp_path / "t" / "x" / "tuned.csv").exists()
     assert doc["plots"] == {"pitch": "pitch/tune.png", "x": "x/tune.png"}

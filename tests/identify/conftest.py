@@ -33,7 +33,7 @@ def sim_log(elf, tmp_path_factory):
 def z_log(elf, tmp_path_factory):
     """The paper's z step on its rig (x and y held): nothing turns."""
     path = tmp_path_factory.mktemp("ident") / "step-z.csv"
-    LockstepRun(elf, step_scenario("z", None, 4.0, 0, tail=0.0), path,
+    LockstepRun(elf, step_scenario("z", None, 3.0, 0), path,
                 plant_params=HIDDEN).run()
     return path
 

@@ -1,6 +1,7 @@
-"""Step-response metrics of the paper (section II.C): truncate each trace to its motion onset,
-window it per axis, resample to 100 Hz, then RMSE, Pearson R, percent overshoot O and median
-power frequency f_med; plus the drag-sweep table (the paper's Tables 2-5).
+"""Step-response metrics: the one record of a step run's figures (step_metrics) that every output
+prints or stores, and the paper's comparison (section II.C): truncate each trace to its motion
+onset, window it per axis, resample to 100 Hz, then RMSE, Pearson R, percent overshoot O and
+median power frequency f_med; plus the drag-sweep table (the paper's Tables 2-5).
 
 Traces are (t, y) numpy arrays in the run log's SI units (rad, m, z down)."""
 
@@ -11,12 +12,11 @@ import numbers
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy.signal import periodogram
 
 from quadhil import axes
 # The trace reader, in traces.py so that pool workers read their logs back without scipy
 from quadhil.analysis.traces import (TIME_NAMES, check_axis, column_index,  # noqa: F401
-                                     load_trace, parse_cell)
+                                     column_trace, load_trace, parse_cell)
 
 # Seconds after motion onset that capture the transient (paper: 5 s yaw and pitch, 14 s z,
 # 10 s x; roll and y follow pitch and x by symmetry).
@@ -132,6 +132,86 @@ def rise_time(t, y, start: float, target: float, t_step: float, low: float = 0.1
     return float(t[at_high[0]] - t[at_low[0]])
 
 
+def step_command(t, sp) -> tuple[float, int]:
+    """When a run commanded its step, from its setpoint column: (the time of the last row before
+    the setpoint changes, the index of the first row that shows the new one). A row holds the
+    state after the control step that flew its setpoint, so the command went out at the previous
+    row's time: the scenario's step time in a lockstep log."""
+    sp = np.asarray(sp, dtype=float)
+    moved = np.nonzero(sp != sp[0])[0]
+    if not len(moved):
+        raise ValueError("the setpoint never steps")
+    k = int(moved[0])
+    return float(t[k - 1]), k
+
+
+# A step record keeps its figures at these decimals, so every output shows the same value: times
+# to the ms (the log's rows are 8 ms apart), overshoot to 0.01 %, errors to 1e-6 rad or m.
+DECIMALS = {"time": 3, "pct": 2, "si": 6}
+
+
+def _rounded(v: float | None, kind: str) -> float | None:
+    return None if v is None else round(float(v), DECIMALS[kind])
+
+
+def si_unit(axis: str) -> str:
+    """The SI unit of an axis's values in a run log, as a record's keys carry it."""
+    return "rad" if axes.get(axis).is_angle else "m"
+
+
+def step_response(t, y, sp, axis: str) -> dict:
+    """The figures of a step on `axis` from its state trace y and setpoint trace sp on the
+    samples t, SI with the unit in each key, from the step command (step_command) to the end of
+    the trace: overshoot, settling time within the axis's band, rise time 10-90 %, final error
+    and RMSE to the ideal step (the setpoint)."""
+    ax, u = axes.get(axis), si_unit(axis)
+    t, y, sp = (np.asarray(v, dtype=float) for v in (t, y, sp))
+    t_cmd, k = step_command(t, sp)
+    start, goal = float(sp[0]), float(sp[-1])
+    e = y[k:] - sp[k:]
+    return {"overshoot_pct": _rounded(overshoot(y[k:], start, goal), "pct"),
+            "settling_time_s": _rounded(settling_time(t, y, goal, ax.settle_band, t_cmd),
+                                        "time"),
+            f"settling_band_{u}": ax.settle_band,
+            "rise_time_s": _rounded(rise_time(t, y, start, goal, t_cmd), "time"),
+            f"final_error_{u}": _rounded(y[-1] - goal, "si"),
+            f"rmse_{u}": _rounded(np.sqrt(np.mean(e * e)), "si")}
+
+
+def step_traces(log, axis: str):
+    """(t, y, setpoint on t's samples) of the axis in a run log (a CSV path or RunTraces)."""
+    a = axes.get(axis)
+    t, y = column_trace(log, a.column)
+    ts, sp = column_trace(log, a.setpoint_column)
+    if len(ts) != len(t) or not np.array_equal(ts, t):
+        sp = np.interp(t, ts, sp)
+    return t, y, sp
+
+
+def step_metrics(log, axis: str) -> dict:
+    """The step record (step_response) of a run log: what every command prints or stores of a
+    step run."""
+    traces = step_traces(log, axis)
+    try:
+        return step_response(*traces, axis)
+    except ValueError as e:
+        raise ValueError(f"{log}: {axis}: {e}") from None
+
+
+def shown(axis: str, key: str, value) -> str:
+    """A step record's value as every text output shows it: angles in deg to 0.001, positions in
+    m to 0.1 mm, times to the ms, overshoot to 0.01 %; None is "never" ("not settled")."""
+    if value is None:
+        return "not settled" if key == "settling_time_s" else "never"
+    if key == "overshoot_pct":
+        return f"{value:.2f} %"
+    if key.endswith("_s"):
+        return f"{value:.3f} s"
+    ax = axes.get(axis)
+    sign = "+" if key.startswith("final_error") else ""
+    return f"{ax.display(value):{sign}.{3 if ax.is_angle else 4}f} {ax.unit}"
+
+
 def median_power_frequency(y, hz: float) -> float:
     """Frequency (Hz) splitting the area under the power spectrum into two equal halves.
 
@@ -139,6 +219,7 @@ def median_power_frequency(y, hz: float) -> float:
     the area is the cumulative sum over frequency bins (resolution hz / len(y)), and the result
     is the first bin where it reaches half the total, so a sinusoid on a bin gives its own
     frequency exactly."""
+    from scipy.signal import periodogram
     f, p = periodogram(np.asarray(y, dtype=float), fs=hz, detrend="constant")
     area = np.cumsum(p)
     if area[-1] == 0:
@@ -160,7 +241,8 @@ def prepare(t, y, axis: str, step: float | None = None, hz: float = RESAMPLE_HZ,
 @dataclass
 class Comparison:
     """Trace A (e.g. simulated) against trace B (e.g. measured), in SI units (rad or m).
-    Overshoots are None when no target was given."""
+    Overshoots (on each trace's samples in its window, at the step record's precision) are
+    None when no target was given."""
     axis: str
     onset_a_s: float
     onset_b_s: float
@@ -189,19 +271,19 @@ def compare(trace_a, trace_b, axis: str, target: float | None = None,
     are runs of one schedule, which commanded the step at that time of both) its value at the
     command, from where its onset is searched (motion_onset)."""
     check_axis(axis)
-    prepared, starts = [], []
+    prepared, peaks = [], []
     for t, y in (trace_a, trace_b):
         y0 = start_value(t, y, commanded_at)
-        starts.append(y0)
         step = None if target is None else target - y0
         prepared.append(prepare(t, y, axis, step, hz, commanded_at))
+        if target is not None:
+            # On the logged samples of the window, as the step record takes it
+            _, yw = window(t, y, prepared[-1][0], WINDOW_S[axis])
+            peaks.append(_rounded(overshoot(yw, y0, target), "pct"))
     (oa, _, ya), (ob, _, yb) = prepared
     n = min(len(ya), len(yb))
     ya, yb = ya[:n], yb[:n]
-    oa_pct = ob_pct = None
-    if target is not None:
-        oa_pct = overshoot(ya, starts[0], target)
-        ob_pct = overshoot(yb, starts[1], target)
+    oa_pct, ob_pct = peaks or (None, None)
     return Comparison(axis=axis, onset_a_s=oa, onset_b_s=ob, duration_s=n / hz,
                       rmse=rmse(ya, yb), r=pearson_r(ya, yb), overshoot_a_pct=oa_pct,
                       overshoot_b_pct=ob_pct, fmed_a_hz=median_power_frequency(ya, hz),

@@ -66,6 +66,22 @@ def comparison_lines(row: dict, indent: str = "") -> list[str]:
     return lines
 
 
+def step_lines(s: dict) -> list[str]:
+    """A step record (run.step_metrics) as text, each value as metrics.shown gives it."""
+    from quadhil.analysis.metrics import shown
+    name, u = s["axis"], s["unit"]
+    axis = axes.get(name)
+
+    def show(key: str) -> str:
+        return shown(name, key, s[key])
+    return [f"step:           {name} to {axis.display(s['target']):.3f} {axis.unit}",
+            f"final error:    {show(f'final_error_{u}')}",
+            f"overshoot:      {show('overshoot_pct')}",
+            f"settling time:  {show('settling_time_s')} (band +-{show(f'settling_band_{u}')})",
+            f"rise 10-90 %:   {show('rise_time_s')}",
+            f"rmse to step:   {show(f'rmse_{u}')}"]
+
+
 def format_summary(s: dict) -> str:
     """The text form of a run's summary (run.summarize, hil.summarize), values in display units."""
     lines = [f"log:            {s['log']}"]
@@ -74,13 +90,7 @@ def format_summary(s: dict) -> str:
     if "plot" in s:
         lines.append(f"plot:           {s['plot']}")
     if "axis" in s:
-        axis = axes.get(s["axis"])
-        lines += [f"step:           {s['axis']} to {axis.display(s['target']):.3f} {axis.unit}",
-                  f"final error:    {axis.display(s['final_error']):+.3f} {axis.unit}",
-                  f"overshoot:      {s['overshoot_pct']:.1f} %",
-                  "settling time:  " + ("not settled" if s["settling_time_s"] is None
-                                        else f"{s['settling_time_s']:.2f} s")
-                  + f" (band +-{axis.display(axis.settle_band):g} {axis.unit})"]
+        lines += step_lines(s)
     if "vs_reference" in s:
         lines += ["vs reference:"] + comparison_lines(s["vs_reference"], "  ")
     if "sim_s" in s:

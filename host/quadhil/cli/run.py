@@ -115,22 +115,15 @@ def summarize(result, scenario) -> dict:
 
 
 def step_metrics(log, scenario) -> dict:
-    """A step run's response from its log (SI values; "unit" names the unit of target,
-    final_error and settling_band); {} for a run without a step."""
+    """A step run's record (analysis.metrics.step_metrics: SI, the unit in each key) with its
+    axis, the unit and the target; {} for a run without a step."""
     if not scenario.step_axis:
         return {}
     from quadhil.analysis import metrics
     axis = axes.get(scenario.step_axis)
-    t, y = metrics.load_trace(log, value_col=axis.column)
-    _, target = metrics.load_trace(log, value_col=axis.setpoint_column)
-    start, goal = target[0], target[-1]
-    step_t = next(t0 for t0, _ in scenario.schedule if t0 > 0)
-    settled = metrics.settling_time(t, y, goal, axis.settle_band, step_t)
-    return dict(axis=axis.name, unit=axis.column.rpartition("_")[2], target=float(goal),
-                final_error=float(y[-1] - goal),
-                overshoot_pct=round(metrics.overshoot(y[t >= step_t], start, goal), 2),
-                settling_time_s=None if settled is None else round(settled, 3),
-                settling_band=axis.settle_band)
+    _, _, sp = metrics.step_traces(log, axis.name)
+    return dict(axis=axis.name, unit=metrics.si_unit(axis.name), target=float(sp[-1]),
+                **metrics.step_metrics(log, axis.name))
 
 
 def load_reference(args, scenario):

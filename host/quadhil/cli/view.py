@@ -132,8 +132,9 @@ def cmd_view(args) -> int:
     duration = args.duration or FOREVER_S
     if duration <= lead:
         raise CliError(f"--duration must exceed the {lead:g} s hover before the step")
+    # --duration is how long the view flies, the step's tail included
     scenario = opt.build_scenario(args.axis, size=args.size, window=duration - lead,
-                                  bounded=False)
+                                  bounded=False).with_(duration=duration)
     channel = opt.live_channel(args, scenario=scenario.name, pace=args.speed)
     elf, board = opt.elf_path(args), opt.board_image(args)
     view = opt.attach_view(args, channel)       # first: a refused view option leaves no run

@@ -29,7 +29,7 @@ AXIS_LOOP = {n: a.loop for n, a in axes.AXES.items()}
 # quadhil.experiments.tasks, and so this package, and need none of the metrics (scipy.signal),
 # sweep, tuning and report modules that only the calling process uses.
 _EXPORTS = {
-    "costs": ("FAIL_COST", "OBJECTIVES", "TAIL_S", "axis_trace", "setpoint_trace", "step_cost",
+    "costs": ("FAIL_COST", "OBJECTIVES", "axis_trace", "setpoint_trace", "step_cost",
               "step_scenario"),
     "errors": ("ExperimentError",),
     "executors": ("DaskExecutor", "PoolExecutor", "SerialExecutor", "make_executor",

@@ -1,5 +1,5 @@
 """The step an experiment flies on an axis, the traces of it in a run log, its cost against the
-ideal step or a recorded trace (what tuning minimizes), and the step-response figures of a run."""
+ideal step or a recorded trace (what tuning minimizes)."""
 
 from __future__ import annotations
 
@@ -10,13 +10,11 @@ import numpy as np
 
 from quadhil import axes
 from quadhil.analysis import metrics
-from quadhil.analysis.metrics import load_trace, overshoot
+from quadhil.analysis.metrics import load_trace, si_unit
 from quadhil.analysis.traces import column_trace
 from quadhil.experiments.errors import ExperimentError
 from quadhil.scenario import Disturbances, Scenario, step
 
-# Each run flies this long past the metric window so the window after motion onset is complete.
-TAIL_S = 1.0
 FAIL_COST = 1000.0          # cost of a run that failed or whose trace is not finite
 OBJECTIVES = ("itae", "rmse")
 _trapezoid = np.trapezoid if hasattr(np, "trapezoid") else np.trapz     # numpy < 2: trapz
@@ -52,12 +50,17 @@ def step_columns(axis: str) -> tuple[str, str]:
 
 
 def step_cost(log, axis: str, objective: str = "itae", overshoot_weight: float = 1.0) -> dict:
-    """Cost of a step run against the ideal step (its own setpoint column), from the step
-    command on: errors are normalized by the step size, so 1.0 means "never moved".
+    """Cost of a step run against the ideal step (its own setpoint column), from the first row
+    flown with the step command on (metrics.step_command): errors are normalized by the step
+    size, so 1.0 means "never moved".
     itae = 2 / W^2 * integral of t |e| dt over the window W (1.0 for a vehicle that never moves);
-    rmse = sqrt(mean(e^2)). cost = that + overshoot_weight * O / 100."""
+    rmse = sqrt(mean(e^2)). cost = that + overshoot_weight * O / 100, O the step record's."""
     check_objective(objective)
-    t, y, sp, k = _step_traces(log, axis)
+    t, y, sp = metrics.step_traces(log, axis)
+    try:
+        _, k = metrics.step_command(t, sp)
+    except ValueError as e:
+        raise ValueError(f"{log}: {axis}: {e}") from None
     size = sp[-1] - sp[0]
     tau = t[k:] - t[k]
     e = (y[k:] - sp[k:]) / size
@@ -66,43 +69,11 @@ def step_cost(log, axis: str, objective: str = "itae", overshoot_weight: float =
     w = tau[-1]
     itae = float(2.0 / (w * w) * _trapezoid(tau * np.abs(e), tau))
     rms = float(np.sqrt(np.mean(e * e)))
-    os_pct = float(overshoot(y[k:], sp[0], sp[-1]))
+    os_pct = metrics.step_response(t, y, sp, axis)["overshoot_pct"]
     base = itae if objective == "itae" else rms
     cost = base + overshoot_weight * os_pct / 100.0
     return {"cost": float(cost) if math.isfinite(cost) else FAIL_COST, "itae": itae,
             "rmse": rms, "overshoot_pct": os_pct}
-
-
-def _step_traces(log, axis: str):
-    """(t, y, setpoint on t's samples, index of the step command)."""
-    t, y = axis_trace(log, axis)
-    ts, sp = setpoint_trace(log, axis)
-    if len(ts) != len(t) or not np.array_equal(ts, t):
-        sp = np.interp(t, ts, sp)
-    moved = np.nonzero(sp != sp[0])[0]
-    if not len(moved):
-        raise ValueError(f"{log}: the setpoint of {axis} never steps")
-    return t, y, sp, moved[0]
-
-
-def si_unit(axis: str) -> str:
-    """The SI unit of an axis's values in a run log, as JSON keys carry it."""
-    return "rad" if axes.get(axis).is_angle else "m"
-
-
-def step_metrics(log, axis: str) -> dict:
-    """The figures of a step run in SI, the unit in each key, from the step command to the end
-    of the run: overshoot, settling time within the axis's band, rise time 10-90 %, final error
-    and RMSE to the ideal step (the setpoint)."""
-    ax, u = axes.get(axis), si_unit(axis)
-    t, y, sp, k = _step_traces(log, axis)
-    start, goal, t_step = float(sp[0]), float(sp[-1]), float(t[k])
-    e = y[k:] - sp[k:]
-    return {"overshoot_pct": overshoot(y[k:], start, goal),
-            "settling_time_s": metrics.settling_time(t, y, goal, ax.settle_band, t_step),
-            f"settling_band_{u}": ax.settle_band,
-            "rise_time_s": metrics.rise_time(t, y, start, goal, t_step),
-            f"final_error_{u}": float(y[-1] - goal), f"rmse_{u}": float(np.sqrt(np.mean(e * e)))}
 
 
 @dataclass(frozen=True)
@@ -160,14 +131,14 @@ def load_reference(path, axis: str, column: str | None = None) -> ReferenceJudge
 
 
 def step_scenario(axis: str, size: float | None, window: float | None, seed: int,
-                  tail: float = TAIL_S, disturbances=None) -> Scenario:
-    """The paper's step for the axis (size and window overridable), flown `tail` s longer."""
+                  disturbances=None) -> Scenario:
+    """The paper's step for the axis (scenario.step: size and window overridable), checked."""
     w = axes.get(axis).window_s if window is None else window
     if w <= 0:
         raise ExperimentError(f"--window must be > 0 s, got {w:g}")
     if size is not None and (not math.isfinite(size) or size == 0):
         raise ExperimentError(f"--size must be a non-zero number, got {size!r}")
-    sc = step(axis, size=size, window=w + tail, seed=seed,
+    sc = step(axis, size=size, window=w, seed=seed,
               disturbances=disturbances or Disturbances())
     for _, sp in sc.schedule:
         try:

@@ -14,12 +14,10 @@ import math
 import shutil
 from pathlib import Path
 
-import numpy as np
-
 from quadhil import axes
-from quadhil.analysis.metrics import settling_time
+from quadhil.analysis.metrics import shown, si_unit, step_metrics
 from quadhil.board.gains import GAIN_KEYS
-from quadhil.experiments.costs import axis_trace, setpoint_trace, step_cost
+from quadhil.experiments.costs import step_cost
 from quadhil.experiments.document import Doc
 from quadhil.experiments.errors import ExperimentError
 from quadhil.experiments.params import fmt_value
@@ -227,18 +225,8 @@ def _firmware_rows(meta: dict) -> list[list[str]]:
 
 
 def run_metrics(log: Path, axis: str) -> dict:
-    """Overshoot, settling time, final error (display unit) and the normalized costs of one
-    step run."""
-    t, y = axis_trace(log, axis)
-    _, sp = setpoint_trace(log, axis)
-    goal = sp[-1]
-    moved = np.nonzero(sp != sp[0])[0]
-    t_step = t[moved[0]] if len(moved) else t[0]
-    settled = settling_time(t, y, goal, axes.get(axis).settle_band, t_step)
-    cost = step_cost(log, axis) if len(moved) else {}
-    return {"overshoot_pct": cost.get("overshoot_pct"), "settling_s": settled,
-            "final_error": axes.get(axis).display(float(y[-1] - goal)), "itae": cost.get("itae"),
-            "rmse": cost.get("rmse")}
+    """A step run's record (metrics.step_metrics) and its normalized ITAE."""
+    return {**step_metrics(log, axis), "itae": step_cost(log, axis)["itae"]}
 
 
 def runs_section(doc: Doc, logs: list[Path], assets: _Assets) -> None:
@@ -252,8 +240,8 @@ def runs_section(doc: Doc, logs: list[Path], assets: _Assets) -> None:
         rows.append(row)
         if plotted:
             by_axis.setdefault(plotted, []).append(log)
-    doc.table(["run", "step", "plant overrides", "gain overrides", "seed", "O (%)",
-               "settling (s)", "final error", "ITAE"], rows)
+    doc.table(["run", "step", "plant overrides", "gain overrides", "seed", "overshoot",
+               "settling", "final error", "ITAE"], rows)
     _run_plots(doc, by_axis, assets)
     details = [_run_details(log, meta) for log in logs if (meta := sidecar(log))]
     if details:
@@ -277,10 +265,10 @@ def _run_row(log: Path, meta: dict) -> tuple[list[str], str | None]:
         mt = run_metrics(log, axis)
     except ValueError as e:
         return row + [f"error: {e}", "-", "-", "-"], None
-    return row + [num(mt["overshoot_pct"]),
-                  "not settled" if mt["settling_s"] is None else num(mt["settling_s"]),
-                  f"{mt['final_error']:+.3f} {axes.AXES[axis].unit}",
-                  num(mt["itae"], ".4f")], axis
+    u = si_unit(axis)
+    return row + [shown(axis, k, mt[k]) for k in ("overshoot_pct", "settling_time_s",
+                                                 f"final_error_{u}")] \
+        + [num(mt["itae"], ".4f")], axis
 
 
 def _run_plots(doc: Doc, by_axis: dict[str, list[Path]], assets: _Assets) -> None:

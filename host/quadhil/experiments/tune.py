@@ -17,7 +17,7 @@ from quadhil.board import gain_file
 from quadhil.board.gains import GAIN_KEYS, default_gains
 from quadhil.experiments import cascade, robust as rb, tune_report
 from quadhil.experiments.costs import (StepJudge, check_axis, check_objective, load_reference,
-                                       step_scenario, TAIL_S)
+                                       step_scenario)
 from quadhil.experiments.errors import ExperimentError
 from quadhil.experiments.executors import open_batch, run_tasks
 from quadhil.experiments.params import parse_param_overrides
@@ -171,7 +171,6 @@ def _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, 
     for lps, a in c["stage_axes"]:
         own = a == axis                     # --size and --window are the --axis step's
         sc = step_scenario(a, size if own else None, window if own else None, seed,
-                           tail=TAIL_S if reference is not None else 0.0,
                            disturbances=disturbances)
         stages.append(_Stage(lps, a, rb.flights(a, sc, fixed, False), shown=not robust))
         if robust:

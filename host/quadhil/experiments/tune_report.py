@@ -14,7 +14,8 @@ from pathlib import Path
 from quadhil import axes
 from quadhil.board import gain_file
 from quadhil.experiments import robust as rb
-from quadhil.experiments.costs import FAIL_COST, si_unit, step_metrics
+from quadhil.analysis.metrics import shown, si_unit, step_metrics
+from quadhil.experiments.costs import FAIL_COST
 
 EDGE = 0.05                 # a tuned gain this close to a bound, as a share of the log2 range
 
@@ -256,13 +257,7 @@ def _write(res: TuneResult) -> None:
 
 def _cost(axis: str, cost: float, reference: bool) -> str:
     """A cost as shown: a reference's RMSE in the display unit, else the unitless number."""
-    return _show(axis, cost) if reference else f"{cost:.4f}"
-
-
-def _show(axis: str, si, signed: bool = False) -> str:
-    """An SI value in the axis's display unit: deg to 0.01, m to the mm."""
-    ax = axes.get(axis)
-    return f"{ax.display(si):{'+' if signed else ''}.{2 if ax.is_angle else 3}f} {ax.unit}"
+    return shown(axis, f"rmse_{si_unit(axis)}", cost) if reference else f"{cost:.4f}"
 
 
 TABLE_NOTE = ("settling: from the step command, within the band; rise: 10-90 % of the step; "
@@ -285,14 +280,10 @@ def table_rows(rows: list[dict], objective: str) -> tuple[list[str], list[list[s
             if "error" in m:
                 body.append([name, which, m["error"]] + [""] * 6)
                 continue
-            settle = m["settling_time_s"]
             body.append([name, which, _cost(r["axis"], m["cost"], ref),
-                         f"{m['overshoot_pct']:.1f} %",
-                         "not settled" if settle is None else f"{settle:.2f} s",
-                         _show(r["axis"], m[f"settling_band_{u}"]),
-                         "-" if m["rise_time_s"] is None else f"{m['rise_time_s']:.2f} s",
-                         _show(r["axis"], m[f"final_error_{u}"], signed=True),
-                         _show(r["axis"], m[f"rmse_{u}"])])
+                         *(shown(r["axis"], k, m[k]) for k in
+                           ("overshoot_pct", "settling_time_s", f"settling_band_{u}",
+                            "rise_time_s", f"final_error_{u}", f"rmse_{u}"))])
     return head, body
 
 
