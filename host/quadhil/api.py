@@ -103,9 +103,10 @@ class EmulatedBoard:
 
 @dataclass(frozen=True)
 class StepMetrics:
-    """A step response's figures. final_error, settling_band and rmse are in `unit` (rad or m,
-    the run log's SI units, z down); times in s. rmse, r and fmed_hz are against a reference
-    trace after the paper's preprocessing (analysis.metrics.compare), None without one."""
+    """A step response's figures. final_error, settling_band, oscillation and rmse are in `unit`
+    (rad or m, the run log's SI units, z down); times in s. rmse, r and fmed_hz are against a
+    reference trace after the paper's preprocessing (analysis.metrics.compare), None without
+    one."""
     axis: str
     unit: str
     overshoot_pct: float
@@ -113,6 +114,8 @@ class StepMetrics:
     settling_band: float
     rise_time_s: float | None           # 10-90 %; None: never reached 90 %
     final_error: float
+    oscillation: float                  # peak-to-peak about the trend over the last second
+    oscillating: bool                   # oscillation above 2 % of the step: not really settled
     rmse: float | None = None
     r: float | None = None
     fmed_hz: float | None = None
@@ -169,7 +172,9 @@ class Flight:
         return StepMetrics(axis=ax.name, unit=u, overshoot_pct=m["overshoot_pct"],
                            settling_time_s=m["settling_time_s"],
                            settling_band=m[f"settling_band_{u}"], rise_time_s=m["rise_time_s"],
-                           final_error=m[f"final_error_{u}"], **extra)
+                           final_error=m[f"final_error_{u}"],
+                           oscillation=m[f"oscillation_{u}"], oscillating=m["oscillating"],
+                           **extra)
 
     def trace(self, axis: str | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(t, y) of the axis's state column, SI."""

@@ -38,7 +38,8 @@ def assert_flight(flight, *, axis: str | None = None, overshoot_pct: float | Non
                   settling_time_s: float | None = None, rise_time_s: float | None = None,
                   final_error: float | None = None) -> None:
     """Each given limit is a maximum of the step response on `axis` (default the scenario's):
-    overshoot in %, settling and rise time in s (a run that never settles or rises fails), and
+    overshoot in %, settling and rise time in s (a run that never settles or rises fails, and so
+    does a settling limit on a run still oscillating at its end), and
     |final error| in the axis's SI unit (rad or m). On failure the step plot is written beside
     the log and the message names each metric, its value, its limit and the plot."""
     __tracebackhide__ = True
@@ -52,6 +53,10 @@ def assert_flight(flight, *, axis: str | None = None, overshoot_pct: float | Non
         if limit is not None and (value is None or abs(value) > limit):
             broken.append(f"{m.axis} {key} = {shown(m.axis, key, value)}, limit "
                           f"{shown(m.axis, key, limit).lstrip('+')}")
+        elif limit is not None and key == "settling_time_s" and m.oscillating:
+            swing = shown(m.axis, f"oscillation_{m.unit}", m.oscillation)
+            broken.append(f"{m.axis} settling_time_s = {shown(m.axis, key, value)} but it is "
+                          f"still oscillating ({swing} over the last second)")
     if broken:
         png = flight.plot(flight.log.with_suffix(".png"), m.axis)
         raise AssertionError("; ".join(broken) + f" (run {flight.log}, plot {png})")

@@ -11,7 +11,8 @@ from quadhil.analysis.metrics import shown, step_metrics
 from quadhil.cli import main as cli_main
 from quadhil.experiments.params import plant_defaults
 
-KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "final_error_m", "rmse_m")
+KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "final_error_m", "rmse_m",
+        "oscillation_m", "oscillating")
 
 
 def sha(path) -> str:
@@ -34,8 +35,8 @@ def test_every_command_flies_the_same_x_step_and_reports_the_same_figures(tmp_pa
     flight = api.run(scenario.step("x"), out=tmp_path / "api")
     logs["api"] = flight.log
     m = flight.metrics()
-    assert (m.overshoot_pct, m.settling_time_s, m.rise_time_s, m.final_error) == \
-        tuple(record[k] for k in KEYS[:4])
+    assert (m.overshoot_pct, m.settling_time_s, m.rise_time_s, m.final_error, m.oscillation,
+            m.oscillating) == tuple(record[k] for k in KEYS if k != "rmse_m")
 
     assert cli_main(["baseline", "x", "--factory", "--out", str(tmp_path / "b.json"),
                      "--logs", str(tmp_path / "blogs")]) == 0
@@ -64,7 +65,7 @@ def test_every_command_flies_the_same_x_step_and_reports_the_same_figures(tmp_pa
     logs["tune"] = tmp_path / "t" / "start.csv"
     assert {k: start[k] for k in KEYS} == {k: record[k] for k in KEYS}
     start_line = next(ln for ln in tune_text.splitlines() if re.match(r"x\s+start\s", ln))
-    for k in KEYS:
+    for k in KEYS[:5]:
         assert shown("x", k, record[k]) in start_line, (k, start_line)
 
     assert cli_main(["report", str(step_run), "--out", str(tmp_path / "r" / "report.md")]) == 0

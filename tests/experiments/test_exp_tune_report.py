@@ -57,7 +57,8 @@ def test_table_in_display_units_and_json_in_si(tmp_path, capsys):
         for which in ("start", "tuned"):
             m = r[which]
             assert set(m) == {"cost", "overshoot_pct", "settling_time_s", f"settling_band_{unit}",
-                              "rise_time_s", f"final_error_{unit}", f"rmse_{unit}"}
+                              "rise_time_s", f"final_error_{unit}", f"rmse_{unit}",
+                              f"oscillation_{unit}", "oscillating"}
             cells = row_of(text, r["scenario"], which)
             digits = 3 if show == "deg" else 4
             assert cells[-4] == f"{m[f'settling_band_{unit}'] * scale:.{digits}f} {show}"

@@ -145,6 +145,13 @@ def step_command(t, sp) -> tuple[float, int]:
     return float(t[k - 1]), k
 
 
+# A step run still oscillates when, over its last OSCILLATION_S, it swings (peak-to-peak about
+# its trend) by more than OSCILLATION_FRACTION of the step: 0.3 deg of the 15 deg pitch step.
+# The factory steps end within 0.3-1.2 % of theirs, the pitch step with kp halved and kd 10 at
+# 5.9 % (a 1 Hz swing inside the 1 deg band).
+OSCILLATION_S = 1.0
+OSCILLATION_FRACTION = 0.02
+
 # A step record keeps its figures at these decimals, so every output shows the same value: times
 # to the ms (the log's rows are 8 ms apart), overshoot to 0.01 %, errors to 1e-6 rad or m.
 DECIMALS = {"time": 3, "pct": 2, "si": 6}
@@ -159,23 +166,41 @@ def si_unit(axis: str) -> str:
     return "rad" if axes.get(axis).is_angle else "m"
 
 
+def end_oscillation(t, y, seconds: float = OSCILLATION_S) -> float:
+    """Peak-to-peak of y about its straight-line trend over the last `seconds` of the trace: a
+    response still swinging at the end shows it, one still creeping toward its goal does not."""
+    t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
+    last = t >= t[-1] - seconds
+    if last.sum() < 3:
+        raise ValueError(f"the trace holds fewer than 3 samples in its last {seconds:g} s")
+    tl, yl = t[last] - t[-1], y[last]
+    slope, offset = np.polyfit(tl, yl, 1)
+    r = yl - (slope * tl + offset)
+    return float(r.max() - r.min())
+
+
 def step_response(t, y, sp, axis: str) -> dict:
     """The figures of a step on `axis` from its state trace y and setpoint trace sp on the
     samples t, SI with the unit in each key, from the step command (step_command) to the end of
-    the trace: overshoot, settling time within the axis's band, rise time 10-90 %, final error
-    and RMSE to the ideal step (the setpoint)."""
+    the trace: overshoot, settling time within the axis's band, rise time 10-90 %, final error,
+    RMSE to the ideal step (the setpoint), and the oscillation left at the end (end_oscillation)
+    with whether it exceeds OSCILLATION_FRACTION of the step (a response swinging inside the band
+    still counts as settled by the band alone)."""
     ax, u = axes.get(axis), si_unit(axis)
     t, y, sp = (np.asarray(v, dtype=float) for v in (t, y, sp))
     t_cmd, k = step_command(t, sp)
     start, goal = float(sp[0]), float(sp[-1])
     e = y[k:] - sp[k:]
+    swing = _rounded(end_oscillation(t[k:], y[k:]), "si")
     return {"overshoot_pct": _rounded(overshoot(y[k:], start, goal), "pct"),
             "settling_time_s": _rounded(settling_time(t, y, goal, ax.settle_band, t_cmd),
                                         "time"),
             f"settling_band_{u}": ax.settle_band,
             "rise_time_s": _rounded(rise_time(t, y, start, goal, t_cmd), "time"),
             f"final_error_{u}": _rounded(y[-1] - goal, "si"),
-            f"rmse_{u}": _rounded(np.sqrt(np.mean(e * e)), "si")}
+            f"rmse_{u}": _rounded(np.sqrt(np.mean(e * e)), "si"),
+            f"oscillation_{u}": swing,
+            "oscillating": bool(swing > OSCILLATION_FRACTION * abs(goal - start))}
 
 
 def step_traces(log, axis: str):
@@ -203,13 +228,26 @@ def shown(axis: str, key: str, value) -> str:
     m to 0.1 mm, times to the ms, overshoot to 0.01 %; None is "never" ("not settled")."""
     if value is None:
         return "not settled" if key == "settling_time_s" else "never"
+    if key == "oscillating":
+        return "still oscillating" if value else "no"
     if key == "overshoot_pct":
         return f"{value:.2f} %"
     if key.endswith("_s"):
         return f"{value:.3f} s"
     ax = axes.get(axis)
     sign = "+" if key.startswith("final_error") else ""
-    return f"{ax.display(value):{sign}.{3 if ax.is_angle else 4}f} {ax.unit}"
+    pp = " p-p" if key.startswith("oscillation") else ""
+    return f"{ax.display(value):{sign}.{3 if ax.is_angle else 4}f} {ax.unit}{pp}"
+
+
+def settling_shown(axis: str, record: dict) -> str:
+    """A record's settling time as text, never a bare "settled" for a run that still swings:
+    "1.104 s, still oscillating 0.878 deg p-p"."""
+    text = shown(axis, "settling_time_s", record["settling_time_s"])
+    if record["oscillating"]:
+        key = f"oscillation_{si_unit(axis)}"
+        text += f", still oscillating {shown(axis, key, record[key])}"
+    return text
 
 
 def median_power_frequency(y, hz: float) -> float:

@@ -68,7 +68,7 @@ def comparison_lines(row: dict, indent: str = "") -> list[str]:
 
 def step_lines(s: dict) -> list[str]:
     """A step record (run.step_metrics) as text, each value as metrics.shown gives it."""
-    from quadhil.analysis.metrics import shown
+    from quadhil.analysis.metrics import OSCILLATION_S, settling_shown, shown
     name, u = s["axis"], s["unit"]
     axis = axes.get(name)
 
@@ -77,9 +77,11 @@ def step_lines(s: dict) -> list[str]:
     return [f"step:           {name} to {axis.display(s['target']):.3f} {axis.unit}",
             f"final error:    {show(f'final_error_{u}')}",
             f"overshoot:      {show('overshoot_pct')}",
-            f"settling time:  {show('settling_time_s')} (band +-{show(f'settling_band_{u}')})",
+            f"settling time:  {settling_shown(name, s)} (band +-{show(f'settling_band_{u}')})",
             f"rise 10-90 %:   {show('rise_time_s')}",
-            f"rmse to step:   {show(f'rmse_{u}')}"]
+            f"rmse to step:   {show(f'rmse_{u}')}",
+            f"last {OSCILLATION_S:g} s swing: {show(f'oscillation_{u}')}"
+            + (" (still oscillating)" if s["oscillating"] else "")]
 
 
 def format_summary(s: dict) -> str:

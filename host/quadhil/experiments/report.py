@@ -15,7 +15,7 @@ import shutil
 from pathlib import Path
 
 from quadhil import axes
-from quadhil.analysis.metrics import shown, si_unit, step_metrics
+from quadhil.analysis.metrics import settling_shown, shown, si_unit, step_metrics
 from quadhil.board.gains import GAIN_KEYS
 from quadhil.experiments.costs import step_cost
 from quadhil.experiments.document import Doc
@@ -265,10 +265,9 @@ def _run_row(log: Path, meta: dict) -> tuple[list[str], str | None]:
         mt = run_metrics(log, axis)
     except ValueError as e:
         return row + [f"error: {e}", "-", "-", "-"], None
-    u = si_unit(axis)
-    return row + [shown(axis, k, mt[k]) for k in ("overshoot_pct", "settling_time_s",
-                                                 f"final_error_{u}")] \
-        + [num(mt["itae"], ".4f")], axis
+    return row + [shown(axis, "overshoot_pct", mt["overshoot_pct"]), settling_shown(axis, mt),
+                  shown(axis, f"final_error_{si_unit(axis)}", mt[f"final_error_{si_unit(axis)}"]),
+                  num(mt["itae"], ".4f")], axis
 
 
 def _run_plots(doc: Doc, by_axis: dict[str, list[Path]], assets: _Assets) -> None:

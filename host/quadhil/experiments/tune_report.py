@@ -14,7 +14,7 @@ from pathlib import Path
 from quadhil import axes
 from quadhil.board import gain_file
 from quadhil.experiments import robust as rb
-from quadhil.analysis.metrics import shown, si_unit, step_metrics
+from quadhil.analysis.metrics import settling_shown, shown, si_unit, step_metrics
 from quadhil.experiments.costs import FAIL_COST
 
 EDGE = 0.05                 # a tuned gain this close to a bound, as a share of the log2 range
@@ -281,9 +281,11 @@ def table_rows(rows: list[dict], objective: str) -> tuple[list[str], list[list[s
                 body.append([name, which, m["error"]] + [""] * 6)
                 continue
             body.append([name, which, _cost(r["axis"], m["cost"], ref),
+                         shown(r["axis"], "overshoot_pct", m["overshoot_pct"]),
+                         settling_shown(r["axis"], m),
                          *(shown(r["axis"], k, m[k]) for k in
-                           ("overshoot_pct", "settling_time_s", f"settling_band_{u}",
-                            "rise_time_s", f"final_error_{u}", f"rmse_{u}"))])
+                           (f"settling_band_{u}", "rise_time_s", f"final_error_{u}",
+                            f"rmse_{u}"))])
     return head, body
 
 
