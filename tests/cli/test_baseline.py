@@ -1,8 +1,11 @@
 """`quadhil baseline` and `quadhil check`: a baseline of the default gains passes its own check
 bit-identically, a halved pitch kp regresses named metrics (table, JUnit XML, Markdown, plot),
-tolerances edited in the file count, and bad input exits 2 with one line."""
+the factory gains checked against the halved kp's baseline pass as improved with the command
+that re-baselines, every output names the gains of both and the firmware, tolerances edited in
+the file count, and bad input exits 2 with one line."""
 
 import json
+import re
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -57,12 +60,17 @@ def test_a_halved_pitch_kp_regresses_and_names_the_metrics(made, half_kp, capsys
                  "--markdown", str(made / "bad.md"), "--logs", str(made / "bad"))
     assert code == 1
     out = capsys.readouterr().out
-    rows = [ln.split() for ln in out.splitlines() if ln.startswith("pitch ")]
-    assert ["pitch", "regressed"] in rows
-    regressed = {r[1] for r in rows if len(r) == 5}
+    verdict = next(ln for ln in out.splitlines() if ln.startswith("pitch    "))
+    assert re.match(r"pitch +regressed +gains now gain file .*half-kp\.json \(gains [0-9a-f]{12}\), "
+                    r"baseline EEPROM image .*none\.bin \(none yet: factory defaults\) "
+                    r"\(gains [0-9a-f]{12}\); firmware [0-9a-f]{12} \(as the baseline's\)$",
+                    verdict), verdict
+    table = out.split("regressed:\n", 1)[1]
+    regressed = {m.group(1) for m in re.finditer(r"^pitch +(\w+) ", table, re.M)}
     # On the pitch stand gravity's moment about the pivot still speeds the rise: the softer
     # loop shows in the overshoot (48 -> 71 %)
     assert "overshoot_pct" in regressed, out
+    assert re.search(r"^pitch +overshoot_pct +48\.01 % +7\d\.\d\d % +<= 50\.01 %$", table, re.M), out
     # The yaw step never pitches (pitch exactly 0 throughout): the pitch gain can move at most
     # its timing columns, within tolerance (bit-identical on the current firmware)
     assert "yaw      bit-identical" in out or "yaw      within tolerance" in out, out
@@ -76,7 +84,36 @@ def test_a_halved_pitch_kp_regresses_and_names_the_metrics(made, half_kp, capsys
     assert cases["yaw"].find("failure") is None
     assert int(suite.get("failures")) == sum(c.find("failure") is not None
                                              for c in cases.values())
-    assert "| pitch | overshoot_pct |" in (made / "bad.md").read_text()
+    md = (made / "bad.md").read_text()
+    assert "| pitch | overshoot_pct | 48.01 % |" in md and "**regressed**" in md
+    assert re.search(r"^- gains now: gain file .*half-kp\.json \(gains [0-9a-f]{12}\)$", md, re.M)
+    props = {p.get("name"): p.get("value") for p in suite.iter("property")}
+    assert "half-kp.json" in props["gains"] and "factory defaults" in props["baseline gains"]
+    assert props["firmware"].endswith("(as the baseline's)")
+
+
+def test_a_better_tune_passes_as_improved_and_says_how_to_rebaseline(made, half_kp, capsys):
+    soft = made / "soft.json"
+    assert main(["baseline", "pitch", "--out", str(soft), "--gains", str(half_kp),
+                 "--eeprom", str(made / "none.bin"), "--logs", str(made / "soft")]) == 0
+    capsys.readouterr()
+    code = main(["check", str(soft), "--factory", "--logs", str(made / "better"),
+                 "--junit", str(made / "better.xml"), "--markdown", str(made / "better.md")])
+    out = capsys.readouterr().out
+    assert code == 0, out
+    assert re.match(r"pitch +improved +gains now factory defaults \(gains [0-9a-f]{12}\), "
+                    r"baseline gain file .*half-kp\.json", out), out
+    table = out.split("improved:\n", 1)[1]
+    assert re.search(r"^pitch +overshoot_pct +7\d\.\d\d % +48\.01 % +<= 7\d\.\d\d %$",
+                     table, re.M), out
+    assert f"to make these flights the baseline: quadhil baseline pitch --out {soft} " \
+           "--factory" in out
+    assert "improved: 1 (pitch)" in out and "regressed: 0" in out
+    suite = ET.parse(made / "better.xml").getroot()
+    assert suite.get("failures") == "0" and not suite.findall(".//failure")
+    assert suite.find(".//system-out").text.startswith("improved; gains now factory defaults")
+    md = (made / "better.md").read_text()
+    assert "| improved |" in md and "To make these flights the baseline:" in md
 
 
 def test_tolerances_edited_in_the_file_are_the_limits(made, half_kp, capsys):

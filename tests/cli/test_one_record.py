@@ -45,7 +45,8 @@ def test_every_command_flies_the_same_x_step_and_reports_the_same_figures(tmp_pa
     logs["baseline"] = tmp_path / "blogs" / "x.csv"
     assert {k: v["value"] for k, v in doc["scenarios"]["x"]["metrics"].items()} == \
         {"overshoot_pct": record["overshoot_pct"], "settling_time_s": record["settling_time_s"],
-         "rise_time_s": record["rise_time_s"], "final_error": record["final_error_m"]}
+         "rise_time_s": record["rise_time_s"], "final_error": record["final_error_m"],
+         "oscillation": record["oscillation_m"]}
 
     kx = f"kx={plant_defaults()['kx']!r}"
     assert cli_main(["sweep", kx, "--axis", "x", "--reference", str(step_run), "--factory",

@@ -1,10 +1,13 @@
 """`quadhil baseline` and `quadhil check`: flight-performance baselines that gate a change.
 A baseline flies the paper's steps and a hover and keeps their metrics with tolerances; check
-re-flies them with another ELF or gain file and fails (exit 1) when a metric left its band."""
+re-flies them with another ELF or gain file and fails (exit 1) only when a metric got worse by
+more than its tolerance; one that got better is reported as improved, with the command that
+makes the new flights the baseline."""
 
 from __future__ import annotations
 
 import argparse
+import shlex
 import time
 from pathlib import Path
 
@@ -20,8 +23,10 @@ examples:
   quadhil baseline --out roll.json roll y                   other scenarios
   quadhil check flight-baseline.json --gains retuned.json   does the retune regress anything?
 
-A metric passes while |now - baseline| <= its tolerance; edit a metric's "tolerance" in the
-file to widen or narrow it. Scenarios: {', '.join(bl.NAMES)} (an axis name is that axis's
+Every metric is lower-better (the final error by its magnitude): it regresses when it gets
+worse than the baseline by more than its tolerance and improves when it gets better by more;
+only a regression fails (exit 1). Edit a metric's "tolerance" in the file to widen or narrow
+it. Scenarios: {', '.join(bl.NAMES)} (an axis name is that axis's
 step as the paper flies it)."""
 
 
@@ -62,7 +67,7 @@ def cmd_baseline(args) -> int:
                   lambda: make_executor(args.jobs))
     bl.write(out, doc)
     for n, s in doc["scenarios"].items():
-        print(f"{n:8s} " + ", ".join(f"{k} {report.num(m['value'])}"
+        print(f"{n:8s} " + ", ".join(f"{k} {report.value(n, k, m['value'])}"
                                   for k, m in s["metrics"].items()))
     print(f"wrote {out} ({len(doc['scenarios'])} scenarios, logs in {logs})")
     return 0
@@ -78,10 +83,25 @@ def cmd_check(args) -> int:
     seconds = time.monotonic() - start
     if bl.identity(elf)["firmware_sha256"] != doc.get("firmware_sha256"):
         print("firmware differs from the baseline's")
-    print(report.text(verdicts), end="")
+    again = rebaseline(args, path, list(doc["scenarios"]))
+    print(report.text(verdicts, again), end="")
     print(f"checked {len(verdicts)} scenarios in {seconds:.1f} s")
     if args.junit:
         report.junit(verdicts, Path(args.junit), seconds)
     if args.markdown:
-        report.markdown(verdicts, Path(args.markdown))
+        report.markdown(verdicts, Path(args.markdown), again)
     return EXIT_FAIL if any(v.status == bl.REGRESSED for v in verdicts) else 0
+
+
+def rebaseline(args, path: Path, scenarios: list[str]) -> str:
+    """The `quadhil baseline` command that flies what this check flew into the baseline file."""
+    argv = ["quadhil", "baseline", *scenarios, "--out", str(path)]
+    if args.elf:
+        argv += ["--elf", str(args.elf)]
+    if args.factory:
+        argv.append("--factory")
+    elif args.gains:
+        argv += ["--gains", str(args.gains)]
+    if args.eeprom:
+        argv += ["--eeprom", str(args.eeprom)]
+    return shlex.join(argv)

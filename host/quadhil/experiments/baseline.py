@@ -1,10 +1,12 @@
 """Flight-performance baselines that gate a change: fly a set of scenarios, keep each one's
-metrics with a tolerance, its log's hash and a thinned trace, with the firmware and protocol
-identity; later re-fly them (another ELF, another gain file) and judge every metric.
+metrics with a tolerance, its log's hash and a thinned trace, with the firmware, protocol and
+gains identity; later re-fly them (another ELF, another gain file) and judge every metric.
 
-A baseline file is JSON (FORMAT, VERSION); a metric's "tolerance" may be edited by hand:
-a metric passes while |now - baseline| <= tolerance, a None (never settled, never rose) only
-matches None. Runs fly on an executor; metrics are computed here from the logs."""
+A baseline file is JSON (FORMAT, VERSION); a metric's "tolerance" may be edited by hand. Every
+metric has a direction (all of them: lower is better, the final error by its magnitude): one
+that got worse by more than its tolerance regressed, one that got better by more improved, and
+only a regression fails. None (never settled, never rose) is the worst value. Runs fly on an
+executor; metrics are the step record of each log (analysis.metrics.step_metrics)."""
 
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from quadhil import __version__, api, axes, scenario
+from quadhil.analysis import metrics
 from quadhil.experiments.errors import ExperimentError
 from quadhil.experiments.executors import opened
 
@@ -27,14 +30,18 @@ HOVER = "hover"
 # The paper's steps (pitch, yaw, z, x) and a hover.
 DEFAULT_SCENARIOS = ("pitch", "yaw", "z", "x", HOVER)
 NAMES = (*axes.NAMES, HOVER)
-STEP_METRICS = ("overshoot_pct", "settling_time_s", "rise_time_s", "final_error")
+STEP_METRICS = ("overshoot_pct", "settling_time_s", "rise_time_s", "final_error", "oscillation")
 HOVER_METRICS = ("max_dev_m", "final_dev_m")
+# Judged by magnitude (a final error of -0.02 is as good as +0.02); every metric is lower-better.
+BY_MAGNITUDE = ("final_error",)
 # Default tolerances: what a firmware change may move a metric before it counts as a regression.
 TOLERANCES = {"overshoot_pct": 2.0, "settling_time_s": 0.2, "rise_time_s": 0.1,
               "max_dev_m": 0.02, "final_dev_m": 0.02}
 TRACE_EVERY = 5             # rows kept of the log for the baseline's trace: 25 Hz of 125 Hz
 
-BIT_IDENTICAL, WITHIN, REGRESSED = "bit-identical", "within tolerance", "regressed"
+BIT_IDENTICAL, WITHIN, IMPROVED, REGRESSED = ("bit-identical", "within tolerance", "improved",
+                                              "regressed")
+STATUSES = (BIT_IDENTICAL, WITHIN, IMPROVED, REGRESSED)
 
 
 def scenario_of(name: str) -> scenario.Scenario:
@@ -50,8 +57,13 @@ def metric_names(name: str) -> tuple[str, ...]:
 
 
 def tolerance(name: str, metric: str) -> float:
-    """final_error's default is half the axis's settling band, in its SI unit."""
-    return axes.get(name).settle_band / 2 if metric == "final_error" else TOLERANCES[metric]
+    """final_error's default is half the axis's settling band, oscillation's half the swing
+    that counts as oscillating (metrics.OSCILLATION_FRACTION of the step), in the SI unit."""
+    if metric == "final_error":
+        return axes.get(name).settle_band / 2
+    if metric == "oscillation":
+        return metrics.OSCILLATION_FRACTION / 2 * axes.get(name).step_size
+    return TOLERANCES[metric]
 
 
 def figures(flight: api.Flight, name: str) -> dict[str, float | None]:
@@ -70,6 +82,33 @@ def protocol_sha256() -> str:
 def identity(elf: Path) -> dict:
     return {"firmware_sha256": hashlib.sha256(Path(elf).read_bytes()).hexdigest(),
             "protocol_sha256": protocol_sha256(), "quadhil_version": __version__}
+
+
+def gains_sha256(gains: dict) -> str:
+    """The digest of the gains a board flew (loop -> gain -> value, as its sidecar holds them):
+    equal gains, equal digests, whatever file or image they came from."""
+    return hashlib.sha256(json.dumps(gains, sort_keys=True).encode()).hexdigest()
+
+
+@dataclass(frozen=True)
+class Flown:
+    """What a set of flights flew: where the gains came from (BoardImage.describe), the digest
+    of the gains the board reported at boot, the firmware's sha256."""
+    gains_source: dict
+    gains_sha256: str | None
+    firmware_sha256: str | None
+
+    @classmethod
+    def of(cls, flight: api.Flight) -> "Flown":
+        meta = flight.sidecar
+        gains = meta.get("gains")
+        return cls(meta.get("gains_source") or {}, gains_sha256(gains) if gains else None,
+                   meta.get("firmware_sha256"))
+
+    @classmethod
+    def of_baseline(cls, doc: dict) -> "Flown":
+        return cls(doc.get("gains_source") or {}, doc.get("gains_sha256"),
+                   doc.get("firmware_sha256"))
 
 
 @dataclass(frozen=True)
@@ -112,8 +151,10 @@ def make(names, elf: Path, board, out: Path, executor=None) -> dict:
         scenarios[n] = {"log_sha256": f.sha256, "trace": _trace(f, n),
                         "metrics": {k: {"value": v, "tolerance": tolerance(n, k)}
                                     for k, v in figures(f, n).items()}}
+    flown = Flown.of(next(iter(flights.values())))
     return {"format": FORMAT, "version": VERSION, **identity(elf),
-            "gains_source": board.describe(), "scenarios": scenarios}
+            "gains_source": board.describe(), "gains_sha256": flown.gains_sha256,
+            "scenarios": scenarios}
 
 
 def write(path: Path, doc: dict) -> Path:
@@ -177,23 +218,52 @@ class Row:
     tolerance: float
 
     @property
-    def ok(self) -> bool:
+    def limit(self) -> float | None:
+        """The worst value that still passes (a magnitude for BY_MAGNITUDE); None when the
+        baseline's is None (never settled or rose): every value passes, and improves on it."""
+        return None if self.baseline is None else self._judged(self.baseline) + self.tolerance
+
+    def _judged(self, v: float) -> float:
+        return abs(v) if self.metric in BY_MAGNITUDE else v
+
+    @property
+    def change(self) -> str:
+        """"ok", "improved" or "regressed": one-sided, lower is better, None worst."""
         if self.baseline is None or self.now is None:
-            return self.baseline is None and self.now is None
-        return abs(self.now - self.baseline) <= self.tolerance
+            if self.baseline is None and self.now is None:
+                return "ok"
+            return "improved" if self.baseline is None else "regressed"
+        d = self._judged(self.now) - self._judged(self.baseline)
+        return "regressed" if d > self.tolerance else "improved" if d < -self.tolerance else "ok"
+
+    @property
+    def ok(self) -> bool:
+        return self.change != "regressed"
 
 
 @dataclass(frozen=True)
 class Verdict:
     scenario: str
-    status: str             # BIT_IDENTICAL, WITHIN or REGRESSED
+    status: str             # one of STATUSES
     rows: tuple[Row, ...]
     log: Path
     plot: Path | None = None
+    now: Flown | None = None
+    base: Flown | None = None
 
     @property
     def regressed(self) -> tuple[Row, ...]:
-        return tuple(r for r in self.rows if not r.ok)
+        return tuple(r for r in self.rows if r.change == "regressed")
+
+    @property
+    def improved(self) -> tuple[Row, ...]:
+        return tuple(r for r in self.rows if r.change == "improved")
+
+
+def status(bit_identical: bool, rows: tuple[Row, ...]) -> str:
+    changes = {r.change for r in rows}
+    return BIT_IDENTICAL if bit_identical else REGRESSED if "regressed" in changes else \
+        IMPROVED if "improved" in changes else WITHIN
 
 
 def check(doc: dict, elf: Path, board, out: Path, executor=None) -> list[Verdict]:
@@ -207,10 +277,10 @@ def check(doc: dict, elf: Path, board, out: Path, executor=None) -> list[Verdict
         now = figures(f, n)
         rows = tuple(Row(n, k, m["value"], now[k], m["tolerance"])
                      for k, m in base["metrics"].items())
-        status = BIT_IDENTICAL if f.sha256 == base.get("log_sha256") else \
-            WITHIN if all(r.ok for r in rows) else REGRESSED
-        plot = _plot(f, n, base.get("trace"), out) if status == REGRESSED else None
-        verdicts.append(Verdict(n, status, rows, f.log, plot))
+        judged = status(f.sha256 == base.get("log_sha256"), rows)
+        plot = _plot(f, n, base.get("trace"), out) if judged == REGRESSED else None
+        verdicts.append(Verdict(n, judged, rows, f.log, plot, Flown.of(f),
+                                Flown.of_baseline(doc)))
     return verdicts
 
 
