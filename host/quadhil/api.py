@@ -206,13 +206,14 @@ def run(scenario: Scenario, *, board=None, gains: dict[str, dict[str, float]] | 
         out: str | Path | None = None, elf: str | Path | None = None) -> Flight:
     """Fly `scenario` in the emulated closed loop (deterministic lockstep) and return the Flight.
 
-    board: an EmulatedBoard (its EEPROM file as last saved) or a
-    board.image.BoardImage; default factory gains. gains: loop -> {gain: value} written at boot
-    on top of the board's (partial allowed). params: plant parameters (vehicle.plant; e.g.
+    board: an EmulatedBoard (its EEPROM file as last saved) or a board.image.BoardImage;
+    default the project's emulated board image, as the CLI flies it (board.image.default_board:
+    factory gains until something saved to it). gains: loop -> {gain: value} written at boot on
+    top of the board's (partial allowed). params: plant parameters (vehicle.plant; e.g.
     kx). source: the state source ("hil", "mocap", "onboard"; None leaves the board's). out:
     the log's CSV path, or a directory for <scenario name>.csv (default a new temporary
     directory). elf: default firmware()."""
-    from quadhil.board.image import factory, from_eeprom
+    from quadhil.board.image import default_board, from_eeprom
     from quadhil.loop.lockstep import LockstepRun
     if isinstance(board, EmulatedBoard):
         board = from_eeprom(board.eeprom)
@@ -220,6 +221,6 @@ def run(scenario: Scenario, *, board=None, gains: dict[str, dict[str, float]] | 
         out = Path(tempfile.mkdtemp(prefix="quadhil-flight-"))
     out = Path(out)
     log = out if out.suffix == ".csv" else out / f"{scenario.name}.csv"
-    result = LockstepRun(elf or firmware(), scenario, log, board=board or factory(), gains=gains,
+    result = LockstepRun(elf or firmware(), scenario, log, board=board or default_board(), gains=gains,
                          plant_params=params, source=source).run()
     return Flight(result.log)

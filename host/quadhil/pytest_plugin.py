@@ -24,7 +24,8 @@ def emulated_board(tmp_path):
 @pytest.fixture
 def closed_loop(tmp_path):
     """fly(scenario, **kw) -> quadhil.api.Flight: quadhil.api.run with the log in tmp_path
-    (numbered, so one test may fly the same scenario twice); kw as for run()."""
+    (numbered, so one test may fly the same scenario twice); kw as for run(), whose default
+    board is the one the CLI flies (the project's image; factory gains until a save)."""
     from quadhil import api
     n = itertools.count(1)
 

@@ -86,7 +86,7 @@ class MspClient:
 def open_target(spec: str, timeout: float = 0.5, retries: int = 2, eeprom: Path | None = None,
                 elf: Path | None = None) -> MspClient:
     """An MSP client for a device path, a pyserial URL (socket://, loop://) or `emu` (the
-    firmware ELF under the emulator, its EEPROM in `eeprom`, default .quadhil/emu-eeprom.bin)."""
+    firmware ELF under the emulator, its EEPROM in `eeprom`, default the project's image)."""
     if spec == "emu":
         transport = EmulatorTransport(firmware_elf(elf),
                                       eeprom or default_eeprom_path())

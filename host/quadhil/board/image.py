@@ -10,13 +10,24 @@ import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from quadhil.pio import repo_root
 
-DEFAULT_EEPROM = Path(".quadhil") / "emu-eeprom.bin"
+PROJECT_STATE = ".quadhil"
+DEFAULT_EEPROM = Path(PROJECT_STATE) / "emu-eeprom.bin"
+DEFAULT_EEPROM_HELP = (f"{DEFAULT_EEPROM} in the project: the nearest folder from here up that "
+                       f"has {PROJECT_STATE}/, else here")
+
+
+def project_dir() -> Path:
+    """The project the commands work in, as .pio/ marks a PlatformIO project: the nearest folder
+    from the current one up that holds .quadhil/, else the current folder (a first save creates
+    .quadhil/ there). Never the quadhil clone unless the user works in it."""
+    here = Path.cwd().resolve()
+    return next((d for d in (here, *here.parents) if (d / PROJECT_STATE).is_dir()), here)
 
 
 def default_eeprom_path() -> Path:
-    return repo_root() / DEFAULT_EEPROM
+    """The project's emulated board: its EEPROM image."""
+    return project_dir() / DEFAULT_EEPROM
 
 
 def sha256(data: bytes) -> str:
@@ -45,13 +56,20 @@ def factory() -> BoardImage:
 
 
 def from_eeprom(path: str | Path | None = None) -> BoardImage:
-    """The emulated board's EEPROM image (default .quadhil/emu-eeprom.bin); a missing image is a
-    board that has never saved anything, i.e. factory defaults."""
+    """The emulated board's EEPROM image (default the project's, default_eeprom_path()); a
+    missing image is a board that has never saved anything, i.e. factory defaults."""
     p = Path(path) if path else default_eeprom_path()
     if not p.exists():
         return BoardImage("eeprom", path=str(p))
     data = p.read_bytes()
     return BoardImage("eeprom", eeprom=data, path=str(p), digest=sha256(data))
+
+
+def default_board() -> BoardImage:
+    """What a run flies when it is not told otherwise, from the CLI, the API and the pytest
+    fixtures alike: the project's emulated board image, which is the factory defaults until
+    something saved to it."""
+    return from_eeprom(default_eeprom_path())
 
 
 def with_gain_file(base: BoardImage, path: str | Path, gains: dict) -> BoardImage:

@@ -9,7 +9,7 @@ import ipaddress
 from pathlib import Path
 
 from quadhil.board import config
-from quadhil.board.image import DEFAULT_EEPROM
+from quadhil.board.image import DEFAULT_EEPROM_HELP
 from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
 from quadhil.cli.output import warn
@@ -38,7 +38,7 @@ def register(sub) -> None:
                    help="pace at this x real time (default 1)")
     e.add_argument("--duration", type=Number("--duration", 0, DAY_S, lo_open=True, unit="s"),
                    help="stop after this many wall seconds, at most a day (default: at Ctrl-C)")
-    opt.add_eeprom_option(e, f"EEPROM file (default {DEFAULT_EEPROM})")
+    opt.add_eeprom_option(e, f"EEPROM file (default {DEFAULT_EEPROM_HELP})")
     e.add_argument("--pty-link", type=PtyLink("--pty-link"),
                    help="also make this symlink to the pty")
     b = e.add_argument_group("bootloader")

@@ -17,7 +17,7 @@ from quadhil.scenario import DOF_LETTERS
 from quadhil.board.client import MspClient
 from quadhil.board.client import open_target as open_board
 from quadhil.board import gain_file, image
-from quadhil.board.image import DEFAULT_EEPROM, BoardImage, default_eeprom_path
+from quadhil.board.image import DEFAULT_EEPROM_HELP, BoardImage, default_eeprom_path
 from quadhil.cli.errors import EXIT_TARGET, CliError
 from quadhil.cli.values import (EepromImage, Firmware, InputFile, Number, OutputDir, OutputFile,
                                 Target, Vector)
@@ -199,7 +199,7 @@ def add_board_image_options(p: argparse.ArgumentParser, eeprom: bool = True) -> 
     """--eeprom / --gains / --factory: what the emulated board holds when the run starts."""
     g = p.add_argument_group("the emulated board (the run flies a copy; the image is unchanged)")
     if eeprom:
-        add_eeprom_option(g, f"its EEPROM image (default {DEFAULT_EEPROM}, the image "
+        add_eeprom_option(g, f"its EEPROM image (default {DEFAULT_EEPROM_HELP}; the image "
                              "`pid`/`config` --save write on the emu target)")
     x = g.add_mutually_exclusive_group()
     x.add_argument("--gains", metavar="FILE", type=InputFile("--gains"),
@@ -234,7 +234,7 @@ def add_target_options(p: argparse.ArgumentParser, emu: bool = True) -> None:
         g.add_argument("--target", default="emu", type=Target("--target"),
                        help=f"the board: {BOARD_HELP}, loop://, or emu (default): the firmware "
                             "ELF under the emulator, its EEPROM in --eeprom")
-        add_eeprom_option(g, f"emu target: EEPROM file (default {DEFAULT_EEPROM})")
+        add_eeprom_option(g, f"emu target: EEPROM file (default {DEFAULT_EEPROM_HELP})")
     else:
         g.add_argument("--target", required=True, type=Target("--target"),
                        help=f"the board: {BOARD_HELP}; for an emulated board run `quadhil emu` "
