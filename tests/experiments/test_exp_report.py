@@ -50,6 +50,17 @@ def test_html_report_is_self_contained(runs, tmp_path):
     assert not (tmp_path / "r_files").exists()
 
 
+def test_an_html_report_leaves_the_markdown_reports_images_beside_it(runs, tmp_path):
+    md = build_report([runs / "sweep-cz"], tmp_path / "report.md")
+    images = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md.read_text())
+    assert images and all((tmp_path / rel).is_file() for rel in images)
+    assert cli_main(["report", str(runs / "sweep-cz"), "--out", str(tmp_path / "report.html"),
+                     "--html"]) == 0
+    assert all((tmp_path / rel).is_file() for rel in images), "the HTML report deleted them"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report.html", "report.md",
+                                                          "report_files"]
+
+
 @pytest.mark.parametrize("make, match", [
     (lambda p: p / "missing", "no such file or directory"),
     (lambda p: (p / "empty").mkdir() or p / "empty", "no run logs"),

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import math
 import shutil
+import tempfile
 from pathlib import Path
 
 from quadhil import axes
@@ -314,16 +315,30 @@ def _run_details(log: Path, meta: dict) -> str:
 
 def build_report(inputs, out, html_out: bool | None = None, title: str | None = None) -> Path:
     """Write the report for `inputs` to `out` (.md, or .html with html_out / an .html name).
-    Markdown puts its PNGs in `<out stem>_files/`; HTML embeds them."""
+    Markdown puts its PNGs in `<out stem>_files/` (replacing that report's earlier ones); HTML
+    embeds them, drawn in a temporary folder, so it never touches a Markdown report's assets
+    beside it."""
     out = Path(out)
     if html_out is None:
         html_out = out.suffix.lower() in (".html", ".htm")
     items = collect(inputs)
     out.parent.mkdir(parents=True, exist_ok=True)
-    assets_dir = out.parent / f"{out.stem}_files"
-    if assets_dir.exists():
-        shutil.rmtree(assets_dir)
-    assets = _Assets(assets_dir)
+    if html_out:
+        assets_dir = Path(tempfile.mkdtemp(prefix="quadhil-report-"))
+    else:
+        assets_dir = out.parent / f"{out.stem}_files"
+        if assets_dir.exists():
+            shutil.rmtree(assets_dir)
+    try:
+        doc = _document(items, inputs, _Assets(assets_dir), title)
+        out.write_text(doc.html() if html_out else doc.markdown(out.parent))
+    finally:
+        if html_out:
+            shutil.rmtree(assets_dir, ignore_errors=True)
+    return out
+
+
+def _document(items, inputs, assets: _Assets, title: str | None) -> Doc:
     doc = Doc(title or "quadhil report")
     doc.p("Inputs: " + ", ".join(str(p) for p in inputs) + ". Metrics as in the paper (section "
           "II.C): traces truncated at motion onset, windowed per axis, resampled to 100 Hz; "
@@ -337,9 +352,4 @@ def build_report(inputs, out, html_out: bool | None = None, title: str | None = 
             tune_section(doc, p, assets)
     if runs:
         runs_section(doc, runs, assets)
-    if html_out:
-        out.write_text(doc.html())
-        shutil.rmtree(assets_dir, ignore_errors=True)
-    else:
-        out.write_text(doc.markdown(out.parent))
-    return out
+    return doc
