@@ -7,6 +7,12 @@ the session beside it (a module, because a module-scoped run may go on between i
 rest run in parallel. Two file locks do it: every other test holds `run` shared, a realtime
 module holds it exclusive; `turn` is taken briefly before `run`, so a waiting realtime module
 keeps new tests from starting (no starvation). Without xdist the locks are never contended.
+
+`--fast` runs the fast tier, for the inner loop of development: only the tests that boot no
+firmware (unit tests and fakes), in well under a minute. A test is in it unless it asks for a
+firmware fixture or its module flies or opens a board, builds or fuzzes firmware, or runs
+pytest on a project that does (FIRMWARE_USE); an emulator opened in the fast tier fails the
+test, so a test the selection missed is found, not run slowly.
 """
 
 from __future__ import annotations
@@ -14,6 +20,7 @@ from __future__ import annotations
 import contextlib
 import fcntl
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -23,9 +30,53 @@ from pathlib import Path
 import pytest
 
 
+FIRMWARE_FIXTURES = {"elf", "emulated_board", "closed_loop", "board", "emulated_rig",
+                     "start_emu", "flights", "served"}
+FIRMWARE_USE = re.compile(r"Emulator\(|EmulatorTransport|LockstepRun|RealtimeRun|api\.run|"
+                          r"cli_main|import main\b|quadhil\.cli\b|run_pio|EmulatedBoard|"
+                          r"open_target\(|fwbuild|run_sweep|tune_gains|\.check\(|\.make\(|"
+                          r"bench_soak|\"api\.md\"|\"pytest\"|libFuzzer|simavr")
+
+
+def pytest_addoption(parser):
+    parser.addoption("--fast", action="store_true",
+                     help="the fast tier: only tests that boot no firmware (tests/conftest.py)")
+
+
 def pytest_configure(config):
     config.addinivalue_line("markers", "realtime: paced by the wall clock; the module runs alone "
                                        "when the suite runs in parallel")
+
+
+def _boots_firmware(item, sources: dict) -> bool:
+    if FIRMWARE_FIXTURES & set(getattr(item, "fixturenames", ())):
+        return True
+    path = Path(str(item.fspath))
+    if path not in sources:
+        sources[path] = bool(FIRMWARE_USE.search(path.read_text()))
+    return sources[path]
+
+
+def pytest_collection_modifyitems(config, items):
+    if not config.getoption("--fast"):
+        return
+    sources: dict = {}
+    slow = [i for i in items if _boots_firmware(i, sources)]
+    if slow:
+        config.hook.pytest_deselected(items=slow)
+        items[:] = [i for i in items if i not in slow]
+
+
+@pytest.fixture(autouse=True)
+def _fast_tier_boots_nothing(request, monkeypatch):
+    if request.config.getoption("--fast"):
+        from quadhil.emulator import board
+
+        def refuse(self, *args, **kwargs):
+            raise AssertionError(f"{request.node.nodeid} boots the firmware but ran in the fast "
+                                 f"tier: add what it uses to tests/conftest.py FIRMWARE_USE")
+        monkeypatch.setattr(board.Emulator, "__init__", refuse)
+    yield
 
 
 @pytest.fixture(scope="session")
