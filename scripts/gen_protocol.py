@@ -66,6 +66,10 @@ def header(proto) -> str:
         out += ["", f"enum class {camel(ename)} : uint8_t {{"]
         out += [f"  {m} = {v}," for m, v in members.items()]
         out.append("};")
+    out += ["", "// EEPROM config image"]
+    for k, v in raw["eeprom"].items():
+        out.append(f"constexpr uint16_t kEeprom{camel(k)} = {v:#x};" if k.startswith("crc")
+                   else f"constexpr uint16_t kEeprom{camel(k)} = {v};")
     out += ["", "// Accepted gain ranges (QH_SET_GAINS, EEPROM image)"]
     for k, v in raw["gain_range"].items():
         out.append(f"constexpr float k{camel(k)} = {v!r}f;")
@@ -132,7 +136,7 @@ def doc(proto) -> str:
         lines.append(f"| {m.id} | {m.name} | {m.reply} | {cell(m.inp, None)} | "
                      f"{cell(m.out, m.text)} |")
     lines += ["", "## Link, board and gain-range constants", "", "| constant | value |", "|---|---|"]
-    for section in ("link", "board", "gain_range"):
+    for section in ("link", "board", "eeprom", "gain_range"):
         for k, v in raw[section].items():
             lines.append(f"| {section}.{k} | `{', '.join(v) if isinstance(v, list) else v}` |")
     lines += ["", "## Controller loops (QH_GAINS index order, defaults)", "",

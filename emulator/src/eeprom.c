@@ -1,9 +1,13 @@
 /*
- * EEPROM persistence: the file is loaded over the ELF's .eeprom contents at open, rewritten
- * (atomically, by rename) after a step in which the firmware touched EECR and changed a byte,
- * and at close. simavr itself only keeps the EEPROM in memory.
+ * EEPROM persistence: the file is loaded over the ELF's .eeprom contents at open and rewritten
+ * once the firmware has stopped writing (no write to EECR for QE_EEPROM_QUIET_US: a save,
+ * 3.4 ms per byte, is one burst), and at close. The new file is a unique temporary, synced,
+ * then renamed over the old one: a kill at any point leaves the old file or the new one.
+ * simavr itself only keeps the EEPROM in memory.
  */
 #include <errno.h>
+#include <fcntl.h>
+#include <libgen.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -11,10 +15,12 @@
 #include <unistd.h>
 
 #include <avr_eeprom.h>
+#include <sim_time.h>
 
 #include "qe_internal.h"
 
 #define QE_EECR 0x3f	/* data address; every EEPROM write goes through EEMPE/EEPE here */
+#define QE_EEPROM_QUIET_US 20000	/* > 3.4 ms a byte: a save in progress is never this quiet */
 
 static uint8_t *live(const qe_t *e)
 {
@@ -26,27 +32,59 @@ static uint8_t *live(const qe_t *e)
 static void eecr_cb(avr_irq_t *irq, uint32_t value, void *param)
 {
 	(void)irq; (void)value;
-	((qe_t *)param)->eeprom_dirty = 1;
+	qe_t *e = param;
+	e->eeprom_dirty = 1;
+	e->eeprom_written = e->avr->cycle;
+}
+
+/* The rename made durable: the directory's entry synced too. */
+static void sync_dir(const char *path)
+{
+	char copy[strlen(path) + 1];
+	memcpy(copy, path, sizeof copy);
+	int fd = open(dirname(copy), O_RDONLY | O_DIRECTORY);
+	if (fd >= 0) {
+		fsync(fd);
+		close(fd);
+	}
 }
 
 static int save(qe_t *e)
 {
-	char tmp[strlen(e->eeprom_path) + 8];
-	snprintf(tmp, sizeof tmp, "%s.tmp", e->eeprom_path);
-	FILE *f = fopen(tmp, "wb");
-	if (!f || fwrite(live(e), 1, e->eeprom_size, f) != e->eeprom_size || fflush(f) ||
-			fsync(fileno(f))) {
+	char tmp[strlen(e->eeprom_path) + 16];
+	snprintf(tmp, sizeof tmp, "%s.tmp-XXXXXX", e->eeprom_path);
+	int fd = mkstemp(tmp);
+	if (fd < 0) {
 		qe_set_error(e, "cannot write EEPROM file %s: %s", tmp, strerror(errno));
-		if (f)
-			fclose(f);
 		return -1;
 	}
-	fclose(f);
+	mode_t mask = umask(0);
+	umask(mask);
+	const uint8_t *p = live(e);
+	size_t left = e->eeprom_size;
+	int ok = !fchmod(fd, 0666 & ~mask);
+	while (ok && left) {
+		ssize_t n = write(fd, p, left);
+		ok = n > 0 || (n < 0 && errno == EINTR);
+		if (n > 0) {
+			p += n;
+			left -= (size_t)n;
+		}
+	}
+	if (!ok || fsync(fd)) {
+		qe_set_error(e, "cannot write EEPROM file %s: %s", tmp, strerror(errno));
+		close(fd);
+		unlink(tmp);
+		return -1;
+	}
+	close(fd);
 	if (rename(tmp, e->eeprom_path)) {
 		qe_set_error(e, "cannot replace EEPROM file %s: %s", e->eeprom_path,
 				strerror(errno));
+		unlink(tmp);
 		return -1;
 	}
+	sync_dir(e->eeprom_path);
 	memcpy(e->eeprom_saved, live(e), e->eeprom_size);
 	return 0;
 }
@@ -89,7 +127,8 @@ int qe_eeprom_init(qe_t *e, const char *path)
 
 int qe_eeprom_sync(qe_t *e)
 {
-	if (!e->eeprom_dirty)
+	if (!e->eeprom_dirty ||
+			e->avr->cycle - e->eeprom_written < avr_usec_to_cycles(e->avr, QE_EEPROM_QUIET_US))
 		return 0;
 	e->eeprom_dirty = 0;
 	if (!memcmp(e->eeprom_saved, live(e), e->eeprom_size))

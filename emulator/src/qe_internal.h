@@ -151,6 +151,7 @@ struct qe {
 	uint8_t *eeprom_saved;		/* contents last written to the file */
 	size_t eeprom_size;
 	int eeprom_dirty;
+	avr_cycle_count_t eeprom_written;	/* cycle of the firmware's last EEPROM write */
 
 	avr_vcd_t *vcd;
 	qe_bridge_t bridge;

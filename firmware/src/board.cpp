@@ -10,12 +10,13 @@
 namespace {
 
 constexpr uint8_t kPaint = 0xC5;
-constexpr int kConfigAddress = 0;
 // The lock byte sits at the EEPROM's last cell, outside the config image: an erased cell (0xFF)
 // or any value but kLocked reads as unlocked.
 constexpr int kLockAddress = E2END;
 constexpr uint8_t kLocked = 0x4C;
-static_assert(fc::kConfigImageSize <= E2END, "the config image fits the EEPROM below the lock byte");
+static_assert(fc::kConfigEepromSize <= E2END, "both config slots fit the EEPROM below the lock byte");
+
+fc::ImageSlot image_slot;  // the slot the running config came from, which a save leaves alone
 
 // Survive the .bss clearing that runs after early_init().
 uint8_t mcusr_at_boot __attribute__((section(".noinit")));
@@ -93,10 +94,13 @@ void AvrBoard::baro(proto::QhBaroOut& out) {
 
 // Byte by byte, without an image buffer on the stack (the image is ~300 bytes).
 void AvrBoard::save_config(const fc::Config& c) {
-  fc::config_write(c, [](uint16_t i, uint8_t b) {
-    EEPROM.update(kConfigAddress + i, b);  // ~3.4 ms per changed byte on hardware
-    wdt_reset();
-  });
+  fc::config_save(
+      c,
+      [](uint16_t i, uint8_t b) {
+        EEPROM.update(i, b);  // ~3.4 ms per changed byte on hardware
+        wdt_reset();
+      },
+      image_slot);
 }
 
 void AvrBoard::save_lock(bool locked) { EEPROM.update(kLockAddress, locked ? kLocked : 0xFF); }
@@ -104,5 +108,5 @@ void AvrBoard::save_lock(bool locked) { EEPROM.update(kLockAddress, locked ? kLo
 bool AvrBoard::load_lock() { return EEPROM.read(kLockAddress) == kLocked; }
 
 proto::ConfigStatus AvrBoard::load_config(fc::Config& c) {
-  return fc::config_read(c, [](uint16_t i) { return EEPROM.read(kConfigAddress + i); });
+  return fc::config_load(c, [](uint16_t i) { return EEPROM.read(i); }, image_slot);
 }

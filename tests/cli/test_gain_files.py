@@ -42,7 +42,8 @@ def test_pid_set_save_then_step_flies_the_saved_gains(tmp_path, capsys):
     capsys.readouterr()
     assert saved["gains"]["pitch"] == {**{k: f32(v) for k, v in NEW_PITCH.items()},
                                        "i_limit": 60.0, "out_limit": 250.0}
-    assert saved["gains_source"] == {"kind": "eeprom", "path": str(ee), "sha256": sha(ee)}
+    assert saved["gains_source"] == {"kind": "eeprom", "path": str(ee), "sha256": sha(ee),
+                                     "config_status": "loaded", "config_slot": 0}
     assert factory["gains"]["pitch"]["kp"] == f32(default_gains()["pitch"]["kp"])
     assert factory["gains_source"]["kind"] == "factory"
     a = np.loadtxt(tmp_path / "saved" / "step-pitch.csv", delimiter=",", skiprows=1, usecols=8)
@@ -172,6 +173,8 @@ def test_a_board_on_its_defaults_is_warned_about_and_a_saved_one_is_not(tmp_path
     capsys.readouterr()
     assert main(["pid", "get", "--eeprom", str(ee)]) == 0
     assert "warning" not in capsys.readouterr().err
-    ee.write_bytes(bytes([2]) + b"\x00" * 4095)         # our layout, but a wrong checksum
+    data = bytearray(ee.read_bytes())                   # our layout, but a wrong CRC
+    data[20] ^= 1
+    ee.write_bytes(bytes(data))
     assert main(["config", "get", "--eeprom", str(ee)]) == 0
-    assert "failed its checksum" in capsys.readouterr().err
+    assert "no slot passes its CRC" in capsys.readouterr().err

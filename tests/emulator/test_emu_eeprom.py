@@ -2,7 +2,7 @@
 
 import pytest
 
-from emu_helpers import exchange
+from emu_helpers import exchange, run_ms
 from quadhil.emulator import Emulator, EmulatorError
 
 
@@ -29,7 +29,18 @@ def test_written_bytes_reach_the_file_while_running(fw, tmp_path):
         data = path.read_bytes()                # saved after the step, not only at close
         assert data[0] == 0x42 and data[4095] == 0x17 and len(data) == 4096
         assert emu.eeprom() == data
-        assert not (tmp_path / "ee.bin.tmp").exists()
+        assert sorted(tmp_path.iterdir()) == [path]     # no temporary left
+
+
+def test_the_file_waits_for_the_end_of_a_burst_of_writes(fw, tmp_path):
+    # A save is a burst of byte writes: the file is rewritten once it is over, not mid-burst.
+    path = tmp_path / "ee.bin"
+    with Emulator(fw["eeprom"], eeprom_path=path) as emu:
+        for addr in range(5):
+            assert exchange(emu, 0, bytes([ord("W"), addr, 0, 0x30 + addr]), ms=5) == b"w"
+            assert path.read_bytes()[:5] == b"\xff" * 5    # 5 ms apart: still one burst
+        run_ms(emu, 25)
+        assert path.read_bytes()[:5] == b"01234"
 
 
 def test_contents_survive_a_restart(fw, tmp_path):

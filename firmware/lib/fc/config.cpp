@@ -58,12 +58,25 @@ bool config_valid(const Config& c) {
   return true;
 }
 
-void config_serialize(const Config& c, uint8_t* image) {
-  config_write(c, [image](uint16_t i, uint8_t b) { image[i] = b; });
+uint16_t crc16(uint16_t crc, uint8_t byte) {
+  crc = static_cast<uint16_t>(crc ^ byte << 8);
+  for (uint8_t i = 0; i < 8; ++i) {
+    crc = crc & 0x8000 ? static_cast<uint16_t>(crc << 1 ^ proto::kEepromCrcPoly)
+                       : static_cast<uint16_t>(crc << 1);
+  }
+  return crc;
+}
+
+void config_serialize(const Config& c, uint8_t* image, uint16_t seq) {
+  detail::slot_write(c, seq, [image](uint16_t i, uint8_t b) { image[i] = b; });
 }
 
 proto::ConfigStatus config_deserialize(const uint8_t* image, Config& c) {
-  return config_read(c, [image](uint16_t i) { return image[i]; });
+  uint16_t seq;
+  const proto::ConfigStatus s =
+      detail::slot_status(detail::slot_read(c, [image](uint16_t i) { return image[i]; }, seq));
+  if (s != proto::ConfigStatus::loaded) config_defaults(c);
+  return s;
 }
 
 }  // namespace fc

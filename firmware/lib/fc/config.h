@@ -1,10 +1,13 @@
-// The persistent configuration and its EEPROM image:
-//   [layout version][sys][gains][trajectory table][checksum]
-// each section copied byte for byte (none has padding, whatever the target's struct layout),
-// the checksum being MultiWii's 0x55 + sum of the preceding bytes. A corrupt image, one with
-// out-of-range values, or one of another layout version loads the defaults from protocol.toml,
-// and the ConfigStatus says which. Layout versions: 1 sys (12 B) + gains; 2 adds
-// sys.setpoint_source and the trajectory table.
+// The persistent configuration and its EEPROM image: two slots (protocol.toml [eeprom]), each
+//   [commit byte = layout version][seq u16][body length u16][crc u16][sys][gains][trajectory]
+// each section copied byte for byte (none has padding, whatever the target's struct layout), the
+// crc a CRC-16/CCITT over seq, length and body. A save goes to the slot not holding the image the
+// board loaded (or last saved): it clears that slot's commit byte first and writes it last, so a
+// save cut at any byte leaves that slot uncommitted and the other slot's image, the old one,
+// loads. Of two valid slots the later sequence number loads. A slot that fails its crc or holds
+// out-of-range values is corrupt; with none valid the defaults from protocol.toml load, and the
+// ConfigStatus says which case it was. Layout versions: 1 sys (12 B) + gains; 2 adds
+// sys.setpoint_source and the trajectory table; 3 the two slots (2 had one under an 8-bit sum).
 #pragma once
 #include <stdint.h>
 
@@ -14,7 +17,7 @@
 
 namespace fc {
 
-constexpr uint8_t kConfigVersion = 2;  // bump whenever the image layout changes
+constexpr uint8_t kConfigVersion = proto::kEepromConfigVersion;
 
 struct Config {
   proto::QhConfigOut sys;           // the QH_CONFIG fields, same layout
@@ -25,23 +28,34 @@ static_assert(sizeof(Gains) == 5 * sizeof(float), "Gains has no padding");
 
 constexpr uint16_t kConfigBodySize =
     sizeof(proto::QhConfigOut) + sizeof(Config::gains) + sizeof(TrajectoryTable);
-constexpr uint16_t kConfigImageSize = kConfigBodySize + 2;
+constexpr uint16_t kConfigImageSize = proto::kEepromSlotHeaderBytes + kConfigBodySize;  // a slot
+constexpr uint16_t kConfigEepromSize = 2 * proto::kEepromSlotBytes;  // both slots' span
+static_assert(kConfigImageSize <= proto::kEepromSlotBytes, "an image fits its slot");
+
+// Where the image the board runs came from: the slot a save must not touch, its sequence number.
+constexpr uint8_t kNoSlot = 0xFF;  // no valid slot: the defaults
+struct ImageSlot {
+  uint8_t slot = kNoSlot;
+  uint16_t seq = 0;
+};
 
 void config_defaults(Config& c);
 bool sys_valid(const proto::QhConfigOut& s);   // QH_SET_CONFIG's range checks
 bool gains_valid(uint8_t loop, const Gains& g);  // QH_SET_GAINS's: finite, >= 0, bounded
 bool config_valid(const Config& c);
 const proto::LoopDefaults& loop_defaults(uint8_t loop);
+uint16_t crc16(uint16_t crc, uint8_t byte);
 
-// The image a byte at a time, so the AVR writes and reads EEPROM without a buffer of its size:
-// put(index, byte) for index 0..kConfigImageSize-1; get(index) -> byte.
+// The EEPROM a byte at a time, so the AVR writes and reads it without a buffer of an image's
+// size: put(address, byte), get(address) -> byte, addresses 0..kConfigEepromSize-1. config_save
+// writes c into the slot `at` does not name, in commit order, and then names that slot in `at`.
 template <class Put>
-void config_write(const Config& c, Put put);
+void config_save(const Config& c, Put put, ImageSlot& at);
 template <class Get>
-proto::ConfigStatus config_read(Config& c, Get get);
+proto::ConfigStatus config_load(Config& c, Get get, ImageSlot& at);
 
-// The same through a kConfigImageSize buffer.
-void config_serialize(const Config& c, uint8_t* image);
+// One slot through a kConfigImageSize buffer, committed with sequence number seq.
+void config_serialize(const Config& c, uint8_t* image, uint16_t seq = 1);
 proto::ConfigStatus config_deserialize(const uint8_t* image, Config& c);
 
 // --- implementation ---
@@ -51,51 +65,106 @@ struct Section {
   uint8_t* p;
   uint16_t n;
 };
-inline void sections(Config& c, Section (&s)[3]) {
+constexpr uint8_t kSections = 3;
+inline void sections(Config& c, Section (&s)[kSections]) {
   s[0] = Section{reinterpret_cast<uint8_t*>(&c.sys), sizeof c.sys};
   s[1] = Section{reinterpret_cast<uint8_t*>(c.gains), sizeof c.gains};
   s[2] = Section{reinterpret_cast<uint8_t*>(&c.trajectory), sizeof c.trajectory};
 }
-}  // namespace detail
 
+constexpr uint8_t kErased = 0xFF;  // an erased cell: never a layout version
+enum class SlotState : uint8_t { valid, empty, other_layout, corrupt };
+
+// One slot's header and body, put(offset, byte) in commit order: the commit byte last.
 template <class Put>
-void config_write(const Config& c, Put put) {
-  detail::Section s[3];
-  detail::sections(const_cast<Config&>(c), s);  // read only
-  uint8_t sum = static_cast<uint8_t>(0x55 + kConfigVersion);
-  uint16_t at = 0;
-  put(at++, kConfigVersion);
-  for (const detail::Section& sec : s) {
+void slot_write(const Config& c, uint16_t seq, Put put) {
+  Section s[kSections];
+  sections(const_cast<Config&>(c), s);  // read only
+  put(0, kErased);
+  const uint8_t head[4] = {static_cast<uint8_t>(seq), static_cast<uint8_t>(seq >> 8),
+                           static_cast<uint8_t>(kConfigBodySize),
+                           static_cast<uint8_t>(kConfigBodySize >> 8)};
+  uint16_t crc = proto::kEepromCrcInit;
+  for (uint8_t b : head) crc = crc16(crc, b);
+  uint16_t at = proto::kEepromSlotHeaderBytes;
+  for (const Section& sec : s) {
     for (uint16_t i = 0; i < sec.n; ++i) {
-      sum = static_cast<uint8_t>(sum + sec.p[i]);
+      crc = crc16(crc, sec.p[i]);
       put(at++, sec.p[i]);
     }
   }
-  put(at, sum);
+  for (uint8_t i = 0; i < 4; ++i) put(1 + i, head[i]);
+  put(5, static_cast<uint8_t>(crc));
+  put(6, static_cast<uint8_t>(crc >> 8));
+  put(0, kConfigVersion);
+}
+
+// Reads a slot into c (whatever its state: c holds the defaults only if the caller loads them).
+template <class Get>
+SlotState slot_read(Config& c, Get get, uint16_t& seq) {
+  const uint8_t version = get(0);
+  if (version == kErased) return SlotState::empty;
+  if (version != kConfigVersion) return SlotState::other_layout;
+  uint16_t crc = proto::kEepromCrcInit;
+  uint8_t head[4];
+  for (uint8_t i = 0; i < 4; ++i) crc = crc16(crc, head[i] = get(1 + i));
+  seq = static_cast<uint16_t>(head[0] | head[1] << 8);
+  if ((head[2] | head[3] << 8) != kConfigBodySize) return SlotState::corrupt;
+  Section s[kSections];
+  sections(c, s);
+  uint16_t at = proto::kEepromSlotHeaderBytes;
+  for (const Section& sec : s) {
+    for (uint16_t i = 0; i < sec.n; ++i) crc = crc16(crc, sec.p[i] = get(at++));
+  }
+  const uint16_t stored = static_cast<uint16_t>(get(5) | get(6) << 8);
+  // a consistent image may still be corrupt
+  return crc == stored && config_valid(c) ? SlotState::valid : SlotState::corrupt;
+}
+
+inline proto::ConfigStatus slot_status(SlotState s) {
+  switch (s) {
+    case SlotState::valid: return proto::ConfigStatus::loaded;
+    case SlotState::empty: return proto::ConfigStatus::defaults_erased;
+    case SlotState::other_layout: return proto::ConfigStatus::defaults_old_layout;
+    default: return proto::ConfigStatus::defaults_bad_checksum;
+  }
+}
+}  // namespace detail
+
+template <class Put>
+void config_save(const Config& c, Put put, ImageSlot& at) {
+  const uint8_t slot = at.slot == 0 ? 1 : 0;
+  const uint16_t seq = at.slot == kNoSlot ? 1 : static_cast<uint16_t>(at.seq + 1);
+  const uint16_t base = slot * proto::kEepromSlotBytes;
+  detail::slot_write(c, seq, [&](uint16_t i, uint8_t b) { put(base + i, b); });
+  at.slot = slot;
+  at.seq = seq;
 }
 
 template <class Get>
-proto::ConfigStatus config_read(Config& c, Get get) {
-  if (get(0) != kConfigVersion) {  // an erased cell reads 0xFF, never a layout version
+proto::ConfigStatus config_load(Config& c, Get get, ImageSlot& at) {
+  detail::SlotState state[2];
+  uint16_t seq[2] = {0, 0};
+  for (uint8_t s = 0; s < 2; ++s) {
+    const uint16_t base = s * proto::kEepromSlotBytes;
+    state[s] = detail::slot_read(c, [&](uint16_t i) { return get(base + i); }, seq[s]);
+  }
+  const bool ok0 = state[0] == detail::SlotState::valid;
+  const bool ok1 = state[1] == detail::SlotState::valid;
+  if (!ok0 && !ok1) {
     config_defaults(c);
-    return get(0) == 0xFF ? proto::ConfigStatus::defaults_erased
-                          : proto::ConfigStatus::defaults_old_layout;
+    at = ImageSlot{};
+    // the worse of the two says what happened
+    return detail::slot_status(state[0] > state[1] ? state[0] : state[1]);
   }
-  detail::Section s[3];
-  detail::sections(c, s);
-  uint8_t sum = static_cast<uint8_t>(0x55 + kConfigVersion);
-  uint16_t at = 1;
-  for (const detail::Section& sec : s) {
-    for (uint16_t i = 0; i < sec.n; ++i) {
-      sec.p[i] = get(at++);
-      sum = static_cast<uint8_t>(sum + sec.p[i]);
-    }
-  }
-  if (sum != get(at) || !config_valid(c)) {  // a consistent image may still be corrupt
-    config_defaults(c);
-    return proto::ConfigStatus::defaults_bad_checksum;
-  }
-  return proto::ConfigStatus::loaded;
+  // sequence numbers wrap: the later one is at most half the range ahead
+  const uint8_t pick = ok0 && ok1 ? (static_cast<int16_t>(seq[1] - seq[0]) > 0 ? 1 : 0) : ok1;
+  const uint16_t base = pick * proto::kEepromSlotBytes;
+  detail::slot_read(c, [&](uint16_t i) { return get(base + i); }, seq[pick]);
+  at.slot = pick;
+  at.seq = seq[pick];
+  return state[1 - pick] == detail::SlotState::corrupt ? proto::ConfigStatus::loaded_slot_corrupt
+                                                        : proto::ConfigStatus::loaded;
 }
 
 }  // namespace fc

@@ -134,7 +134,15 @@ enum class ConfigStatus : uint8_t {
   defaults_bad_checksum = 1,
   defaults_old_layout = 2,
   defaults_erased = 3,
+  loaded_slot_corrupt = 4,
 };
+
+// EEPROM config image
+constexpr uint16_t kEepromConfigVersion = 3;
+constexpr uint16_t kEepromSlotBytes = 2000;
+constexpr uint16_t kEepromSlotHeaderBytes = 7;
+constexpr uint16_t kEepromCrcPoly = 0x1021;
+constexpr uint16_t kEepromCrcInit = 0xffff;
 
 // Accepted gain ranges (QH_SET_GAINS, EEPROM image)
 constexpr float kGainMax = 3000.0f;

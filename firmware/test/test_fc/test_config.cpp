@@ -1,7 +1,9 @@
-// EEPROM image: round trip, checksum, old layout, range checks.
+// EEPROM image: round trip, CRC, old layout, range checks; the two slots and torn saves.
 #include <doctest.h>
 #include <math.h>
 #include <string.h>
+
+#include <vector>
 
 #include "config.h"
 
@@ -124,4 +126,149 @@ TEST_CASE("gain checks: finite, non-negative, outputs within the int16 paths") {
   CHECK(fc::gains_valid(proto::kLoopPosX, g));
   g.out_limit = 2.0f;  // a 2 rad tilt
   CHECK_FALSE(fc::gains_valid(proto::kLoopPosX, g));
+}
+
+namespace {
+
+struct Write {
+  uint16_t at;
+  uint8_t b;
+};
+
+// A config that differs from the defaults in one gain, to tell images apart.
+Config with_kp(float kp) {
+  Config c = defaults();
+  c.gains[proto::kLoopPitch].kp = kp;
+  return c;
+}
+
+std::vector<Write> save_writes(const Config& c, fc::ImageSlot& at) {
+  std::vector<Write> w;
+  fc::config_save(c, [&](uint16_t i, uint8_t b) { w.push_back(Write{i, b}); }, at);
+  return w;
+}
+
+ConfigStatus load(const std::vector<uint8_t>& eeprom, Config& out, fc::ImageSlot& at) {
+  return fc::config_load(out, [&](uint16_t i) { return eeprom[i]; }, at);
+}
+
+void apply(std::vector<uint8_t>& eeprom, const std::vector<Write>& w, size_t n) {
+  for (size_t i = 0; i < n; ++i) eeprom[w[i].at] = w[i].b;
+}
+
+void save_into(std::vector<uint8_t>& eeprom, const Config& c, fc::ImageSlot& at) {
+  const std::vector<Write> w = save_writes(c, at);
+  apply(eeprom, w, w.size());
+}
+
+}  // namespace
+
+TEST_CASE("CRC-16/CCITT-FALSE check value") {
+  uint16_t crc = proto::kEepromCrcInit;
+  for (const char* p = "123456789"; *p; ++p) crc = fc::crc16(crc, static_cast<uint8_t>(*p));
+  CHECK(crc == 0x29B1);
+}
+
+TEST_CASE("a save cut after any byte leaves the old image or, once committed, the new one") {
+  std::vector<uint8_t> eeprom(fc::kConfigEepromSize, 0xFF);
+  fc::ImageSlot at;
+  const Config images[] = {with_kp(101.0f), with_kp(102.0f), with_kp(103.0f), with_kp(104.0f)};
+  for (uint8_t n = 0; n < 4; ++n) {  // the first save, then saves into either slot
+    fc::ImageSlot before = at;
+    const std::vector<Write> w = save_writes(images[n], at);
+    REQUIRE(w.size() > fc::kConfigBodySize);
+    for (size_t cut = 0; cut <= w.size(); ++cut) {
+      std::vector<uint8_t> torn = eeprom;
+      apply(torn, w, cut);
+      Config out;
+      fc::ImageSlot loaded;
+      const ConfigStatus s = load(torn, out, loaded);
+      if (cut == w.size()) {
+        CHECK(s == ConfigStatus::loaded);
+        CHECK(same(out, images[n]));
+        CHECK(loaded.slot == at.slot);
+        CHECK(loaded.seq == at.seq);
+      } else if (n == 0) {
+        CHECK(s == ConfigStatus::defaults_erased);
+        CHECK(same(out, defaults()));
+      } else {
+        CHECK(s == ConfigStatus::loaded);
+        CHECK(same(out, images[n - 1]));
+        CHECK(loaded.slot == before.slot);
+      }
+    }
+    apply(eeprom, w, w.size());
+    CHECK(at.seq == n + 1);
+    CHECK(at.slot == n % 2);
+  }
+}
+
+TEST_CASE("a save never writes the slot the running image came from") {
+  std::vector<uint8_t> eeprom(fc::kConfigEepromSize, 0xFF);
+  fc::ImageSlot at;
+  for (int n = 0; n < 3; ++n) {
+    const fc::ImageSlot running = at;
+    for (const Write& w : save_writes(with_kp(10.0f + n), at)) {
+      if (running.slot != fc::kNoSlot) {
+        CHECK(w.at / proto::kEepromSlotBytes != running.slot);
+      }
+      eeprom[w.at] = w.b;
+    }
+  }
+  // a rebooted board continues where the last save left off
+  Config out;
+  fc::ImageSlot loaded;
+  REQUIRE(load(eeprom, out, loaded) == ConfigStatus::loaded);
+  CHECK(loaded.slot == at.slot);
+  CHECK(loaded.seq == 3);
+  CHECK(same(out, with_kp(12.0f)));
+}
+
+TEST_CASE("a corrupt slot: the other one loads and the status says so") {
+  std::vector<uint8_t> eeprom(fc::kConfigEepromSize, 0xFF);
+  fc::ImageSlot at;
+  save_into(eeprom, with_kp(21.0f), at);  // slot 0, seq 1
+  save_into(eeprom, with_kp(22.0f), at);  // slot 1, seq 2
+  for (uint8_t bad = 0; bad < 2; ++bad) {
+    std::vector<uint8_t> torn = eeprom;
+    torn[bad * proto::kEepromSlotBytes + fc::kConfigImageSize - 1] ^= 0x40;
+    Config out;
+    fc::ImageSlot loaded;
+    CHECK(load(torn, out, loaded) == ConfigStatus::loaded_slot_corrupt);
+    CHECK(loaded.slot == 1 - bad);
+    CHECK(same(out, with_kp(bad ? 21.0f : 22.0f)));
+    // both corrupt: the defaults
+    torn[(1 - bad) * proto::kEepromSlotBytes + 9] ^= 0x01;
+    CHECK(load(torn, out, loaded) == ConfigStatus::defaults_bad_checksum);
+    CHECK(loaded.slot == fc::kNoSlot);
+    CHECK(same(out, defaults()));
+  }
+}
+
+TEST_CASE("the later sequence number loads, across the wrap") {
+  std::vector<uint8_t> eeprom(fc::kConfigEepromSize, 0xFF);
+  fc::config_serialize(with_kp(31.0f), eeprom.data(), 0xFFFF);
+  fc::config_serialize(with_kp(32.0f), eeprom.data() + proto::kEepromSlotBytes, 0);
+  Config out;
+  fc::ImageSlot loaded;
+  REQUIRE(load(eeprom, out, loaded) == ConfigStatus::loaded);
+  CHECK(loaded.slot == 1);
+  CHECK(same(out, with_kp(32.0f)));
+  save_into(eeprom, with_kp(33.0f), loaded);
+  CHECK(loaded.slot == 0);
+  CHECK(loaded.seq == 1);
+  REQUIRE(load(eeprom, out, loaded) == ConfigStatus::loaded);
+  CHECK(same(out, with_kp(33.0f)));
+}
+
+TEST_CASE("an image of the previous layout is reported; a save replaces it") {
+  std::vector<uint8_t> eeprom(fc::kConfigEepromSize, 0xFF);
+  eeprom[0] = 2;  // layout 2: one image at address 0
+  Config out;
+  fc::ImageSlot at;
+  CHECK(load(eeprom, out, at) == ConfigStatus::defaults_old_layout);
+  CHECK(same(out, defaults()));
+  save_into(eeprom, with_kp(41.0f), at);
+  CHECK(load(eeprom, out, at) == ConfigStatus::loaded);
+  CHECK(same(out, with_kp(41.0f)));
 }

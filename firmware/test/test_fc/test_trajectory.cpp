@@ -38,7 +38,8 @@ fc::Setpoint at(fc::Trajectory& tr, const fc::TrajectoryTable& t, uint32_t ms) {
 
 struct FakeBoard : fc::Board {
   int saves = 0;
-  std::vector<uint8_t> eeprom = std::vector<uint8_t>(fc::kConfigImageSize, 0xFF);
+  std::vector<uint8_t> eeprom = std::vector<uint8_t>(fc::kConfigEepromSize, 0xFF);
+  fc::ImageSlot slot;
   void raw_imu(RawImuOut& out) override { memset(&out, 0, sizeof out); }
   uint16_t i2c_errors() override { return 0; }
   uint16_t stack_free() override { return 1000; }
@@ -47,7 +48,7 @@ struct FakeBoard : fc::Board {
   uint8_t vbat() override { return 0; }
   void save_config(const fc::Config& c) override {
     ++saves;
-    fc::config_write(c, [this](uint16_t i, uint8_t b) { eeprom[i] = b; });
+    fc::config_save(c, [this](uint16_t i, uint8_t b) { eeprom[i] = b; }, slot);
   }
   void save_lock(bool) override {}
 };
@@ -330,7 +331,8 @@ TEST_CASE("save: the table goes to EEPROM with the config (not while armed); a r
   CHECK(b.cmd(TrajCmd::save) == '>');
   CHECK(b.board.saves == 1);
   fc::Config back;
-  CHECK(fc::config_read(back, [&](uint16_t i) { return b.board.eeprom[i]; }) ==
+  fc::ImageSlot slot;
+  CHECK(fc::config_load(back, [&](uint16_t i) { return b.board.eeprom[i]; }, slot) ==
         ConfigStatus::loaded);
   CHECK(back.trajectory.count == 2);
   CHECK(+back.trajectory.point[1].t == 500);
@@ -348,7 +350,7 @@ TEST_CASE("save: the table goes to EEPROM with the config (not while armed); a r
   CHECK(b.board.saves == 1);
 }
 
-TEST_CASE("EEPROM image: layout version 2; a version-1 image or a bad table loads defaults") {
+TEST_CASE("EEPROM image: layout version 3; a version-1 image or a bad table loads defaults") {
   fc::Config c;
   fc::config_defaults(c);
   CHECK(c.trajectory.count == 0);
@@ -356,9 +358,9 @@ TEST_CASE("EEPROM image: layout version 2; a version-1 image or a bad table load
   c.trajectory.point[0] = Waypoint{7, 1, 2, 3, 4, kLinear};
   std::vector<uint8_t> image(fc::kConfigImageSize);
   fc::config_serialize(c, image.data());
-  CHECK(image[0] == 2);
-  CHECK(fc::kConfigVersion == 2);
-  CHECK(fc::kConfigImageSize == 2 + 13 + 6 * 20 + 1 + 11 * kTrajectoryPoints);
+  CHECK(image[0] == 3);
+  CHECK(fc::kConfigVersion == 3);
+  CHECK(fc::kConfigImageSize == 7 + 13 + 6 * 20 + 1 + 11 * kTrajectoryPoints);
   fc::Config out;
   REQUIRE(fc::config_deserialize(image.data(), out) == ConfigStatus::loaded);
   CHECK(+out.trajectory.point[0].t == 7);

@@ -65,7 +65,7 @@ def named(config: dict) -> dict:
     return out
 
 
-_NOT_LOADED = {"defaults_bad_checksum": "its EEPROM config failed its checksum",
+_NOT_LOADED = {"defaults_bad_checksum": "its EEPROM config is corrupt (no slot passes its CRC)",
                "defaults_old_layout": "its EEPROM holds another config layout",
                "defaults_erased": "its EEPROM is erased (never saved)"}
 
@@ -82,6 +82,9 @@ def not_loaded_warning(client) -> str | None:
     status = names.get(info["config_status"], str(info["config_status"]))
     if status == "loaded":
         return None
+    if status == "loaded_slot_corrupt":
+        return (f"{client.t.name}: one of the board's two EEPROM config slots is corrupt; it "
+                "flies the other, valid one (the next --save rewrites the corrupt slot)")
     why = _NOT_LOADED.get(status, f"config_status {status}")
     return (f"{client.t.name}: the board flies the firmware's defaults: {why}; a config "
             "change with --save writes a valid one")

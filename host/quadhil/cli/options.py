@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 from quadhil import axes, protocol
@@ -220,6 +221,8 @@ def board_image(args) -> BoardImage:
         return image.factory()
     base = image.from_eeprom(emu_eeprom(args.eeprom))
     if not args.gains:
+        if base.warning:
+            print(base.warning, file=sys.stderr)
         return base
     try:
         return image.with_gain_file(base, args.gains, gain_file.read(args.gains))
