@@ -65,6 +65,25 @@ def test_request_decodes_reply_with_layout():
     assert c.request("ATTITUDE") == {"roll": -15, "pitch": 150, "heading": 30}
 
 
+def gains_reply(loop, kp):
+    m = protocol.load()["QH_GAINS"]
+    values = {"loop": loop, "kp": kp, "ki": 1.0, "kd": 2.0, "i_limit": 3.0, "out_limit": 4.0}
+    return msp.encode(m.id, m.out.pack(values), b">")
+
+
+def test_a_reply_for_another_loop_is_not_taken_for_the_one_asked():
+    # a second client on a shared link asked for pos_x: its reply arrives first
+    c = MspClient(ScriptedPeer([gains_reply(4, 0.18) + gains_reply(1, 123.0)]))
+    assert c.request("QH_GAINS", {"loop": 1})["kp"] == 123.0
+    assert [(cmd, payload[0]) for _, cmd, payload in c.matcher.unmatched] == [(53, 4)]
+
+
+def test_only_another_loops_reply_is_no_reply():
+    c = MspClient(ScriptedPeer([gains_reply(4, 0.18)]), timeout=0.05, retries=0)
+    with pytest.raises(msp.NoReply, match="QH_GAINS"):
+        c.request("QH_GAINS", {"loop": 1})
+
+
 def test_error_frame_raises():
     c = MspClient(ScriptedPeer([msp.encode(52, b"", b"!")]))
     with pytest.raises(msp.ErrorFrame, match="QH_ARM"):

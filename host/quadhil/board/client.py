@@ -63,7 +63,7 @@ class MspClient:
             self.synced = True
         last: MspError | None = None
         for _ in range(self.retries + 1):
-            reply = self.matcher.expect(name)
+            reply = self.matcher.expect(name, request=values)
             self.t.write(frame)
             deadline = self.t.now() + self.timeout
             while not reply.done and (left := deadline - self.t.now()) > 0:

@@ -2,8 +2,11 @@
 
 Every conversation with a board (the CLI's requests, a closed loop's set-up, the live view's
 commands, the telemetry poll) feeds the received bytes to a ReplyMatcher. A reply goes to the
-oldest waiter for its message id; QH_TELEMETRY replies become `latest` telemetry; anything else
-is kept in a short `unmatched` history (for diagnostics) and otherwise ignored."""
+oldest waiter for its message id whose request it answers: a reply carrying a field of the
+request (QH_GAINS' loop, QH_TRAJ_POINT's index) must carry the value asked for, so a reply to
+another client's request on a shared link is never taken for this one's. QH_TELEMETRY replies
+become `latest` telemetry; anything else is kept in a short `unmatched` history (for
+diagnostics) and otherwise ignored."""
 
 from __future__ import annotations
 
@@ -27,12 +30,21 @@ class Reply:
     value: object = None
     error: str | None = None
     failure: str | None = None      # "refused" ($M!), "checksum" or "layout" when not ok
+    match: dict | None = None       # reply fields that must equal the request's
 
     def _finish(self, ok: bool, value=None, error: str | None = None,
                 failure: str | None = None) -> None:
         self.done, self.ok, self.value, self.error, self.failure = True, ok, value, error, failure
         if self.on_done:
             self.on_done(self)
+
+
+def echoed_fields(m) -> tuple[str, ...]:
+    """The request fields a reply to m repeats (QH_GAINS: loop), which say whose reply it is."""
+    if not m.inp or not m.out:
+        return ()
+    out = {f.name for f in m.out.fields}
+    return tuple(f.name for f in m.inp.fields if f.name in out and f.count == 1)
 
 
 class ReplyMatcher:
@@ -45,10 +57,14 @@ class ReplyMatcher:
         self.waiting: collections.deque[tuple[int, Reply]] = collections.deque()
         self.unmatched: collections.deque[tuple[str, int, bytes]] = collections.deque(maxlen=32)
 
-    def expect(self, name: str, on_done: Callable[[Reply], None] | None = None) -> Reply:
-        """A Reply that the next answer to message `name` completes."""
-        reply = Reply(name, on_done)
-        self.waiting.append((self.proto[name].id, reply))
+    def expect(self, name: str, on_done: Callable[[Reply], None] | None = None,
+               request: dict | None = None) -> Reply:
+        """A Reply that the next answer to message `name` completes; with the request's values,
+        only an answer echoing the request's index fields (those in both layouts) does."""
+        m = self.proto[name]
+        keys = echoed_fields(m) if request else ()
+        reply = Reply(name, on_done, match={k: request[k] for k in keys if k in request} or None)
+        self.waiting.append((m.id, reply))
         return reply
 
     def cancel(self, reply: Reply) -> None:
@@ -71,11 +87,22 @@ class ReplyMatcher:
             self.fresh = True
             return
         for i, (want, reply) in enumerate(self.waiting):
-            if want == cmd and direction != "<":
+            if want == cmd and direction != "<" and self._answers(reply, direction, payload):
                 del self.waiting[i]
                 self._complete(reply, direction, payload)
                 return
         self.unmatched.append((direction, cmd, payload))
+
+    def _answers(self, reply: Reply, direction: str, payload: bytes) -> bool:
+        """Whether a reply's payload carries the request's index fields (a refusal or a garbled
+        reply carries none: it goes to the oldest waiter)."""
+        if not reply.match or direction != ">":
+            return True
+        try:
+            got = self.proto[reply.name].out.unpack(payload)
+        except ValueError:
+            return True     # completed as a layout failure
+        return all(got[k] == v for k, v in reply.match.items())
 
     def _waiting_for(self, cmd: int) -> bool:
         return any(want == cmd for want, _ in self.waiting)

@@ -34,7 +34,7 @@ class SetupSession:
     def ask(self, name: str, values: dict | None = None,
             timeout: float = REPLY_TIMEOUT_S) -> dict:
         """One request and its reply (an ack gives {})."""
-        reply = self.link.matcher.expect(name)
+        reply = self.link.matcher.expect(name, request=values)
         req = request_frame(name, values)
         for i in range(round(timeout / self.dt)):
             self.link.exchange((req if i == 0 else b"") + self.keepalive())
@@ -57,7 +57,8 @@ class SetupSession:
                     for n, g in overrides.items()] or [b""]
         requests += [request_frame("QH_GAINS", {"loop": i}) for i in range(len(loops))]
         expected = [self.link.matcher.expect("QH_SET_GAINS") for _ in overrides]
-        read: list[Reply] = [self.link.matcher.expect("QH_GAINS") for _ in loops]
+        read: list[Reply] = [self.link.matcher.expect("QH_GAINS", request={"loop": i})
+                             for i in range(len(loops))]
         self.stream(round(self.proto.boot_s / self.dt), requests,
                     first=round(self.proto.msp_ready_s / self.dt))
         for r in expected + read:

@@ -45,9 +45,10 @@ class ViewerLink:
                 self.ch.reply(cmd, False, error=str(e))
         if self.gain_reads and (self.gain_reply is None or self.gain_reply.done):
             cmd, loops, got = self.gain_reads[0]
+            ask = {"loop": loops.pop(0)}
             self.gain_reply = self.matcher.expect(
-                "QH_GAINS", lambda r, cmd=cmd, got=got: self._gains_read(cmd, got, r))
-            data += request_frame("QH_GAINS", {"loop": loops.pop(0)})
+                "QH_GAINS", lambda r, cmd=cmd, got=got: self._gains_read(cmd, got, r), ask)
+            data += request_frame("QH_GAINS", ask)
             if not loops:
                 self.gain_reads.popleft()
         return data
