@@ -139,7 +139,7 @@ def run(cuts: int, kills: int, folder: Path, seed: int = 1) -> dict:
         for _ in range(kills):
             kill(path, base, rng, window)
             check(path, elf, out["kills"])
-        out["temporaries_left"] = sorted(p.name for p in folder.iterdir() if p != path)
+        out["temporaries_left"] = sorted(p.name for p in folder.iterdir() if ".tmp" in p.name)
     return out
 
 

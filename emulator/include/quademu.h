@@ -154,6 +154,9 @@ int qe_get_fault(qe_t *e, qe_fault_t *f);
 
 /* Copy of the emulated EEPROM; returns its size. */
 size_t qe_eeprom(const qe_t *e, uint8_t *buf, size_t cap);
+/* Writes the EEPROM file now if it differs from the live EEPROM (it is otherwise written once
+ * the firmware's writes have been quiet for a while, and at close). QE_OK or QE_ERROR. */
+int qe_eeprom_flush(qe_t *e);
 /* Copy of the flash (what a bootloader wrote); returns its size. */
 size_t qe_flash(const qe_t *e, uint8_t *buf, size_t cap);
 
@@ -198,7 +201,12 @@ size_t qe_profile_word_cycles(const qe_t *e, uint64_t *out, size_t cap);
 /* The row of every flash word (its function's index in the rows); returns the word count. */
 size_t qe_profile_word_rows(const qe_t *e, uint32_t *out, size_t cap);
 
-/* Free-running bridge of UART0: a pty and/or a TCP server (port 0 picks one). */
+/* Free-running bridge of UART0: a pty and/or a TCP server (port 0 picks one). The board link
+ * has one owner at a time: the first endpoint to send owns it, gets the board's replies alone,
+ * and keeps it until it has sent nothing for QE_BRIDGE_IDLE_MS (or disconnects); meanwhile the
+ * other endpoint's bytes are dropped and a TCP client that sends nothing for that long is
+ * disconnected. */
+#define QE_BRIDGE_IDLE_MS 2000
 int qe_bridge_open(qe_t *e, int pty, const char *bind_addr, int tcp_port, qe_endpoints_t *out);
 /* Run paced at realtime_factor x real time for about wall_s seconds, then return QE_OK. */
 int qe_bridge_run(qe_t *e, double realtime_factor, double wall_s);

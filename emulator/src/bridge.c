@@ -1,6 +1,7 @@
 /*
  * Free-running bridge: UART0 behind a pty and a TCP server, the core paced at a multiple of real
- * time. Everything runs in the caller's thread in slices; only qe_bridge_stop() is thread-safe.
+ * time. One owner of the link at a time (quademu.h). Everything runs in the caller's thread in
+ * slices; only qe_bridge_stop() is thread-safe.
  */
 #define _GNU_SOURCE
 #include <arpa/inet.h>
@@ -22,11 +23,15 @@
 #define QE_POLL_NS 1000000	/* 1 ms slices bound the added UART latency */
 #define QE_BACKLOG 4096		/* stop reading the host while this much waits for the AVR */
 
+enum { QE_OWNER_NONE, QE_OWNER_PTY, QE_OWNER_TCP };
+static const char *const owner_name[] = { "nobody", "the pty", "the TCP client" };
+
 void qe_bridge_init(qe_t *e)
 {
 	qe_bridge_t *b = &e->bridge;
 	b->pty_master = b->pty_slave = b->listen_fd = b->client_fd = -1;
 	b->slave_open = 0;
+	b->owner = b->dropped_from = QE_OWNER_NONE;
 	atomic_init(&b->stop, 0);
 }
 
@@ -81,6 +86,8 @@ static int watch_slave(qe_t *e)
 		e->uart[0].rx.len = e->uart[0].rx.head = 0;
 		avr_reset(e->avr);
 	}
+	if (!open && b->owner == QE_OWNER_PTY)
+		b->owner = QE_OWNER_NONE;	/* the tool closed the port */
 	b->slave_open = open;
 	return open;
 }
@@ -135,6 +142,7 @@ void qe_bridge_close(qe_t *e)
 	close_fd(&b->pty_slave);
 	close_fd(&b->pty_master);
 	b->slave_open = 0;
+	b->owner = b->dropped_from = QE_OWNER_NONE;
 }
 
 void qe_bridge_stop(qe_t *e)
@@ -142,36 +150,74 @@ void qe_bridge_stop(qe_t *e)
 	atomic_store(&e->bridge.stop, 1);
 }
 
-/* AVR transmissions go to both the pty and the TCP client; nobody listening loses them, as a
- * real UART with nothing attached would. */
+static double idle_s(void) { return QE_BRIDGE_IDLE_MS / 1000.0; }
+
+/* The owner, once its silence has not outlasted the idle time. */
+static int owner(qe_t *e, double now)
+{
+	qe_bridge_t *b = &e->bridge;
+	if (b->owner != QE_OWNER_NONE && now - b->owner_seen >= idle_s())
+		b->owner = QE_OWNER_NONE;
+	return b->owner;
+}
+
+static void drop_client(qe_t *e)
+{
+	qe_bridge_t *b = &e->bridge;
+	close_fd(&b->client_fd);
+	if (b->owner == QE_OWNER_TCP)
+		b->owner = QE_OWNER_NONE;
+}
+
+/* AVR transmissions go to the link's owner, or with none to both the pty and the TCP client;
+ * nobody listening loses them, as a real UART with nothing attached would. */
 static void forward_tx(qe_t *e)
 {
 	qe_bridge_t *b = &e->bridge;
 	uint8_t buf[4096];
 	size_t n;
+	int to = owner(e, qe_wall_now());
 	while ((n = qe_uart_read(e, 0, buf, sizeof buf))) {
 		/* with no slave open, the bytes would wait for the next tool that opens the port */
-		int listening = !b->reset_on_open || b->slave_open;
+		int listening = (!b->reset_on_open || b->slave_open) && to != QE_OWNER_TCP;
 		if (b->pty_master >= 0 && listening && write(b->pty_master, buf, n) < 0 &&
 				errno == EAGAIN && b->pty_slave >= 0) {
 			/* the pty is full because no tool reads it: drop the stale bytes */
 			tcflush(b->pty_slave, TCIFLUSH);
 			(void)!write(b->pty_master, buf, n);
 		}
-		if (b->client_fd >= 0 && send(b->client_fd, buf, n, MSG_NOSIGNAL) < 0 &&
-				errno != EAGAIN)
-			close_fd(&b->client_fd);
+		if (b->client_fd >= 0 && to != QE_OWNER_PTY &&
+				send(b->client_fd, buf, n, MSG_NOSIGNAL) < 0 && errno != EAGAIN)
+			drop_client(e);
 	}
 }
 
-static void read_host(qe_t *e, int *fd, int closing)
+/* Bytes from endpoint `from` reach the UART if it owns the link or nobody does. */
+static void read_host(qe_t *e, int *fd, int from, double now)
 {
+	qe_bridge_t *b = &e->bridge;
 	uint8_t buf[1024];
 	ssize_t n = read(*fd, buf, sizeof buf);
-	if (n > 0)
-		qe_uart_write(e, 0, buf, n);
-	else if (closing && (n == 0 || (errno != EAGAIN && errno != EINTR)))
-		close_fd(fd);
+	if (n <= 0) {
+		if (from == QE_OWNER_TCP && (n == 0 || (errno != EAGAIN && errno != EINTR)))
+			drop_client(e);
+		return;
+	}
+	if (from == QE_OWNER_TCP)
+		b->client_seen = now;
+	int held = owner(e, now);
+	if (held != QE_OWNER_NONE && held != from) {
+		if (b->dropped_from != from)
+			fprintf(stderr, "quademu: dropped bytes from %s: %s owns the board link until "
+					"it is idle for %d ms\n", owner_name[from], owner_name[held],
+					QE_BRIDGE_IDLE_MS);
+		b->dropped_from = from;
+		return;
+	}
+	b->owner = from;
+	b->owner_seen = now;
+	b->dropped_from = QE_OWNER_NONE;
+	qe_uart_write(e, 0, buf, n);
 }
 
 static void serve_fds(qe_t *e, double wait_s)
@@ -187,10 +233,17 @@ static void serve_fds(qe_t *e, double wait_s)
 	};
 	long ns = wait_s * 1e9;
 	struct timespec ts = { 0, ns < QE_POLL_NS ? (ns > 0 ? ns : 0) : QE_POLL_NS };
-	if (ppoll(p, 3, &ts, NULL) <= 0)
+	int ready = ppoll(p, 3, &ts, NULL);
+	double now = qe_wall_now();
+	if (b->client_fd >= 0 && now - b->client_seen >= idle_s()) {
+		fprintf(stderr, "quademu: dropped the TCP client: nothing from it for %d ms\n",
+				QE_BRIDGE_IDLE_MS);
+		drop_client(e);
+	}
+	if (ready <= 0)
 		return;
 	if (p[0].revents & POLLIN && !(p[0].revents & POLLHUP))
-		read_host(e, &b->pty_master, 0);
+		read_host(e, &b->pty_master, QE_OWNER_PTY, now);
 	if (p[1].revents & POLLIN) {
 		int c = accept4(b->listen_fd, NULL, NULL, SOCK_NONBLOCK | SOCK_CLOEXEC);
 		if (c >= 0 && b->client_fd >= 0) {
@@ -202,10 +255,11 @@ static void serve_fds(qe_t *e, double wait_s)
 			int one = 1;
 			setsockopt(c, IPPROTO_TCP, TCP_NODELAY, &one, sizeof one);
 			b->client_fd = c;
+			b->client_seen = now;
 		}
 	}
-	if (p[2].revents & (POLLIN | POLLHUP | POLLERR))
-		read_host(e, &b->client_fd, 1);
+	if (b->client_fd >= 0 && p[2].revents & (POLLIN | POLLHUP | POLLERR))
+		read_host(e, &b->client_fd, QE_OWNER_TCP, now);
 }
 
 int qe_bridge_run(qe_t *e, double realtime_factor, double wall_s)

@@ -136,6 +136,14 @@ int qe_eeprom_sync(qe_t *e)
 	return save(e);
 }
 
+int qe_eeprom_flush(qe_t *e)
+{
+	e->eeprom_dirty = 0;
+	if (!e->eeprom_path || !memcmp(e->eeprom_saved, live(e), e->eeprom_size))
+		return QE_OK;
+	return save(e) ? QE_ERROR : QE_OK;
+}
+
 void qe_eeprom_free(qe_t *e)
 {
 	if (e->eeprom_path && e->eeprom_saved && memcmp(e->eeprom_saved, live(e), e->eeprom_size))

@@ -105,6 +105,9 @@ typedef struct qe_bridge {
 						 * unless a slave open resets the board */
 	int reset_on_open, slave_open;
 	int listen_fd, client_fd;
+	int owner;				/* QE_OWNER_*: who the board link answers */
+	double owner_seen, client_seen;		/* wall time of the owner's, the client's last byte */
+	int dropped_from;			/* the endpoint last told its bytes are dropped */
 	uint64_t base_cycle;
 	double base_wall;
 	atomic_int stop;

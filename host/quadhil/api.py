@@ -99,6 +99,7 @@ class EmulatedBoard:
     def save(self) -> None:
         """Persist gains and config in the board's EEPROM (EEPROM_WRITE)."""
         self.client.request("EEPROM_WRITE")
+        self.client.t.emu.eeprom_flush()
 
 
 @dataclass(frozen=True)

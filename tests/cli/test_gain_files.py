@@ -178,3 +178,15 @@ def test_a_board_on_its_defaults_is_warned_about_and_a_saved_one_is_not(tmp_path
     ee.write_bytes(bytes(data))
     assert main(["config", "get", "--eeprom", str(ee)]) == 0
     assert "no slot passes its CRC" in capsys.readouterr().err
+
+
+def test_a_save_to_an_image_an_emulator_holds_is_refused_naming_it(tmp_path, capsys):
+    import os
+    from quadhil.emulator import Emulator
+    ee = tmp_path / "shared.bin"
+    with Emulator(str(firmware_elf_path()), eeprom_path=ee):      # as `quadhil emu --eeprom`
+        assert main(["pid", "set", "roll", "kp=111", "--save", "--eeprom", str(ee)]) != 0
+    err = capsys.readouterr().err
+    assert f"{ee} is open for writing by pid {os.getpid()}" in err
+    assert err.count("\n") == 1
+    assert main(["pid", "set", "roll", "kp=111", "--save", "--eeprom", str(ee)]) == 0

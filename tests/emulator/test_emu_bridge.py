@@ -8,6 +8,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 
 import pytest
 import serial
@@ -156,3 +157,74 @@ def test_serve_cli_reports_a_crash(fw, capsys):
 
     assert serve_cli(fw["faults"], pty=False, tcp_port=0, out=Out(), duration=3) == 1
     assert "firmware crash" in capsys.readouterr().err
+
+
+IDLE_S = 2.0    # QE_BRIDGE_IDLE_MS, emulator/include/quademu.h
+
+
+def test_the_idle_time_is_the_bridges():
+    header = (Path(__file__).resolve().parents[2] / "emulator" / "include" / "quademu.h")
+    assert f"#define QE_BRIDGE_IDLE_MS {round(IDLE_S * 1000)}" in header.read_text()
+
+
+def test_the_link_has_one_owner_and_each_hears_only_its_own_replies(served):
+    """The TCP client speaks first and owns the link: the pty's bytes are dropped and it hears
+    none of the client's replies; once the client leaves, the pty gets the board."""
+    _, info, link = served
+    host, port = info["tcp"]
+    with serial.Serial(str(link), 115200, timeout=0.2) as pty:
+        with serial.serial_for_url(f"socket://{host}:{port}", timeout=0.2) as tcp:
+            assert roundtrip(tcp, b"tcp asks") == b"tcp asks"
+            pty.write(b"pty asks")
+            assert roundtrip(tcp, b"tcp again") == b"tcp again"   # not b"pty asks..."
+            time.sleep(0.2)
+            assert pty.read(64) == b""              # neither its echo nor the client's
+        time.sleep(0.1)
+        assert roundtrip(pty, b"pty now") == b"pty now"
+
+
+def test_an_idle_tcp_client_is_dropped_and_frees_the_board(served):
+    _, info, link = served
+    host, port = info["tcp"]
+    with socket.create_connection((host, port), timeout=IDLE_S + 2) as silent:
+        t0 = time.monotonic()
+        assert silent.recv(16) == b""               # closed by the board, having sent nothing
+        assert IDLE_S - 0.2 < time.monotonic() - t0 < IDLE_S + 1
+    with serial.serial_for_url(f"socket://{host}:{port}", timeout=0.2) as tcp:
+        assert roundtrip(tcp, b"next client") == b"next client"
+
+
+def test_an_owner_idle_for_the_stated_time_hands_the_link_over(served):
+    _, info, link = served
+    host, port = info["tcp"]
+    with serial.Serial(str(link), 115200, timeout=0.2) as pty:
+        assert roundtrip(pty, b"pty owns") == b"pty owns"
+        with serial.serial_for_url(f"socket://{host}:{port}", timeout=0.2) as tcp:
+            t0 = time.monotonic()
+            while time.monotonic() - t0 < IDLE_S - 0.6:
+                tcp.write(b"dropped")
+                time.sleep(0.3)
+                assert tcp.read(64) == b""
+            time.sleep(0.8)                         # the pty said nothing for IDLE_S: it lets go
+            assert roundtrip(tcp, b"tcp owns") == b"tcp owns"
+
+
+def test_a_second_pty_link_on_a_live_one_is_refused_and_left_alone(served, fw):
+    emu, info, link = served
+    with Emulator(fw["echo"]) as other:
+        with pytest.raises(EmulatorError, match=rf"{link} is served as the pty link of an "
+                                                r"emulator by pid \d+ .*left alone"):
+            other.serve(pty=True, pty_link=link, duration=0.2)
+    assert os.readlink(link) == info["pty"]         # still the first one's
+    with serial.Serial(str(link), 115200, timeout=0.2) as s:
+        assert roundtrip(s, b"first") == b"first"
+
+
+def test_a_stale_pty_link_is_replaced(fw, tmp_path):
+    link = tmp_path / "board"
+    link.symlink_to("/dev/pts/999999")             # its emulator was killed
+    with Emulator(fw["echo"]) as emu:
+        threading.Timer(0.3, emu.stop).start()
+        info = emu.serve(pty=True, pty_link=link)
+        assert info["pty_link"] == str(link)
+    assert not link.is_symlink()

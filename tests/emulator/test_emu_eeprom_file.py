@@ -25,3 +25,28 @@ def test_the_bindings_eeprom_size_is_the_emulated_boards(fw):
     from quadhil.emulator import EEPROM_BYTES
     with Emulator(fw["eeprom"]) as emu:
         assert len(emu.eeprom()) == EEPROM_BYTES
+
+
+def test_a_second_writer_of_an_image_is_refused_naming_the_first(fw, tmp_path):
+    import os
+    path = tmp_path / "ee.bin"
+    with Emulator(fw["eeprom"], eeprom_path=path):
+        with pytest.raises(EmulatorError, match=rf"{path} is open for writing by pid "
+                                                rf"{os.getpid()} \(.*\): one writer per"):
+            Emulator(fw["eeprom"], eeprom_path=path)
+    with Emulator(fw["eeprom"], eeprom_path=path):   # released at close
+        pass
+
+
+def test_close_twice_and_from_a_signal_handler_is_harmless(fw, tmp_path):
+    import signal
+    emu = Emulator(fw["eeprom"], eeprom_path=tmp_path / "ee.bin")
+    old = signal.signal(signal.SIGUSR1, lambda *_: emu.close())
+    try:
+        signal.raise_signal(signal.SIGUSR1)
+    finally:
+        signal.signal(signal.SIGUSR1, old)
+    emu.close()
+    emu.__del__()
+    with pytest.raises(EmulatorError, match="closed"):
+        emu.step(1)

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from quadhil import __version__, protocol
 from quadhil.board.gains import GAIN_KEYS, LOOPS
+from quadhil.files import write_atomic
 
 FORMAT, VERSION = "quadhil-gains", 1
 
@@ -84,9 +85,7 @@ def write(path: str | Path, gains: dict[str, dict[str, float]], source: dict | N
     p = Path(path)
     check_loops(gains)
     p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(p.name + ".tmp")
-    tmp.write_text(json.dumps(document(gains, source), indent=2) + "\n")
-    tmp.replace(p)
+    write_atomic(p, (json.dumps(document(gains, source), indent=2) + "\n").encode())
     return p
 
 

@@ -158,6 +158,7 @@ def load_library() -> C.CDLL:
             ("qe_get_stats", None, [h, C.POINTER(Stats)]),
             ("qe_get_fault", i, [h, C.POINTER(Fault)]),
             ("qe_eeprom", sz, [h, p, sz]),
+            ("qe_eeprom_flush", i, [h]),
             ("qe_flash", sz, [h, p, sz]),
             ("qe_mpu6050_attach", i, [h, i]),
             ("qe_mpu6050_set", i, [h, p, p, d]),

@@ -11,7 +11,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from quadhil import protocol
+from quadhil import files, protocol
 from quadhil.emulator.binding import (FAULT, FAULT_KINDS, FLASH_BYTES, MOTORS, MPU6050_ADDR,
                                       MS5611_ADDR, MSG, OK, RC_CHANNELS, STOPPED, UARTS, Config,
                                       EmulatorError, Endpoints, Fault, FirmwareCrash, ProfileCount,
@@ -50,6 +50,7 @@ class Emulator:
                  mpu6050: bool = False, ms5611: bool = False, bootloader_hex: str | os.PathLike | None = None,
                  reset_on_open: bool = False, battery: tuple[float, float] | None = None):
         self._h = None                  # before anything can fail: close() runs from __del__
+        self._lock = None
         lib = load_library()
         self._lib = lib
         outputs = list(motor_outputs) if motor_outputs is not None else default_motor_outputs()
@@ -73,9 +74,15 @@ class Emulator:
         cfg.ppm_pin = rc["pin"].encode()
         cfg.ppm_frame_us, cfg.ppm_mark_us = rc["frame_us"], rc["mark_us"]
         cfg.ppm_sync_min_us = rc["sync_min_us"]
+        if eeprom_path is not None:     # one writer per image (the EEPROM file is written)
+            try:
+                self._lock = files.lock(eeprom_path, "open for writing")
+            except files.LockHeld as e:
+                raise EmulatorError(f"{e}: one writer per EEPROM image") from None
         err = C.create_string_buffer(MSG)
         self._h = lib.qe_open(C.byref(cfg), err, MSG)
         if not self._h:
+            self.close()
             raise EmulatorError(err.value.decode(errors="replace"))
         self.elf_path = Path(elf_path) if elf_path is not None else None
         self.frequency = lib.qe_frequency(self._h)
@@ -100,9 +107,11 @@ class Emulator:
     # -- lifetime --------------------------------------------------------------------------
     def close(self) -> None:
         """Save the EEPROM, finish the VCD, free the core. Idempotent."""
-        if self._h:
-            self._lib.qe_close(self._h)
-            self._h = None
+        h, self._h = self._h, None      # cleared first: a signal handler re-entering close()
+        if h:                           # finds nothing left to free
+            self._lib.qe_close(h)
+        lock, self._lock = self._lock, None
+        files.unlock(lock)
 
     def __enter__(self) -> "Emulator":
         return self
@@ -253,6 +262,10 @@ class Emulator:
         self._check(self._lib.qe_battery_set(self._handle(), b["vbat_adc"], divider, volts,
                                              sag_v))
 
+    def eeprom_flush(self) -> None:
+        """Write the EEPROM file now (else once the firmware's writes are over, and at close)."""
+        self._check(self._lib.qe_eeprom_flush(self._handle()))
+
     def eeprom(self) -> bytes:
         buf = C.create_string_buffer(8192)
         n = self._lib.qe_eeprom(self._handle(), buf, len(buf))
@@ -348,6 +361,7 @@ class Emulator:
         endpoints."""
         h = self._handle()
         ep = Endpoints()
+        link_lock = None
         self._check(self._lib.qe_bridge_open(h, int(pty), bind.encode(),
                                              -1 if tcp_port is None else tcp_port, C.byref(ep)))
         info = {"pty": ep.pty.decode() or None, "pty_link": None,
@@ -355,7 +369,11 @@ class Emulator:
         try:
             if pty_link is not None and info["pty"]:
                 link = Path(pty_link)
-                if link.is_symlink():
+                try:                    # a live emulator's link is left alone
+                    link_lock = files.lock(link, "served as the pty link of an emulator")
+                except files.LockHeld as e:
+                    raise EmulatorError(f"{e}; it is left alone") from None
+                if link.is_symlink():   # a stale link: its emulator is gone
                     link.unlink()
                 link.symlink_to(info["pty"])
                 info["pty_link"] = str(link)
@@ -377,6 +395,7 @@ class Emulator:
             self._lib.qe_bridge_close(h)
             if info["pty_link"]:
                 Path(info["pty_link"]).unlink(missing_ok=True)
+            files.unlock(link_lock)
         return info
 
     def stop(self) -> None:
