@@ -57,7 +57,8 @@ def files(tmp_path):
     d["baseline"] = tmp_path / "baseline.json"
     d["baseline"].write_text(json.dumps({
         "format": bl.FORMAT, "version": bl.VERSION, "protocol_sha256": bl.protocol_sha256(),
-        "scenarios": {"hover": {"metrics": {"max_dev_m": {"value": 0, "tolerance": 1}}}}}))
+        "scenarios": {"hover": {"metrics": {m: {"value": 0, "tolerance": 1}
+                                            for m in bl.HOVER_METRICS}}}}))
     return {k: str(v) for k, v in d.items()}
 
 

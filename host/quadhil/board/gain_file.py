@@ -10,11 +10,11 @@ what `pid save` / `pid load`, `--gains`, `tune` and `sweep` read and write.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 from quadhil import __version__, protocol
 from quadhil.board.gains import GAIN_KEYS, LOOPS
+from quadhil import files
 from quadhil.files import write_atomic
 
 FORMAT, VERSION = "quadhil-gains", 1
@@ -52,9 +52,9 @@ def check_gain(loop: str, key: str, value: float) -> float:
     if key not in GAIN_KEYS:
         raise GainFileError(f"{loop}: unknown gain {key!r}; gains are {', '.join(GAIN_KEYS)}")
     lo, hi = limits(loop)[key]
-    if not isinstance(value, (int, float)) or isinstance(value, bool) \
-            or not (math.isfinite(value) and lo <= value <= hi):
-        raise GainFileError(f"{loop}.{key} = {value!r} is outside the firmware's range "
+    if not files.finite(value) or not lo <= value <= hi:
+        shown = repr(value) if len(repr(value)) <= 24 else f"{repr(value)[:20]}..."
+        raise GainFileError(f"{loop}.{key} = {shown} is outside the firmware's range "
                             f"[{lo:g}, {hi:g}] {units(loop)[key]}")
     return float(value)
 
@@ -89,21 +89,35 @@ def write(path: str | Path, gains: dict[str, dict[str, float]], source: dict | N
     return p
 
 
+def check_units(p: Path, given, loops) -> None:
+    """The file's units, when it gives them, must be the firmware's for every loop it gives."""
+    if given is None:
+        return
+    if not isinstance(given, dict):
+        raise GainFileError(f"{p}: \"units\" must be an object of loops")
+    for loop in loops if isinstance(loops, dict) else ():
+        if loop in LOOPS and loop in given and given[loop] != units(loop):
+            raise GainFileError(f"{p}: {loop}: units {given[loop]!r}; the firmware's are "
+                                f"{units(loop)}")
+
+
 def read(path: str | Path) -> dict[str, dict[str, float]]:
     """The loops of a gain file, validated; a GainFileError names the file and the item."""
     p = Path(path)
     try:
-        doc = json.loads(p.read_text())
+        doc = files.load_json(p, "a JSON gain file")
     except OSError as e:
         raise GainFileError(f"{p}: cannot read: {e.strerror or e}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise GainFileError(f"{p}: not a JSON gain file ({e})") from None
+    except files.Refused as e:
+        raise GainFileError(str(e)) from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise GainFileError(f"{p}: not a quadhil gain file (no \"format\": \"{FORMAT}\"; "
                             "write one with `quadhil pid save FILE`)")
-    if doc.get("version") != VERSION:
-        raise GainFileError(f"{p}: gain file version {doc.get('version')!r}; this quadhil "
+    version = doc.get("version")
+    if type(version) is not int or version != VERSION:
+        raise GainFileError(f"{p}: gain file version {version!r}; this quadhil "
                             f"reads version {VERSION}")
+    check_units(p, doc.get("units"), doc.get("loops"))
     try:
         return check_loops(doc.get("loops"))
     except GainFileError as e:

@@ -10,14 +10,13 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from quadhil import __version__, api, axes, scenario
+from quadhil import __version__, api, axes, files, scenario
 from quadhil.experiments.errors import ExperimentError
 from quadhil.experiments.executors import opened
 
@@ -118,28 +117,26 @@ def make(names, elf: Path, board, out: Path, executor=None) -> dict:
 
 def write(path: Path, doc: dict) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
-    tmp.replace(path)
+    files.write_atomic(path, (json.dumps(doc, indent=1) + "\n").encode())
     return path
 
 
 def _number(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+    return files.finite(v)
 
 
 def load(path: Path) -> dict:
     """A baseline file, checked: format and version, this protocol, known scenarios and
     metrics, numeric values and non-negative tolerances; an ExperimentError names the item."""
     try:
-        doc = json.loads(Path(path).read_text())
+        doc = files.load_json(path, "a JSON baseline")
     except OSError as e:
         raise ExperimentError(f"{path}: cannot read: {e.strerror or e}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ExperimentError(f"{path}: not a JSON baseline ({e})") from None
+    except files.Refused as e:
+        raise ExperimentError(str(e)) from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise ExperimentError(f"{path}: not a flight baseline (no \"format\": \"{FORMAT}\")")
-    if doc.get("version") != VERSION:
+    if type(doc.get("version")) is not int or doc.get("version") != VERSION:
         raise ExperimentError(f"{path}: baseline format version {doc.get('version')!r}; this "
                               f"quadhil reads version {VERSION}")
     proto = protocol_sha256()
@@ -157,6 +154,9 @@ def load(path: Path) -> dict:
         ms = s.get("metrics") if isinstance(s, dict) else None
         if not isinstance(ms, dict):
             raise ExperimentError(f"{path}: {name}: no metrics")
+        missing = [k for k in metric_names(name) if k not in ms]
+        if missing:     # an empty or partial baseline would pass every check it lacks
+            raise ExperimentError(f"{path}: {name}: incomplete, no {', '.join(missing)}")
         for k, m in ms.items():
             if k not in metric_names(name):
                 raise ExperimentError(f"{path}: {name}: unknown metric {k!r}; expected one of "

@@ -1,0 +1,103 @@
+"""Files are checked before they are read: a FIFO or a device is refused without blocking or
+reading for ever, a huge file by its size, deep nesting and numbers no float holds by name;
+gain files' version and units are read and checked; empty or partial baselines are refused.
+Each is one line and exit 2, never a traceback."""
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from quadhil.board import gain_file
+from quadhil.board.gains import default_gains
+from quadhil.cli import main
+from quadhil.experiments import baseline as bl
+
+
+def gains_doc(**changes):
+    doc = gain_file.document(default_gains())
+    doc.update(changes)
+    return doc
+
+
+def one_line(capsys, says):
+    err = capsys.readouterr().err
+    assert says in err and err.count("\n") == 1 and "Traceback" not in err, err
+
+
+def cli(*args, timeout=60):
+    """The CLI in a subprocess: on a file that blocks, the test ends instead of hanging."""
+    return subprocess.run([sys.executable, "-m", "quadhil.cli", *args], capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def test_a_fifo_is_refused_at_once(tmp_path):
+    fifo = tmp_path / "gains.json"
+    os.mkfifo(fifo)
+    r = cli("pid", "load", str(fifo), "--eeprom", str(tmp_path / "ee.bin"), timeout=30)
+    assert r.returncode == 2 and f"{fifo}: is a FIFO, not a regular file" in r.stderr
+
+
+def test_dev_zero_is_refused_at_once(tmp_path):
+    r = cli("pid", "load", "/dev/zero", "--eeprom", str(tmp_path / "ee.bin"), timeout=30)
+    assert r.returncode == 2 and "/dev/zero: is a character device" in r.stderr
+
+
+def test_a_huge_file_is_refused_by_its_size(tmp_path, capsys):
+    big = tmp_path / "gains.json"
+    with open(big, "wb") as f:
+        f.truncate(64 << 20)        # sparse: 64 MB that take no disk
+    assert main(["pid", "load", str(big), "--eeprom", str(tmp_path / "ee.bin")]) == 2
+    one_line(capsys, "larger than 16777216 bytes")
+
+
+def test_deep_nesting_is_refused(tmp_path, capsys):
+    deep = tmp_path / "gains.json"
+    deep.write_text("[" * 100_000 + "]" * 100_000)
+    assert main(["pid", "load", str(deep), "--eeprom", str(tmp_path / "ee.bin")]) == 2
+    one_line(capsys, "nested deeper than 32 levels")
+
+
+def test_a_400_digit_gain_is_out_of_range(tmp_path, capsys):
+    doc = gains_doc()
+    doc["loops"]["pitch"]["kp"] = 10 ** 400
+    f = tmp_path / "gains.json"
+    f.write_text(json.dumps(doc))
+    assert main(["pid", "load", str(f), "--eeprom", str(tmp_path / "ee.bin")]) == 2
+    one_line(capsys, "pitch.kp = 10000000000000000000... is outside the firmware's range")
+
+
+@pytest.mark.parametrize("change, says", [
+    ({"version": True}, "gain file version True"),
+    ({"version": 1.0}, "gain file version 1.0"),
+    ({"units": {"pitch": {"kp": "deg", "ki": "x", "kd": "x", "i_limit": "x", "out_limit": "x"}}},
+     "pitch: units"),
+    ({"units": "us"}, "\"units\" must be an object"),
+])
+def test_gain_file_version_and_units_are_checked(tmp_path, capsys, change, says):
+    f = tmp_path / "gains.json"
+    f.write_text(json.dumps(gains_doc(**change)))
+    assert main(["pid", "load", str(f), "--eeprom", str(tmp_path / "ee.bin")]) == 2
+    one_line(capsys, says)
+
+
+def baseline_doc(metrics):
+    return {"format": bl.FORMAT, "version": bl.VERSION, "protocol_sha256": bl.protocol_sha256(),
+            "scenarios": {"hover": {"metrics": metrics}}}
+
+
+FULL = {m: {"value": 0.1, "tolerance": 1} for m in bl.HOVER_METRICS}
+
+
+@pytest.mark.parametrize("metrics, says", [
+    ({}, "hover: incomplete, no max_dev_m, final_dev_m"),
+    ({"max_dev_m": FULL["max_dev_m"]}, "hover: incomplete, no final_dev_m"),
+    ({**FULL, "max_dev_m": {"value": 10 ** 400, "tolerance": 1}}, "hover.max_dev_m: expected"),
+])
+def test_an_empty_partial_or_overflowing_baseline_is_refused(tmp_path, capsys, metrics, says):
+    f = tmp_path / "baseline.json"
+    f.write_text(json.dumps(baseline_doc(metrics)))
+    assert main(["check", str(f), "--eeprom", str(tmp_path / "none.bin")]) == 2
+    one_line(capsys, says)
