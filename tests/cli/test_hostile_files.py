@@ -101,3 +101,15 @@ def test_an_empty_partial_or_overflowing_baseline_is_refused(tmp_path, capsys, m
     f.write_text(json.dumps(baseline_doc(metrics)))
     assert main(["check", str(f), "--eeprom", str(tmp_path / "none.bin")]) == 2
     one_line(capsys, says)
+
+
+def test_a_run_never_writes_over_its_own_reference(tmp_path, capsys):
+    d = tmp_path / "D"
+    assert main(["step", "pitch", "--no-plot", "--factory", "--out", str(d)]) == 0
+    ref = d / "step-pitch.csv"
+    measured = ref.read_bytes()
+    capsys.readouterr()
+    assert main(["step", "pitch", "--no-plot", "--factory", "--reference", str(ref),
+                 "--out", str(d)]) == 2
+    one_line(capsys, f"--reference {ref} is also what this command writes")
+    assert ref.read_bytes() == measured

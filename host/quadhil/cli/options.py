@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -228,6 +229,27 @@ def board_image(args) -> BoardImage:
         return image.with_gain_file(base, args.gains, gain_file.read(args.gains))
     except gain_file.GainFileError as e:
         raise CliError(f"--gains {e}") from None
+
+
+INPUT_OPTIONS = ("reference", "gains", "eeprom", "elf")
+
+
+def refuse_own_inputs(args, outputs) -> None:
+    """A command never writes over one of its inputs (`step --reference D/step-pitch.csv --out
+    D` would replace the measurement with the run's own log)."""
+    for name in INPUT_OPTIONS:
+        given = getattr(args, name, None)
+        for out in outputs if given else ():
+            if _same_file(given, out):
+                raise CliError(f"--{name} {given} is also what this command writes ({out}): "
+                               "it would be overwritten; give another --out")
+
+
+def _same_file(a, b) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:                 # one of them does not exist yet
+        return Path(a).resolve() == Path(b).resolve()
 
 
 # --- the target board ------------------------------------------------------------------------

@@ -85,6 +85,8 @@ def flight(args):
     board = opt.board_image(args)
 
     def fly(scenario, source: str | None):
+        log = Path(args.out) / f"{scenario.name}.csv"
+        opt.refuse_own_inputs(args, [log, log.with_suffix(".json"), log.with_suffix(".png")])
         channel = opt.live_channel(args, scenario=scenario.name)
         # Served first: a view option it refuses leaves no run behind.
         view = opt.attach_view(args, channel)
@@ -92,7 +94,7 @@ def flight(args):
             # Each run gets a fresh IMU: its noise generator starts from --seed every time.
             imu = ImuModel(noise_gyro=noise[0], noise_acc=noise[1],
                            seed=args.seed) if noise else None
-            return LockstepRun(elf, scenario, Path(args.out) / f"{scenario.name}.csv",
+            return LockstepRun(elf, scenario, log,
                                plant_params=params, progress=progress_printer(scenario.name),
                                live=channel, pace=args.speed or (1.0 if channel else None),
                                source=source, imu=imu, board=board).run()
