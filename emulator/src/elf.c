@@ -7,6 +7,7 @@
 #include <gelf.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include "qe_internal.h"
@@ -39,6 +40,33 @@ static const char *device_name(Elf_Data *d)
 	return (const char *)desc + at;
 }
 
+/* A file cut short (a copy interrupted, a download ended early) reads as an ELF whose tables
+ * and segments point past its end: named as such, not run as a core that crashes at PC 0. */
+static int truncated(Elf *elf, const GElf_Ehdr *eh, int fd, const char *path, char *err,
+		size_t errlen)
+{
+	struct stat st;
+	if (fstat(fd, &st))
+		return 0;
+	uint64_t size = (uint64_t)st.st_size;
+	uint64_t need = eh->e_shoff + (uint64_t)eh->e_shnum * eh->e_shentsize;
+	uint64_t ph = eh->e_phoff + (uint64_t)eh->e_phnum * eh->e_phentsize;
+	if (ph > need)
+		need = ph;
+	size_t n = 0;
+	elf_getphdrnum(elf, &n);
+	for (size_t i = 0; i < n && need <= size; i++) {
+		GElf_Phdr p;
+		if (gelf_getphdr(elf, (int)i, &p) && p.p_offset + p.p_filesz > need)
+			need = p.p_offset + p.p_filesz;
+	}
+	if (need <= size)
+		return 0;
+	snprintf(err, errlen, "%s is truncated: %llu bytes, its ELF headers describe %llu", path,
+			(unsigned long long)size, (unsigned long long)need);
+	return 1;
+}
+
 int qe_elf_check(const char *path, const char *hb_symbol, int32_t *hb_addr, char *err,
 		size_t errlen)
 {
@@ -53,7 +81,11 @@ int qe_elf_check(const char *path, const char *hb_symbol, int32_t *hb_addr, char
 	GElf_Ehdr eh;
 	int rc = -1;
 	if (!elf || elf_kind(elf) != ELF_K_ELF || !gelf_getehdr(elf, &eh)) {
-		snprintf(err, errlen, "%s is not an ELF file", path);
+		char magic[SELFMAG];
+		if (pread(fd, magic, SELFMAG, 0) == SELFMAG && !memcmp(magic, ELFMAG, SELFMAG))
+			snprintf(err, errlen, "%s is truncated: its ELF header is cut short", path);
+		else
+			snprintf(err, errlen, "%s is not an ELF file", path);
 		goto out;
 	}
 	if (eh.e_machine != EM_AVR) {
@@ -61,6 +93,8 @@ int qe_elf_check(const char *path, const char *hb_symbol, int32_t *hb_addr, char
 				path, eh.e_machine, EM_AVR);
 		goto out;
 	}
+	if (truncated(elf, &eh, fd, path, err, errlen))
+		goto out;
 	size_t shstrndx;
 	elf_getshdrstrndx(elf, &shstrndx);
 	const char *device = NULL;

@@ -113,3 +113,15 @@ def test_a_run_never_writes_over_its_own_reference(tmp_path, capsys):
                  "--out", str(d)]) == 2
     one_line(capsys, f"--reference {ref} is also what this command writes")
     assert ref.read_bytes() == measured
+
+
+@pytest.mark.parametrize("command", [["step", "pitch", "--no-plot", "--factory"],
+                                     ["emu", "--duration", "0.1"],
+                                     ["flash", "--port", "/dev/null"]])
+def test_every_command_names_a_truncated_elf(tmp_path, capsys, command):
+    from quadhil.pio import firmware_elf_path
+    cut = tmp_path / "cut.elf"
+    cut.write_bytes(firmware_elf_path().read_bytes()[:20000])
+    assert main([*command, "--elf", str(cut), *(["--out", str(tmp_path)]
+                                                  if command[0] == "step" else [])]) == 2
+    one_line(capsys, f"--elf: {cut} is truncated: 20000 bytes")

@@ -37,3 +37,13 @@ def test_bad_motor_outputs(fw, outputs):
 def test_bad_vcd_signal(fw, tmp_path):
     with pytest.raises(EmulatorError, match='unknown VCD signal "motor9"'):
         Emulator(fw["echo"], vcd_path=tmp_path / "t.vcd", vcd_signals=["motor1", "motor9"])
+
+
+@pytest.mark.parametrize("keep", [30, 200, 2000, 20000, -1])
+def test_a_truncated_elf_is_named_as_such(tmp_path, keep):
+    from quadhil.pio import firmware_elf_path
+    whole = firmware_elf_path().read_bytes()
+    cut = tmp_path / "cut.elf"
+    cut.write_bytes(whole[:keep])
+    with pytest.raises(EmulatorError, match=f"{cut} is truncated"):
+        Emulator(cut)
