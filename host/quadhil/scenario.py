@@ -113,6 +113,12 @@ def hover(duration: float = 10.0, **kw) -> Scenario:
                     schedule=((0.0, Setpoint(mode="position")),), **kw)
 
 
+def is_header(row: list[str]) -> bool:
+    """A CSV's first row names its columns (t_s, ...); a row of numbers with a typo is data to
+    be refused, not a header to skip."""
+    return bool(row) and row[0].strip()[:1].isalpha()
+
+
 def from_csv(path: str, **kw) -> Scenario:
     """A waypoint list: CSV rows t_s, mode (attitude|position), x_m, y_m, z_m, roll_deg,
     pitch_deg, yaw_deg (a header line allowed); each row's setpoint holds until the next row's
@@ -120,7 +126,7 @@ def from_csv(path: str, **kw) -> Scenario:
     import csv
     rows = []
     try:
-        with open(path, newline="") as f:
+        with open(path, newline="", encoding="utf-8-sig") as f:    # a BOM is no header
             for n, row in enumerate(csv.reader(f), 1):
                 waypoint = _waypoint(path, n, row)
                 if waypoint is None:
@@ -146,7 +152,7 @@ def _waypoint(path: str, n: int, row: list[str]) -> tuple[float, Setpoint] | Non
     try:
         t = float(row[0])
     except ValueError:
-        if n == 1:
+        if n == 1 and is_header(row):
             return None
         raise ValueError(f"{path}: line {n}: time {row[0]!r} is not a number") from None
     if not (math.isfinite(t) and t >= 0):

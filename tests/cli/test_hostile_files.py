@@ -125,3 +125,32 @@ def test_every_command_names_a_truncated_elf(tmp_path, capsys, command):
     assert main([*command, "--elf", str(cut), *(["--out", str(tmp_path)]
                                                   if command[0] == "step" else [])]) == 2
     one_line(capsys, f"--elf: {cut} is truncated: 20000 bytes")
+
+
+BOM = b"\xef\xbb\xbf"
+
+
+def test_a_headerless_waypoint_csv_keeps_its_first_row(tmp_path):
+    from quadhil import scenario
+    from quadhil.cli.board import read_waypoints
+    traj = tmp_path / "traj.csv"
+    traj.write_bytes(BOM + b"0.5,0,0,-1,0\n2,1,0,-1,0\n")      # as a spreadsheet saves it
+    assert [p.t for p in read_waypoints(str(traj))] == [0.5, 2.0]
+    wp = tmp_path / "wp.csv"
+    wp.write_bytes(BOM + b"0,position,0,0,-1,0,0,0\n2,position,1,0,-1,0,0,0\n")
+    assert scenario.from_csv(str(wp)).schedule[0][1].z == -1.0
+
+
+def test_a_first_row_with_a_typo_is_refused_not_skipped(tmp_path, capsys):
+    traj = tmp_path / "traj.csv"
+    traj.write_text("0.5x,0,0,-1,0\n2,1,0,-1,0\n")
+    assert main(["traj", "upload", str(traj), "--eeprom", str(tmp_path / "ee.bin")]) == 2
+    one_line(capsys, "line 1: expected t_s,x_m,y_m,z_m,yaw_deg[,interp], got 0.5x")
+
+
+def test_compare_refuses_traces_whose_metrics_overflow(tmp_path, capsys):
+    a, b = tmp_path / "a.csv", tmp_path / "b.csv"
+    a.write_text("t_s,pitch_rad\n0,0\n0.1,1e308\n0.2,-1e308\n0.3,1e308\n")
+    b.write_text("t_s,pitch_rad\n0,0\n0.1,0.1\n0.2,0.1\n0.3,0.1\n")
+    assert main(["compare", str(a), str(b), "--axis", "pitch"]) == 2
+    one_line(capsys, "compare: rmse inf and r nan: the traces' values overflow a double")

@@ -4,7 +4,10 @@ traces."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
+
+import numpy as np
 
 from quadhil import axes
 from quadhil import scenario as sc
@@ -64,6 +67,23 @@ def cmd_compare(args) -> int:
                                           value_col=axes.get(args.axis).setpoint_column)[1][-1]
         except ValueError:          # a measured trace has no setpoint column
             setpoint = None
-    row = metrics.compare(ta, tb, args.axis, target=setpoint).to_row()
+    with np.errstate(all="ignore"):     # an overflow is reported below, not warned about
+        row = metrics.compare(ta, tb, args.axis, target=setpoint).to_row()
+    check_finite(row, {args.a: ta[1], args.b: tb[1]})
     print(json.dumps(row, indent=2) if args.json else "\n".join(comparison_lines(row)))
     return 0
+
+
+def check_finite(row: dict, traces: dict) -> None:
+    """A comparison whose RMSE or R is not a number is refused, saying why: values so large their
+    squares overflow, or a trace that never moves (R is then undefined)."""
+    bad = [k for k in ("rmse", "r") if isinstance(row.get(k), float) and not math.isfinite(row[k])]
+    if not bad:
+        return
+    with np.errstate(all="ignore"):
+        big = {p: float(np.max(np.abs(y))) for p, y in traces.items()}
+        flat = [p for p, y in traces.items() if np.ptp(y) == 0]
+    why = (f"{', '.join(flat)} never changes, so R is undefined" if flat and bad == ["r"] else
+           "the traces' values overflow a double (largest |value| "
+           f"{max(big.values()):.3g})")
+    raise CliError(f"compare: {' and '.join(f'{k} {row[k]}' for k in bad)}: {why}")

@@ -10,6 +10,7 @@ import json
 import struct
 
 from quadhil import axes, protocol
+from quadhil import scenario as sc
 from quadhil.board import config, gain_file
 from quadhil.board import trajectory as tr
 from quadhil.board.gains import GAIN_KEYS, LOOPS, read_gains, write_gains
@@ -231,15 +232,15 @@ def read_waypoints(path: str) -> list[tr.Waypoint]:
     """CSV rows t_s, x_m, y_m, z_m, yaw_deg[, interp]; a header line is allowed."""
     points = []
     try:
-        with open(path, newline="", encoding="utf-8") as f:
+        with open(path, newline="", encoding="utf-8-sig") as f:    # a BOM is no header
             for n, row in enumerate(csv.reader(f), 1):
                 if not row or row[0].strip().startswith("#"):
                     continue
                 try:
                     t, x, y, z, yaw = (float(v) for v in row[:5])
                 except ValueError:
-                    if n == 1:
-                        continue            # header
+                    if n == 1 and sc.is_header(row):
+                        continue
                     raise CliError(f"{path}: line {n}: expected {WAYPOINT_COLUMNS}[,interp], "
                                    f"got {','.join(row)}") from None
                 interp = row[5].strip() if len(row) > 5 else "step"
