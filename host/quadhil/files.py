@@ -81,13 +81,25 @@ def finite(v) -> bool:
         return False
 
 
+class WriteFailed(OSError):
+    """A write the disk refused (full, over quota, a file size limit): the message names the
+    file; what was written before stays whole."""
+
+
+def write_failed(path: str | Path, e: OSError) -> WriteFailed:
+    failed = WriteFailed(f"cannot write {path}: {e.strerror or e}")
+    failed.errno = e.errno
+    return failed
+
+
 class LockHeld(OSError):
     """Another process holds the lock; the message names it (pid and command)."""
 
 
 def write_atomic(path: str | Path, data: bytes) -> None:
     """Replace path with data: a unique temporary in the same folder, synced, renamed over it.
-    A failure or a kill at any point leaves the previous file whole and no temporary behind."""
+    A failure (WriteFailed) or a kill at any point leaves the previous file whole, and a
+    failure no temporary behind."""
     p = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
     try:
@@ -97,8 +109,10 @@ def write_atomic(path: str | Path, data: bytes) -> None:
             os.fsync(f.fileno())
         os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, p)
-    except BaseException:
+    except BaseException as e:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(e, OSError):
+            raise write_failed(p, e) from None
         raise
 
 

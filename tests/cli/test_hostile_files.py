@@ -154,3 +154,43 @@ def test_compare_refuses_traces_whose_metrics_overflow(tmp_path, capsys):
     b.write_text("t_s,pitch_rad\n0,0\n0.1,0.1\n0.2,0.1\n0.3,0.1\n")
     assert main(["compare", str(a), str(b), "--axis", "pitch"]) == 2
     one_line(capsys, "compare: rmse inf and r nan: the traces' values overflow a double")
+
+
+def limited(size):
+    """A subprocess whose files may not grow past `size` bytes: writes fail as on a full disk."""
+    import resource
+    import signal
+
+    def apply():
+        signal.signal(signal.SIGXFSZ, signal.SIG_IGN)
+        resource.setrlimit(resource.RLIMIT_FSIZE, (size, size))
+    return apply
+
+
+def test_a_full_disk_is_one_line_a_failed_record_and_no_temporaries(tmp_path):
+    out = tmp_path / "run"
+    r = subprocess.run([sys.executable, "-m", "quadhil.cli", "step", "pitch", "--no-plot",
+                        "--factory", "--out", str(out)], capture_output=True, text=True,
+                       timeout=120, preexec_fn=limited(60_000))
+    assert r.returncode == 1 and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    assert f"cannot write {out / 'step-pitch.csv'}: File too large" in r.stderr
+    record = json.loads((out / "step-pitch.json").read_text())
+    assert record["status"] == "failed" and "cannot write" in record["reason"]
+    lines = (out / "step-pitch.csv").read_text().splitlines()
+    width = len(lines[0].split(","))
+    assert all(len(line.split(",")) == width for line in lines)     # whole rows only
+    assert sorted(p.name for p in out.iterdir()) == ["step-pitch.csv", "step-pitch.json"]
+
+
+def test_pid_save_on_a_full_disk_leaves_the_old_file_and_no_temporary(tmp_path):
+    f = tmp_path / "gains.json"
+    f.write_text("old")
+    ee = tmp_path / "ee.bin"
+    assert main(["pid", "set", "roll", "kp=150", "--save", "--eeprom", str(ee)]) == 0
+    r = subprocess.run([sys.executable, "-m", "quadhil.cli", "pid", "save", str(f),
+                        "--eeprom", str(ee)], capture_output=True, text=True, timeout=60,
+                       preexec_fn=limited(1000))
+    assert r.returncode == 1 and r.stderr.count("\n") == 1, r.stderr
+    assert f"cannot write {f}: File too large" in r.stderr
+    assert f.read_text() == "old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ee.bin", "ee.bin.lock", "gains.json"]

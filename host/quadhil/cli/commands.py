@@ -16,6 +16,7 @@ from quadhil.cli import (analysis, baseline, board, emu, experiments, firmware, 
                          profile, run, view)
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError
 from quadhil.emulator import EmulatorError
+from quadhil.files import WriteFailed
 from quadhil.experiments import ExperimentError
 from quadhil.loop.hil_frame import StateOutOfRange
 from quadhil.loop.lockstep import RunError
@@ -25,7 +26,7 @@ GROUPS = (firmware, run, profile, emu, hil, board, analysis, experiments, baseli
 # The first match wins: StateOutOfRange is a ValueError, but a state the run flew out of range.
 EXIT_CODES = (
     (MspError, EXIT_TARGET),
-    ((PioError, RunError, StateOutOfRange, EmulatorError), EXIT_FAIL),
+    ((PioError, RunError, StateOutOfRange, EmulatorError, WriteFailed), EXIT_FAIL),
     ((ExperimentError, ValueError, FileNotFoundError, IsADirectoryError, NotADirectoryError,
       PermissionError), EXIT_USAGE),
 )

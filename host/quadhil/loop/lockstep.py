@@ -213,12 +213,14 @@ class LockstepRun:
         finally:
             wall = self.clock.wall_s
             stats = self.emu.stats()
-            self.log.close(error, emulator=stats, wall_s=wall)
-            if self.viewer:
-                self.viewer.close()
-            self.emu.close()
-            if self._eeprom_dir:
-                shutil.rmtree(self._eeprom_dir, ignore_errors=True)
+            try:
+                self.log.close(error, emulator=stats, wall_s=wall)
+            finally:                    # a record that cannot be written stops nothing else
+                if self.viewer:
+                    self.viewer.close()
+                self.emu.close()
+                if self._eeprom_dir:
+                    shutil.rmtree(self._eeprom_dir, ignore_errors=True)
         loop = self.loop
         return RunResult(self.log.path, n, n * self.dt, wall,
                          {"emulator": loop.board_s, "dynamics": loop.vehicle_s,

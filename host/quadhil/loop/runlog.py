@@ -14,7 +14,7 @@ import weakref
 from contextlib import contextmanager
 from pathlib import Path
 
-from quadhil import axes, state
+from quadhil import axes, files, state
 
 STATE_COLUMNS = state.COLUMNS
 SETPOINT_COLUMNS = ["sp_mode", "sp_x_m", "sp_y_m", "sp_z_m", "sp_roll_rad", "sp_pitch_rad",
@@ -118,9 +118,8 @@ class RunLog:
         return self.path.with_suffix(".json")
 
     def write_sidecar(self) -> None:
-        tmp = self.sidecar.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(self.meta, indent=2, sort_keys=True, default=str) + "\n")
-        tmp.replace(self.sidecar)
+        text = json.dumps(self.meta, indent=2, sort_keys=True, default=str) + "\n"
+        files.write_atomic(self.sidecar, text.encode())
 
     def row(self, values) -> None:
         """values[0] is the time: 10 significant digits keep 8 ms steps distinct for 10^6 s
@@ -145,8 +144,15 @@ class RunLog:
             self.last_flush = now
 
     def flush(self) -> None:
-        self.f.write(self.pending.getvalue().encode())
-        self.f.flush()
+        """The pending rows to the file; a refused write (a full disk) is cut back to the last
+        whole row and raised as WriteFailed."""
+        at = self.f.tell()
+        try:
+            self.f.write(self.pending.getvalue().encode())
+            self.f.flush()
+        except OSError as e:
+            self.f.truncate(at)
+            raise files.write_failed(self.path, e) from None
         self.pending.seek(0)
         self.pending.truncate()
 
@@ -156,10 +162,21 @@ class RunLog:
         if self.f is None or self.f.closed:
             return
         _open_logs.discard(self)
-        self.flush()
-        self.f.close()
-        self.meta.update(extra, rows=self.rows, last_t_s=self.last_t, **outcome(error))
-        self.write_sidecar()
+        failed = None
+        try:
+            self.flush()
+        except files.WriteFailed as e:
+            failed = e
+        finally:
+            self.f.close()
+        self.meta.update(extra, rows=self.rows, last_t_s=self.last_t,
+                         **outcome(error or failed))
+        try:
+            self.write_sidecar()
+        except files.WriteFailed as e:
+            failed = failed or e
+        if failed and error is None:    # the run itself went well: its record did not
+            raise failed
 
     def __enter__(self) -> "RunLog":
         return self
