@@ -122,10 +122,10 @@ def _umask() -> int:
     return mask
 
 
-def lock(path: str | Path, what: str) -> int:
+def lock(path: str | Path, what: str, error: type[Exception] = LockHeld, why: str = "") -> int:
     """Take the writer's lock of path (the file `path.lock` beside it) and return its fd, to be
-    given to unlock(). LockHeld when another process holds it, naming that process: "PATH is
-    WHAT by pid N (COMMAND)"."""
+    given to unlock(). When another process holds it, raises `error` naming that process:
+    "PATH is WHAT by pid N (COMMAND)[: WHY]"."""
     p = Path(path)
     fd = os.open(f"{p}.lock", os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
     try:
@@ -133,7 +133,7 @@ def lock(path: str | Path, what: str) -> int:
     except BlockingIOError:
         holder = os.read(fd, 4096).decode(errors="replace").strip() or "another process"
         os.close(fd)
-        raise LockHeld(f"{p} is {what} by {holder}") from None
+        raise error(f"{p} is {what} by {holder}" + (f": {why}" if why else "")) from None
     os.ftruncate(fd, 0)
     command = " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv else "python"
     os.pwrite(fd, f"pid {os.getpid()} ({command})\n".encode(), 0)

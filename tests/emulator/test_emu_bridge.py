@@ -213,7 +213,7 @@ def test_a_second_pty_link_on_a_live_one_is_refused_and_left_alone(served, fw):
     emu, info, link = served
     with Emulator(fw["echo"]) as other:
         with pytest.raises(EmulatorError, match=rf"{link} is served as the pty link of an "
-                                                r"emulator by pid \d+ .*left alone"):
+                                                r"emulator by pid \d+ .*: it is left alone"):
             other.serve(pty=True, pty_link=link, duration=0.2)
     assert os.readlink(link) == info["pty"]         # still the first one's
     with serial.Serial(str(link), 115200, timeout=0.2) as s:

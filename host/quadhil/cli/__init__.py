@@ -37,11 +37,31 @@ class Interrupted(KeyboardInterrupt):
         self.signum = signum
 
 
+_signalled: list[int] = []     # the stop signal that arrived, if one did
+
+
 def _stop(signum, frame) -> None:
     # A second signal while the first one unwinds ends the process at once.
     for s in STOP_SIGNALS:
         signal.signal(s, signal.SIG_DFL)
+    _signalled.append(signum)
     raise Interrupted(signum)
+
+
+def _import_commands():
+    """quadhil.cli.commands, with a stop signal held until the imports are done: raised inside a
+    native module's initialisation it would surface as an ImportError (or worse)."""
+    held = []
+    old = {s: signal.signal(s, lambda signum, frame: held.append(signum))
+           for s in STOP_SIGNALS} if threading.current_thread() is threading.main_thread() else {}
+    try:
+        from quadhil.cli import commands
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+    if held:
+        _stop(held[0], None)
+    return commands
 
 
 @contextmanager
@@ -102,27 +122,35 @@ def _say(message: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    with stop_on_signals():
-        try:
+    try:
+        with stop_on_signals():
             try:
-                check_arguments(sys.argv[1:] if argv is None else argv)
-            except CliError as e:
-                _say(f"quadhil: error: {e}")
-                return e.code
-            from quadhil.cli import commands
-            code = commands.run(argv, __doc__)
-            sys.stdout.flush()          # a closed stdout shows here, not at interpreter exit
-            return code
-        except KeyboardInterrupt as e:
-            signum = e.signum if isinstance(e, Interrupted) else signal.SIGINT
-            if "quadhil.loop.runlog" in sys.modules:    # else no log was ever opened
-                sys.modules["quadhil.loop.runlog"].close_open_logs(e)
-            _say(f"quadhil: interrupted ({signal.Signals(signum).name})")
-            return 128 + signum
-        except BrokenPipeError:
-            if not _stdout_closed():
-                raise
-            # Like a Unix tool killed by SIGPIPE, quietly; stdout now leads nowhere so that
-            # Python's final flush does not fail again.
-            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-            return 128 + signal.SIGPIPE
+                try:
+                    check_arguments(sys.argv[1:] if argv is None else argv)
+                except CliError as e:
+                    _say(f"quadhil: error: {e}")
+                    return e.code
+                code = _import_commands().run(argv, __doc__)
+                sys.stdout.flush()          # a closed stdout shows here, not at interpreter exit
+                return code
+            except (KeyboardInterrupt, ImportError) as e:
+                if isinstance(e, ImportError) and not _signalled:
+                    raise
+                # a signal inside a later (lazy) import of a native module surfaces as its
+                # ImportError: the signal is what stopped the command
+                signum = e.signum if isinstance(e, Interrupted) else (
+                    _signalled[0] if _signalled else signal.SIGINT)
+                if "quadhil.loop.runlog" in sys.modules:    # else no log was ever opened
+                    sys.modules["quadhil.loop.runlog"].close_open_logs(e)
+                _say(f"quadhil: interrupted ({signal.Signals(signum).name})")
+                return 128 + signum
+            except BrokenPipeError:
+                if not _stdout_closed():
+                    raise
+                # Like a Unix tool killed by SIGPIPE, quietly; stdout now leads nowhere so that
+                # Python's final flush does not fail again.
+                os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+                return 128 + signal.SIGPIPE
+    except Interrupted as e:    # as the handlers went in or out, outside the command's own try
+        _say(f"quadhil: interrupted ({signal.Signals(e.signum).name})")
+        return 128 + e.signum

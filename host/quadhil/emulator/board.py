@@ -74,11 +74,9 @@ class Emulator:
         cfg.ppm_pin = rc["pin"].encode()
         cfg.ppm_frame_us, cfg.ppm_mark_us = rc["frame_us"], rc["mark_us"]
         cfg.ppm_sync_min_us = rc["sync_min_us"]
-        if eeprom_path is not None:     # one writer per image (the EEPROM file is written)
-            try:
-                self._lock = files.lock(eeprom_path, "open for writing")
-            except files.LockHeld as e:
-                raise EmulatorError(f"{e}: one writer per EEPROM image") from None
+        if eeprom_path is not None:     # the EEPROM file is written: one writer at a time
+            self._lock = files.lock(eeprom_path, "open for writing", EmulatorError,
+                                    "one writer per EEPROM image")
         err = C.create_string_buffer(MSG)
         self._h = lib.qe_open(C.byref(cfg), err, MSG)
         if not self._h:
@@ -359,9 +357,7 @@ class Emulator:
         makes a symlink to the pty for the duration. on_slice(self) runs between slices of
         slice_s wall seconds (e.g. a virtual load cell reading the motors). Returns the
         endpoints."""
-        h = self._handle()
-        ep = Endpoints()
-        link_lock = None
+        h, ep, link_lock = self._handle(), Endpoints(), None
         self._check(self._lib.qe_bridge_open(h, int(pty), bind.encode(),
                                              -1 if tcp_port is None else tcp_port, C.byref(ep)))
         info = {"pty": ep.pty.decode() or None, "pty_link": None,
@@ -369,10 +365,8 @@ class Emulator:
         try:
             if pty_link is not None and info["pty"]:
                 link = Path(pty_link)
-                try:                    # a live emulator's link is left alone
-                    link_lock = files.lock(link, "served as the pty link of an emulator")
-                except files.LockHeld as e:
-                    raise EmulatorError(f"{e}; it is left alone") from None
+                link_lock = files.lock(link, "served as the pty link of an emulator",
+                                       EmulatorError, "it is left alone")
                 if link.is_symlink():   # a stale link: its emulator is gone
                     link.unlink()
                 link.symlink_to(info["pty"])
