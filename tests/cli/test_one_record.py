@@ -2,6 +2,7 @@
 sweep, a tune on its start gains, report): the same scenario flies the same log everywhere, and
 every output carries the same step figures, printed at the same precision."""
 
+import csv
 import hashlib
 import json
 import re
@@ -10,13 +11,20 @@ from quadhil import api, scenario
 from quadhil.analysis.metrics import shown, step_metrics
 from quadhil.cli import main as cli_main
 from quadhil.experiments.params import plant_defaults
+from quadhil.loop.runlog import TIMING_COLUMNS
 
 KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "final_error_m", "rmse_m",
         "oscillation_m", "oscillating")
 
 
 def sha(path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+    """The digest of a log's flown columns: the firmware's stopwatch (TIMING_COLUMNS) counts the
+    cycles of how the board was set up too (a tune writes its start gains over MSP), not what
+    it flew."""
+    with path.open(newline="") as f:
+        rows = list(csv.reader(f))
+    keep = [i for i, c in enumerate(rows[0]) if c not in TIMING_COLUMNS]
+    return hashlib.sha256("\n".join(",".join(r[i] for i in keep) for r in rows).encode()).hexdigest()
 
 
 def cli_json(capsys, *argv):
@@ -76,6 +84,6 @@ def test_every_command_flies_the_same_x_step_and_reports_the_same_figures(tmp_pa
     for k in ("overshoot_pct", "settling_time_s", "final_error_m"):
         assert shown("x", k, record[k]) in run_row, (k, run_row)
 
-    # One scenario definition: every command flew the same rows
+    # One scenario definition: every command flew the same rows (timing columns aside)
     assert {name: sha(p) for name, p in logs.items()} == \
         {name: sha(step_run) for name in logs}

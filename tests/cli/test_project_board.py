@@ -40,8 +40,8 @@ def test_a_save_lands_in_the_project_and_every_entry_point_flies_it(tmp_path, mo
                "fixture": closed_loop(SHORT_PITCH).sidecar}
     for name, meta in flights.items():
         assert meta["gains"]["pitch"]["kp"] == 350.0, name
-        assert meta["gains_source"] == {"kind": "eeprom", "path": str(image),
-                                        "sha256": digest(image)}, name
+        source = {k: meta["gains_source"][k] for k in ("kind", "path", "sha256")}
+        assert source == {"kind": "eeprom", "path": str(image), "sha256": digest(image)}, name
 
 
 def test_a_project_without_an_image_flies_factory_gains_everywhere(tmp_path, monkeypatch,

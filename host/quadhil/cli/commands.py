@@ -23,7 +23,8 @@ GROUPS = (firmware, run, profile, emu, hil, board, analysis, experiments, baseli
 EXIT_CODES = (
     ((("quadhil.board.msp", "MspError"),), EXIT_TARGET),
     ((("quadhil.pio", "PioError"), ("quadhil.loop.core", "RunError"),
-      ("quadhil.loop.hil_frame", "StateOutOfRange"), ("quadhil.emulator.binding", "EmulatorError")),
+      ("quadhil.loop.hil_frame", "StateOutOfRange"), ("quadhil.emulator.binding", "EmulatorError"),
+      ("quadhil.files", "WriteFailed")),
      EXIT_FAIL),
     ((("quadhil.experiments.errors", "ExperimentError"), ValueError, FileNotFoundError,
       IsADirectoryError, NotADirectoryError, PermissionError), EXIT_USAGE),
