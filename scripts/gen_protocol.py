@@ -102,7 +102,16 @@ def header(proto) -> str:
     for m in proto.messages.values():
         size = f"sizeof({camel(m.name)}In)" if m.inp is not None else "0"
         out.append(f"    case kMsp{camel(m.name)}: return {size};")
-    out += ["    default: return -1;", "  }", "}", "", "}  // namespace proto", ""]
+    out += ["    default: return -1;", "  }", "}", "",
+            "// The requests answered with no frame at all (reply \"none\").",
+            "static constexpr bool replies(uint8_t cmd) {",
+            "  return " + " && ".join(f"cmd != kMsp{camel(m.name)}" for m in proto.messages.values()
+                                     if m.reply == "none") + ";",
+            "}", ""]
+    sizes = [len(m.text) if m.text is not None else m.out.size if m.out is not None else 0
+             for m in proto.messages.values() if m.reply == "data"]
+    out += ["// The largest reply payload: the transmit ring's room for any reply.",
+            f"constexpr uint8_t kMspReplyMax = {max(sizes)};", "", "}  // namespace proto", ""]
     return "\n".join(out)
 
 

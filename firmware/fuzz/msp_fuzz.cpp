@@ -83,8 +83,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     uint8_t out[fc::kMspFrameMax + kCanary];
     memset(out, 0xA5, sizeof out);
     // Two ports, switching every 256 bytes, each with its own parser.
-    const uint8_t n = msp.feed(ports[(i >> 8) & 1], data[i], now, out);
-    check_reply(out, n);
+    fc::MspParser& port = ports[(i >> 8) & 1];
+    check_reply(out, msp.feed(port, data[i], now, out));
+    while (port.replaying()) check_reply(out, msp.dispatch(port, port.resume(), now, out));
     for (size_t k = fc::kMspFrameMax; k < sizeof out; ++k) FuzzBoard::check(out[k] == 0xA5);
     if ((i & 7) == 7) {  // a millisecond per 8 bytes: about the link's byte rate
       st.tick(++now);

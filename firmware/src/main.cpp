@@ -58,7 +58,7 @@ __attribute__((noinline)) void respond(Uart& port, const fc::MspParser& parser,
   uint8_t out[fc::kMspFrameMax];
   const uint8_t n = msp.dispatch(parser, r, now, out);
   if (!n) return;
-  // Like MultiWii, drop a reply the TX buffer cannot take rather than wait for room.
+  // drain_bytes() made room before the frame's last byte; counted should that ever fail.
   if (port.tx_free() >= n) {
     port.write(out, n);
   } else {
@@ -66,21 +66,43 @@ __attribute__((noinline)) void respond(Uart& port, const fc::MspParser& parser,
   }
 }
 
+// Flow control as MultiWii 2.4's: a request's last byte stays in the receive ring until the
+// transmit ring has room for its reply (the HIL frame has none, so it never waits).
+__attribute__((always_inline)) inline bool room_for_reply(const Uart& port,
+                                                          const fc::MspParser& parser) {
+  return !parser.at_crc() || !proto::replies(parser.cmd()) ||
+         port.tx_free() >= proto::kMspReplyMax + fc::kMspOverhead;
+}
+
+// The bytes of a failed frame parsed again (MspParser::resume); false: waiting for room.
+__attribute__((noinline)) bool replay(Uart& port, fc::MspParser& parser, uint32_t now) {
+  while (parser.replaying()) {
+    if (!room_for_reply(port, parser)) return false;
+    const fc::MspParser::Result r = parser.resume();
+    if (r != fc::MspParser::kNone) respond(port, parser, r, now);
+  }
+  return true;
+}
+
 // Inline: main() never returns, so its registers are saved once; out of line, the ~4 calls per
 // HIL period each saved and restored 18 of them (~80 cycles a call).
 __attribute__((always_inline)) inline void drain_bytes(Uart& port, fc::MspParser& parser,
                                                        uint32_t now) {
   parser.mark(now);
-  do {
+  if (parser.replaying() && !replay(port, parser, now)) return;
+  while (port.available()) {
     if (parser.in_payload()) {  // most bytes: straight from the ring into the frame
       const uint8_t* run;
       const uint8_t n = port.peek(run);
       port.skip(parser.feed_payload(run, n));
       continue;
     }
+    if (!room_for_reply(port, parser)) return;
     const fc::MspParser::Result r = parser.feed(port.read());
-    if (r != fc::MspParser::kNone) respond(port, parser, r, now);
-  } while (port.available());
+    if (r == fc::MspParser::kNone) continue;
+    respond(port, parser, r, now);
+    if (r == fc::MspParser::kBadCrc && !replay(port, parser, now)) return;
+  }
 }
 
 __attribute__((noinline)) void expire(fc::MspParser& parser, uint32_t now) {
@@ -90,7 +112,7 @@ __attribute__((noinline)) void expire(fc::MspParser& parser, uint32_t now) {
 // Every tick, twice: the common case (nothing received, no frame pending) is a few compares.
 __attribute__((always_inline)) inline void drain(Uart& port, fc::MspParser& parser,
                                                  uint32_t now) {
-  if (port.available()) {
+  if (port.available() || parser.replaying()) {
     drain_bytes(port, parser, now);
   } else if (parser.busy()) {
     expire(parser, now);

@@ -76,7 +76,7 @@ void Uart::write(const uint8_t* p, uint8_t n) {
         [head] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kHead),             \
         [tail] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTail),             \
         [rx] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kRx),                 \
-        [mask] "M"(UartLayout::kRxMask)                                                \
+        [mask] "M"(int{UartLayout::kRxMask})                                            \
         : "memory");                                                                   \
   }
 

@@ -15,8 +15,10 @@ class Uart {
  public:
   // Many ticks of bytes at 115200 baud (~12 each): a QH_SET_CONFIG's EEPROM writes keep the
   // loop busy ~19 ms (3.4 ms per changed byte), through which the host's stream (~112 B of
-  // HIL frames and requests) must wait here; 64 B lost a frame.
-  static constexpr uint8_t kRxSize = 128;
+  // HIL frames and requests) must wait here; 64 B lost a frame. And requests wait here while
+  // the transmit ring lacks room for their replies: a ground tool's burst of 39 requests
+  // (234 B) whose replies are 2-8 times their size overflowed 128 B.
+  static constexpr uint16_t kRxSize = 256;
   static constexpr uint8_t kTxSize = 128;  // MultiWii's TX buffer: two of the largest replies
 
   void begin(uint8_t usart, uint32_t baud);  // usart 0..3

@@ -7,21 +7,13 @@ import pytest
 from quadhil import emulator, protocol
 from quadhil.board import msp
 
+from msp_frames import hil, request
+
 P = protocol.load()
 F_CPU = P.raw["board"]["f_cpu"]
 STEP = F_CPU // P.raw["link"]["hil_rate_hz"]  # one 8 ms HIL period, in cycles
 MOTOR_MIN = P.raw["board"]["motor_min_us"]
 HOVER = P.raw["controller"]["hover_us"]
-
-
-def request(name, **values):
-    m = P[name]
-    return msp.encode(m.id, m.inp.pack(values) if m.inp else b"")
-
-
-def hil(seq=0, pitch=0):
-    return request("QH_HIL_STATE", seq=seq, roll=0, pitch=pitch, yaw=0, p=0, q=0, r=0, x=0, y=0,
-                   z=0, vx=0, vy=0, vz=0)
 
 
 class Board:

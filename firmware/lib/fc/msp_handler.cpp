@@ -99,10 +99,14 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
                            uint8_t* out) {
   const int8_t want = request_size(cmd);
   if (want < 0) return refuse(out, cmd);
-  const bool silent = cmd == kMspQhHilState || cmd == kMspSetRawRc;  // never answered
-  if (size != want) {
+  // As MultiWii 2.4: a read ignores its payload and SET_RAW_RC carries 4 channels or more
+  // (those past the [rc] channels ignored). A write of another size is refused rather than
+  // read past its end, as 2.4 would.
+  const bool size_ok = cmd == kMspSetRawRc ? size >= 2 * kRcMinChannels && size % 2 == 0
+                                           : want == 0 || size == want;
+  if (!size_ok) {
     ++fc_.counters.rx_bad_size;
-    return silent ? 0 : refuse(out, cmd);
+    return replies(cmd) ? refuse(out, cmd) : 0;
   }
   if (locked_ && writes_config(cmd, payload)) {
     ++fc_.counters.lock_refused;
@@ -115,7 +119,7 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       fc_.hil_state(decode<QhHilStateIn>(payload), now_ms);
       return 0;
     case kMspSetRawRc:
-      fc_.rc_override(decode<SetRawRcIn>(payload), now_ms);
+      fc_.rc_override(payload, size / 2, now_ms);
       return 0;
     case kMspIdent: {
       const IdentOut r = {kMultiWiiVersion, kMultitype, 0, 0};

@@ -9,7 +9,7 @@ constexpr uint32_t kBaud = 115200;
 constexpr uint32_t kMspPayloadMax = 64;
 constexpr uint32_t kHilRateHz = 125;
 constexpr uint32_t kFailsafeMs = 100;
-constexpr uint32_t kMspFrameTimeoutMs = 3;
+constexpr uint32_t kMspFrameTimeoutMs = 25;
 constexpr uint32_t kBootloaderWindowMs = 900;
 
 // Wire scalings: SI = raw * lsb
@@ -167,17 +167,32 @@ enum MspId : uint8_t {
   kMspIdent = 100,
   kMspStatus = 101,
   kMspRawImu = 102,
+  kMspServo = 103,
   kMspMotor = 104,
   kMspRc = 105,
   kMspAttitude = 108,
   kMspAltitude = 109,
   kMspAnalog = 110,
+  kMspRcTuning = 111,
   kMspPid = 112,
   kMspBox = 113,
+  kMspMisc = 114,
+  kMspMotorPins = 115,
   kMspBoxnames = 116,
   kMspPidnames = 117,
+  kMspBoxids = 119,
+  kMspServoConf = 120,
   kMspSetRawRc = 200,
   kMspSetPid = 202,
+  kMspSetBox = 203,
+  kMspSetRcTuning = 204,
+  kMspAccCalibration = 205,
+  kMspSetMisc = 207,
+  kMspResetConf = 208,
+  kMspSetHead = 211,
+  kMspSetServoConf = 212,
+  kMspSetAccTrim = 239,
+  kMspAccTrim = 240,
   kMspEepromWrite = 250,
   kMspDebug = 254,
   kMspQhHilState = 50,
@@ -220,6 +235,11 @@ struct __attribute__((packed)) RawImuOut {
 };
 static_assert(sizeof(RawImuOut) == 18, "RawImuOut layout");
 
+struct __attribute__((packed)) ServoOut {
+  uint16_t servo[8];  // us
+};
+static_assert(sizeof(ServoOut) == 16, "ServoOut layout");
+
 struct __attribute__((packed)) MotorOut {
   uint16_t motor[8];  // us
 };
@@ -251,6 +271,17 @@ struct __attribute__((packed)) AnalogOut {
 };
 static_assert(sizeof(AnalogOut) == 7, "AnalogOut layout");
 
+struct __attribute__((packed)) RcTuningOut {
+  uint8_t rc_rate;  // 0.01
+  uint8_t rc_expo;  // 0.01
+  uint8_t roll_pitch_rate;  // 0.01
+  uint8_t yaw_rate;  // 0.01
+  uint8_t dyn_thr_pid;  // 0.01
+  uint8_t thr_mid;  // 0.01
+  uint8_t thr_expo;  // 0.01
+};
+static_assert(sizeof(RcTuningOut) == 7, "RcTuningOut layout");
+
 struct __attribute__((packed)) PidOut {
   uint8_t pid[30];
 };
@@ -261,13 +292,65 @@ struct __attribute__((packed)) BoxOut {
 };
 static_assert(sizeof(BoxOut) == 4, "BoxOut layout");
 
+struct __attribute__((packed)) MiscOut {
+  uint16_t power_trigger;
+  uint16_t min_throttle;  // us
+  uint16_t max_throttle;  // us
+  uint16_t min_command;  // us
+  uint16_t failsafe_throttle;  // us
+  uint16_t arm_count;
+  uint32_t lifetime;  // s
+  int16_t mag_declination;  // 0.1 deg
+  uint8_t vbat_scale;
+  uint8_t vbat_warn1;  // 0.1 V
+  uint8_t vbat_warn2;  // 0.1 V
+  uint8_t vbat_crit;  // 0.1 V
+};
+static_assert(sizeof(MiscOut) == 22, "MiscOut layout");
+
+struct __attribute__((packed)) MotorPinsOut {
+  uint8_t pin[8];
+};
+static_assert(sizeof(MotorPinsOut) == 8, "MotorPinsOut layout");
+
 constexpr const char kBoxnamesText[] = "ARM;HIL;";
 
 constexpr const char kPidnamesText[] = "ROLL;PITCH;YAW;ALT;Pos;PosR;NavR;LEVEL;MAG;VEL;";
 
+struct __attribute__((packed)) BoxidsOut {
+  uint8_t id[2];
+};
+static_assert(sizeof(BoxidsOut) == 2, "BoxidsOut layout");
+
+struct __attribute__((packed)) ServoConfOut {
+  uint8_t conf[56];
+};
+static_assert(sizeof(ServoConfOut) == 56, "ServoConfOut layout");
+
 using SetRawRcIn = RcOut;
 
 using SetPidIn = PidOut;
+
+using SetBoxIn = BoxOut;
+
+using SetRcTuningIn = RcTuningOut;
+
+using SetMiscIn = MiscOut;
+
+struct __attribute__((packed)) SetHeadIn {
+  int16_t heading;  // deg
+};
+static_assert(sizeof(SetHeadIn) == 2, "SetHeadIn layout");
+
+using SetServoConfIn = ServoConfOut;
+
+struct __attribute__((packed)) SetAccTrimIn {
+  int16_t roll;
+  int16_t pitch;
+};
+static_assert(sizeof(SetAccTrimIn) == 4, "SetAccTrimIn layout");
+
+using AccTrimOut = SetAccTrimIn;
 
 struct __attribute__((packed)) DebugOut {
   int16_t debug[4];
@@ -452,17 +535,32 @@ static constexpr int8_t request_size(uint8_t cmd) {
     case kMspIdent: return 0;
     case kMspStatus: return 0;
     case kMspRawImu: return 0;
+    case kMspServo: return 0;
     case kMspMotor: return 0;
     case kMspRc: return 0;
     case kMspAttitude: return 0;
     case kMspAltitude: return 0;
     case kMspAnalog: return 0;
+    case kMspRcTuning: return 0;
     case kMspPid: return 0;
     case kMspBox: return 0;
+    case kMspMisc: return 0;
+    case kMspMotorPins: return 0;
     case kMspBoxnames: return 0;
     case kMspPidnames: return 0;
+    case kMspBoxids: return 0;
+    case kMspServoConf: return 0;
     case kMspSetRawRc: return sizeof(SetRawRcIn);
     case kMspSetPid: return sizeof(SetPidIn);
+    case kMspSetBox: return sizeof(SetBoxIn);
+    case kMspSetRcTuning: return sizeof(SetRcTuningIn);
+    case kMspAccCalibration: return 0;
+    case kMspSetMisc: return sizeof(SetMiscIn);
+    case kMspResetConf: return 0;
+    case kMspSetHead: return sizeof(SetHeadIn);
+    case kMspSetServoConf: return sizeof(SetServoConfIn);
+    case kMspSetAccTrim: return sizeof(SetAccTrimIn);
+    case kMspAccTrim: return 0;
     case kMspEepromWrite: return 0;
     case kMspDebug: return 0;
     case kMspQhHilState: return sizeof(QhHilStateIn);
@@ -482,5 +580,13 @@ static constexpr int8_t request_size(uint8_t cmd) {
     default: return -1;
   }
 }
+
+// The requests answered with no frame at all (reply "none").
+static constexpr bool replies(uint8_t cmd) {
+  return cmd != kMspSetRawRc && cmd != kMspQhHilState;
+}
+
+// The largest reply payload: the transmit ring's room for any reply.
+constexpr uint8_t kMspReplyMax = 56;
 
 }  // namespace proto

@@ -69,10 +69,10 @@ void Stabilizer::rc_edge(uint16_t ticks, uint32_t now_ms) {
   }
 }
 
-void Stabilizer::rc_override(const proto::SetRawRcIn& in, uint32_t now_ms) {
-  uint16_t ch[proto::kRcChannelCount];
-  static_assert(sizeof ch == sizeof in.channel, "SET_RAW_RC carries the [rc] channels");
-  memcpy(ch, in.channel, sizeof ch);  // the packed frame's field may be unaligned
+void Stabilizer::rc_override(const uint8_t* payload, uint8_t channels, uint32_t now_ms) {
+  uint16_t ch[proto::kRcChannelCount] = {};  // a channel not carried stays the receiver's
+  if (channels > proto::kRcChannelCount) channels = proto::kRcChannelCount;
+  memcpy(ch, payload, 2u * channels);  // little-endian u16s, as the wire
   rc_.override(ch, now_ms);
   rc_sample(now_ms);
 }

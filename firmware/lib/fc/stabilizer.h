@@ -54,7 +54,8 @@ class Stabilizer {
   void rc_edge(uint16_t ticks, uint32_t now_ms);
   void rc_idle(uint32_t now_ms) { ppm_.idle(now_ms); }
   void rc_lost_edges() { ppm_.lost(); }  // the capture queue overflowed
-  void rc_override(const proto::SetRawRcIn& in, uint32_t now_ms);  // SET_RAW_RC
+  // SET_RAW_RC: its channels (little-endian u16s; those past the [rc] channels ignored).
+  void rc_override(const uint8_t* payload, uint8_t channels, uint32_t now_ms);
   void rc_channels(uint32_t now_ms, uint16_t* out) const { rc_.channels(now_ms, out); }
   bool rc_live(uint32_t now_ms) const { return rc_.live(now_ms); }
 

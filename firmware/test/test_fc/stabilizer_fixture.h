@@ -15,3 +15,8 @@ inline fc::Stabilizer make_stabilizer(proto::Source src,
   s.begin(c, proto::ConfigStatus::loaded, imu);
   return s;
 }
+
+// A SET_RAW_RC of all the [rc] channels, as its payload.
+inline void rc_override(fc::Stabilizer& s, const proto::SetRawRcIn& in, uint32_t now_ms) {
+  s.rc_override(reinterpret_cast<const uint8_t*>(in.channel), proto::kRcChannelCount, now_ms);
+}

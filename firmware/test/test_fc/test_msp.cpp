@@ -49,11 +49,20 @@ TEST_CASE("payload bytes in bulk parse exactly as one at a time") {
     MspParser one, bulk;
     std::vector<MspParser::Result> want, got;
     std::vector<std::vector<uint8_t>> want_frames, got_frames;
+    // After a failed frame, its replay (as the receive drain runs it) before the next byte.
+    const auto replay = [](MspParser& p, std::vector<MspParser::Result>& r,
+                           std::vector<std::vector<uint8_t>>& fr) {
+      while (p.replaying()) {
+        r.push_back(p.resume());
+        if (r.back() == MspParser::kFrame) fr.emplace_back(p.payload(), p.payload() + p.size());
+      }
+    };
     for (uint8_t b : stream) {
       want.push_back(one.feed(b));
       if (want.back() == MspParser::kFrame) {
         want_frames.emplace_back(one.payload(), one.payload() + one.size());
       }
+      replay(one, want, want_frames);
     }
     for (size_t i = 0; i < stream.size();) {
       if (bulk.in_payload()) {
@@ -71,6 +80,7 @@ TEST_CASE("payload bytes in bulk parse exactly as one at a time") {
       if (got.back() == MspParser::kFrame) {
         got_frames.emplace_back(bulk.payload(), bulk.payload() + bulk.size());
       }
+      replay(bulk, got, got_frames);
     }
     CHECK(got == want);
     CHECK(got_frames == want_frames);
@@ -170,4 +180,56 @@ TEST_CASE("without the timeout the half frame would swallow the next request") {
   feed(p, {'$', 'M', '<', 64, 202, 7});
   const std::vector<MspParser::Result> r = feed(p, request(112, {}));
   CHECK(count(r, MspParser::kFrame) == 0);  // why expired() exists
+}
+
+// Feeds bytes, replaying as the receive drain does; the commands of the frames found.
+std::vector<uint8_t> frames(MspParser& p, const std::vector<uint8_t>& bytes) {
+  std::vector<uint8_t> cmds;
+  for (uint8_t b : bytes) {
+    MspParser::Result r = p.feed(b);
+    for (;;) {
+      if (r == MspParser::kFrame) cmds.push_back(p.cmd());
+      if (!p.replaying()) break;
+      r = p.resume();
+    }
+  }
+  return cmds;
+}
+
+TEST_CASE("resync: requests a half frame swallowed within the timeout are parsed again") {
+  const std::vector<uint8_t> ident = request(100, {}), status = request(101, {});
+  const std::vector<uint8_t> pid = request(202, {1, 2, 3, '$', 'M', '<', 9});
+  // A half frame, then requests: the first of them become its size, id or payload, and the
+  // byte that should be its checksum fails it; they are found in the replay.
+  for (const std::vector<uint8_t>& half :
+       {std::vector<uint8_t>{'$', 'M', '<', 10, 1, 0}, std::vector<uint8_t>{'$', 'M', '<', 10},
+        std::vector<uint8_t>{'$', 'M', '<'}, std::vector<uint8_t>{'$', 'M', '<', 3, 7}}) {
+    MspParser p;
+    std::vector<uint8_t> bytes = half;
+    for (const auto* f : {&ident, &status, &pid, &ident, &status, &status, &status}) {
+      bytes.insert(bytes.end(), f->begin(), f->end());
+    }
+    CAPTURE(half.size());
+    const std::vector<uint8_t> got = frames(p, bytes);
+    CHECK(got == std::vector<uint8_t>{100, 101, 202, 100, 101, 101, 101});
+    CHECK_FALSE(p.busy());
+  }
+  {  // a failure within the replay: the bytes after it are not lost
+    MspParser p;
+    std::vector<uint8_t> bytes = {'$', 'M', '<', 30, 1, '$', 'M', '<', 2, 9, 0, 0, 0};
+    for (const auto* f : {&ident, &status, &ident, &status}) {
+      bytes.insert(bytes.end(), f->begin(), f->end());
+    }
+    CHECK(frames(p, bytes) == std::vector<uint8_t>{100, 101, 100, 101});
+  }
+  {  // the payload of a frame found in the replay is intact
+    MspParser p;
+    std::vector<uint8_t> bytes = {'$', 'M', '<', 40, 1};
+    bytes.insert(bytes.end(), pid.begin(), pid.end());
+    bytes.resize(bytes.size() + 40, 0);
+    CHECK(frames(p, bytes) == std::vector<uint8_t>{202});
+    REQUIRE(p.size() == 7);
+    CHECK(std::vector<uint8_t>(p.payload(), p.payload() + 7) ==
+          std::vector<uint8_t>{1, 2, 3, '$', 'M', '<', 9});
+  }
 }

@@ -145,15 +145,30 @@ TEST_CASE("unknown ids get an error frame; no counter moves") {
   CHECK(b.fc.counters.rx_bad_value == 0);
 }
 
-TEST_CASE("wrong sizes are counted and refused; silent ids stay silent") {
+TEST_CASE("wrong write sizes are counted and refused; silent ids stay silent") {
   Bench b;
   const uint8_t one = 1;
-  CHECK(refused(b.send(kMspIdent, &one, 1), kMspIdent));
   CHECK(refused(b.send(kMspQhArm), kMspQhArm));
+  CHECK(refused(b.send(kMspSetPid, &one, 1), kMspSetPid));
   CHECK(b.send(kMspQhHilState, &one, 1).none);
   CHECK(b.send(kMspSetRawRc, &one, 1).none);
-  CHECK(b.fc.counters.rx_bad_size == 4);
+  const uint8_t seven[14] = {};  // 3 channels: fewer than roll, pitch, yaw, throttle
+  CHECK(b.send(kMspSetRawRc, seven, 6).none);
+  CHECK(b.send(kMspSetRawRc, seven, 9).none);  // half a channel
+  CHECK(b.fc.counters.rx_bad_size == 6);
   CHECK(b.fc.counters.hil_frames == 0);
+  CHECK_FALSE(b.fc.rc_live(b.now));
+}
+
+TEST_CASE("a read's payload is ignored, as MultiWii 2.4 does") {
+  Bench b;
+  const uint8_t junk[64] = {1, 2, 3};
+  for (uint8_t size : {1, 2, 7, 64}) {
+    CHECK(as<IdentOut>(b.send(kMspIdent, junk, size)).version == 240);
+    CHECK(as<PidOut>(b.send(kMspPid, junk, size)).pid[0] == as<PidOut>(b.send(kMspPid)).pid[0]);
+  }
+  CHECK(acked(b.send(kMspEepromWrite, junk, 3), kMspEepromWrite));
+  CHECK(b.fc.counters.rx_bad_size == 0);
 }
 
 TEST_CASE("bad checksums and oversize frames are counted; the next frame is handled") {
@@ -502,6 +517,23 @@ TEST_CASE("SET_RAW_RC: no reply, values <= 900 ignored, lapses 125 ms after the 
   CHECK(as<RcOut>(b.send(kMspRc)).channel[0] == 1600);
   b.now += 1;
   CHECK(as<RcOut>(b.send(kMspRc)).channel[0] == 1500);
+}
+
+TEST_CASE("SET_RAW_RC applies the channels it carries: 4, 6, 8 or more") {
+  const uint16_t ch[18] = {1600, 1400, 1700, 1200, 2000, 1900, 1800, 1100,
+                           1300, 1300, 1300, 1300, 1300, 1300, 1300, 1300, 1300, 1300};
+  for (uint8_t n : {4, 6, 8, 12, 18}) {
+    Bench b;
+    CAPTURE(n);
+    CHECK(b.send(kMspSetRawRc, ch, static_cast<uint8_t>(2 * n)).none);
+    CHECK(b.fc.counters.rx_bad_size == 0);
+    CHECK(b.fc.rc_live(b.now));
+    const RcOut rc = as<RcOut>(b.send(kMspRc));
+    for (uint8_t i = 0; i < kRcChannelCount; ++i) {
+      CAPTURE(i);
+      CHECK(+rc.channel[i] == (i < n ? ch[i] : 1000));  // the rest: the receiver's idle AUX
+    }
+  }
 }
 
 TEST_CASE("DEBUG: HIL age, cycle times") {

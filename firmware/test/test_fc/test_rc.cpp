@@ -381,7 +381,7 @@ TEST_CASE("SET_RAW_RC sticks arm like the receiver's; RC flying needs live RC to
   uint32_t t = 0;
   for (; t <= kRcArmHoldMs + 100 && !st.armed(); t += 50) {
     st.hil_state(hil_frame(), t);
-    st.rc_override(raw(arm_sticks()), t);
+    rc_override(st, raw(arm_sticks()), t);
     st.tick(t);
   }
   CHECK(st.armed());
@@ -399,7 +399,7 @@ TEST_CASE("source onboard + RC: position mode flies level attitude mode, throttl
   fc::State est = {};
   st.onboard_state(est, 0);
   const Sticks s = Sticks().set(kRcAux2, 2000).set(kRcThrottle, 1500).set(kRcPitch, 2000);
-  for (int i = 0; i < 3; ++i) st.rc_override(raw(s), static_cast<uint32_t>(i * 20));
+  for (int i = 0; i < 3; ++i) rc_override(st, raw(s), static_cast<uint32_t>(i * 20));
   CHECK(st.rc_setpoint().collective_us == fc::throttle_collective(1500, kMotorIdleUs, kMotorMaxUs));
   CHECK(st.mode() == Mode::attitude);
   REQUIRE(st.arm(40));
@@ -417,12 +417,12 @@ TEST_CASE("a receiver appearing or vanishing under a SET_RAW_RC stream moves no 
   const SetRawRcIn sticks_only = {{1500, 1500, 1500, 1000, 0, 0, 0, 0}};  // AUX: the receiver's
   auto stream = [&](const Sticks& rx) {  // one PPM frame and one override, with HIL
     st.hil_state(hil_frame(), sig.now_ms);
-    st.rc_override(sticks_only, sig.now_ms);
+    rc_override(st, sticks_only, sig.now_ms);
     ppm(st, sig, rx);
   };
   for (int i = 0; i < 5; ++i) {
     st.hil_state(hil_frame(), sig.now_ms);
-    st.rc_override(sticks_only, sig.now_ms);
+    rc_override(st, sticks_only, sig.now_ms);
     st.tick(sig.now_ms += 20);
   }
   // The receiver appears with its ARM switch up: AUX1 goes from idle (1000) to 2000, no edge.
@@ -437,7 +437,7 @@ TEST_CASE("a receiver appearing or vanishing under a SET_RAW_RC stream moves no 
   for (uint32_t t = sig.now_ms, i = 0; t < sig.now_ms + 400; t += 8, ++i) {
     st.hil_state(hil_frame(), t);
     if (i % 5 == 0) {
-      st.rc_override(sticks_only, t);
+      rc_override(st, sticks_only, t);
       ++overrides;
     }
     st.rc_idle(t);

@@ -8,6 +8,7 @@
 #include "config.h"
 #include "fastmath.h"
 #include "msp_handler.h"
+#include "stabilizer_fixture.h"
 #include "trajectory.h"
 
 using namespace proto;
@@ -314,12 +315,12 @@ TEST_CASE("a disarm (or failsafe) stops the table; AUX3 starts and stops it") {
   CHECK(b.fc.setpoint().z == -1000);
   // AUX3 through SET_RAW_RC.
   SetRawRcIn rc = {{1500, 1500, 1500, 1000, 1000, 1000, 1000, 1000}};
-  b.fc.rc_override(rc, b.now);
+  rc_override(b.fc, rc, b.now);
   rc.channel[kRcAux3] = 2000;
-  b.fc.rc_override(rc, b.now + 20);
+  rc_override(b.fc, rc, b.now + 20);
   CHECK(b.fc.trajectory().running());
   rc.channel[kRcAux3] = 1000;
-  b.fc.rc_override(rc, b.now + 40);
+  rc_override(b.fc, rc, b.now + 40);
   CHECK_FALSE(b.fc.trajectory().running());
 }
 
