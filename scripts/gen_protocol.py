@@ -35,6 +35,12 @@ def c_struct(name: str, lay: Layout) -> list[str]:
 
 def header(proto) -> str:
     raw = proto.raw
+    pid_names = proto["PIDNAMES"].text.rstrip(";").split(";")
+    unflown = [i for i in range(len(pid_names)) if i not in {lp["msp_slot"] for lp in raw["loop"]}]
+    if len(raw["multiwii"]["pid_unflown"]) != 3 * len(unflown):
+        raise SystemExit(f"multiwii.pid_unflown: 3 bytes for each of slots {unflown}")
+    if len(raw["multiwii"]["box_ids"]) != len(proto["BOXNAMES"].text.rstrip(";").split(";")):
+        raise SystemExit("multiwii.box_ids: one id per BOXNAMES box")
     out = [f"// {BANNER}", "#pragma once", "#include <stdint.h>", "", "namespace proto {", ""]
     out.append("// Link")
     for k, v in raw["link"].items():
@@ -52,6 +58,8 @@ def header(proto) -> str:
     out.append("// motor n -> timer number and output channel ('A'..'C')")
     out.append(f"constexpr uint8_t kMotorTimer[{len(outs)}] = {{{', '.join(o[0] for o in outs)}}};")
     out.append(f"constexpr char kMotorChannel[{len(outs)}] = {{{', '.join(repr(o[1]) for o in outs)}}};")
+    pins = raw["board"]["motor_pins"]
+    out.append(f"constexpr uint8_t kMotorPins[{len(pins)}] = {{{', '.join(map(str, pins))}}};")
     rc = raw["rc"]
     out += ["", "// RC receiver (PPM on ICP5)"]
     for k, v in rc.items():
@@ -62,6 +70,19 @@ def header(proto) -> str:
     out += ["};", "", "// Controller"]
     for k, v in raw["controller"].items():
         out.append(f"constexpr uint16_t k{camel(k)} = {v};")
+    out += ["", "// MultiWii 2.4's settings kept for ground tools"]
+    for k, v in raw["multiwii"].items():
+        t = "uint8_t" if max(v if isinstance(v, list) else [v]) < 256 else "uint16_t"
+        if isinstance(v, list):
+            out.append(f"constexpr {t} kMw{camel(k)}[{len(v)}] = {{{', '.join(map(str, v))}}};")
+        else:
+            out.append(f"constexpr {t} kMw{camel(k)} = {v};")
+    slots = ", ".join(str(unflown.index(i)) if i in unflown else "255" for i in range(len(pid_names)))
+    out += [f"constexpr uint8_t kPidSlots = {len(pid_names)};",
+            "// a PIDNAMES slot -> its index among the slots no loop flies (kMwPidUnflown / 3);",
+            "// 255: a loop flies it",
+            f"constexpr uint8_t kPidSlotUnflown[kPidSlots] = {{{slots}}};",
+            f"constexpr uint8_t kBoxCount = {len(raw['multiwii']['box_ids'])};"]
     for ename, members in raw["enum"].items():
         out += ["", f"enum class {camel(ename)} : uint8_t {{"]
         out += [f"  {m} = {v}," for m, v in members.items()]
@@ -140,10 +161,10 @@ def doc(proto) -> str:
     for m in sorted(proto.messages.values(), key=lambda m: m.id):
         lines.append(f"| {m.id} | {m.name} | {m.reply} | {cell(m.inp, None)} | "
                      f"{cell(m.out, m.text)} |")
-    lines += ["", "## Link, board and gain-range constants", "", "| constant | value |", "|---|---|"]
-    for section in ("link", "board", "gain_range"):
+    lines += ["", "## Link, board, gain-range and MultiWii-settings constants", "", "| constant | value |", "|---|---|"]
+    for section in ("link", "board", "gain_range", "multiwii"):
         for k, v in raw[section].items():
-            lines.append(f"| {section}.{k} | `{', '.join(v) if isinstance(v, list) else v}` |")
+            lines.append(f"| {section}.{k} | `{', '.join(map(str, v)) if isinstance(v, list) else v}` |")
     lines += ["", "## Controller loops (QH_GAINS index order, defaults)", "",
               "| index | loop | kp | ki | kd | i_limit | out_limit | MSP slot | MSP u8 scale |",
               "|---|---|---|---|---|---|---|---|---|"]

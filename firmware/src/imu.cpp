@@ -45,7 +45,9 @@ bool Mpu6050::finish_read() {
   }
   const uint8_t* b = burst_;
   for (uint8_t i = 0; i < 3; ++i) {
-    acc_[i] = static_cast<int16_t>(b[2 * i] << 8 | b[2 * i + 1]);
+    acc_raw_[i] = static_cast<int16_t>(b[2 * i] << 8 | b[2 * i + 1]);
+    const int32_t a = static_cast<int32_t>(acc_raw_[i]) - acc_zero_[i];
+    acc_[i] = static_cast<int16_t>(a > INT16_MAX ? INT16_MAX : (a < -INT16_MAX ? -INT16_MAX : a));
     gyro_[i] = static_cast<int16_t>(b[8 + 2 * i] << 8 | b[9 + 2 * i]);
   }
   return true;

@@ -25,12 +25,17 @@ class Mpu6050 {
   // The last sample in chip axes, scaled like MultiWii's RAW_IMU (acc 512 per g, gyro ~4 per
   // deg/s).
   void multiwii(int16_t acc[3], int16_t gyro[3]) const;
+  // The accelerometer's zero (chip counts; ACC_CALIBRATION's, kept in the config), taken off
+  // every sample from the next one on; raw_acc(): the last sample without it.
+  void use_acc_zero(const int16_t* zero) { acc_zero_ = zero; }
+  const int16_t* raw_acc() const { return acc_raw_; }
 
  private:
   bool write_reg(uint8_t reg, uint8_t value);
 
   uint8_t burst_[14];  // accel x, y, z, temperature, gyro x, y, z: big-endian, as the bus fills it
-  int16_t acc_[3] = {}, gyro_[3] = {};
+  int16_t acc_[3] = {}, gyro_[3] = {}, acc_raw_[3] = {};
+  const int16_t* acc_zero_ = nullptr;  // set by setup(), before the first read
   uint16_t errors_ = 0;
   bool present_ = false, reading_ = false;
 };

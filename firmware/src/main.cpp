@@ -123,6 +123,7 @@ __attribute__((always_inline)) inline void drain(Uart& port, fc::MspParser& pars
 // the estimator's large frame is set up by every tick, sampled or not.
 __attribute__((noinline)) void sample_imu(uint32_t now) {
   if (!imu.finish_read()) return;
+  if (stabilizer.acc_calibrating()) stabilizer.acc_calibration_sample(imu.raw_acc());
   int16_t gyro[3], acc[3];
   imu.body_counts(gyro, acc);
   estimator.update(gyro, acc);
@@ -225,6 +226,7 @@ void setup() {
   // begin(), which starts the bus.)
   if (imu.present()) baro.begin();
   stabilizer.begin(config, status, imu.present());
+  imu.use_acc_zero(stabilizer.config().mw.acc_zero);
   stabilizer.set_baro_present(baro.present());
   msp.set_locked(AvrBoard::load_lock());
   open_radio(config.sys.telemetry_uart);

@@ -157,7 +157,7 @@ def test_the_setpoint_follows_the_table_then_survives_a_reboot(elf, eeprom):
         b = Bench(emu)
         info = b.ask("QH_BOARD_INFO")
         assert info["config_status"] == P.enum("config_status")["loaded"]
-        assert info["config_version"] == 2
+        assert info["config_version"] == 3
         assert b.ask("QH_CONFIG")["setpoint_source"] == ENUM_SOURCE["trajectory"]
         for i, p in enumerate(TABLE):
             assert b.ask("QH_TRAJ_POINT", index=i) == dict(raw_point(i, *p), count=len(TABLE))

@@ -30,6 +30,23 @@ void config_defaults(Config& c) {
     c.gains[i] = Gains{d.kp, d.ki, d.kd, d.i_limit, d.out_limit};
   }
   memset(&c.trajectory, 0, sizeof c.trajectory);  // empty table
+  multiwii_defaults(c.mw);
+}
+
+void multiwii_defaults(MultiWiiSettings& mw) {
+  memset(&mw, 0, sizeof mw);  // no zero offset, no trim; MISC's fields 0 as in 2.4's build
+  for (uint8_t i = 0; i < proto::kBoxCount; ++i) mw.box[i] = proto::kMwBoxActivate[i];
+  memcpy(mw.pid_unflown, proto::kMwPidUnflown, sizeof mw.pid_unflown);
+  memcpy(&mw.rc_tuning, proto::kMwRcTuning, sizeof mw.rc_tuning);
+  static_assert(sizeof proto::kMwRcTuning == sizeof(proto::RcTuningOut), "RC_TUNING's bytes");
+  // 8 servos x (min, max, middle: u16 little-endian; rate u8)
+  for (uint8_t i = 0; i < sizeof mw.servo_conf; i += 7) {
+    for (uint8_t k = 0; k < 3; ++k) {
+      mw.servo_conf[i + 2 * k] = static_cast<uint8_t>(proto::kMwServoConf[k]);
+      mw.servo_conf[i + 2 * k + 1] = static_cast<uint8_t>(proto::kMwServoConf[k] >> 8);
+    }
+    mw.servo_conf[i + 6] = static_cast<uint8_t>(proto::kMwServoConf[3]);
+  }
 }
 
 bool sys_valid(const proto::QhConfigOut& s) {

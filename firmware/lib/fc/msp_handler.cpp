@@ -12,9 +12,6 @@ using namespace proto;
 constexpr uint8_t kMultiWiiVersion = 240;  // MultiWii 2.4
 constexpr uint16_t kSensorAcc = 1;         // STATUS sensors bits: ACC 1, BARO 2, MAG 4
 constexpr uint16_t kSensorBaro = 2;
-// BOX: MultiWii's activation bits per box, three per AUX channel (low, middle, high): ARM is
-// AUX1 high (rc_commands.h); HIL follows the link, not a switch.
-constexpr uint16_t kBoxAux1High = 1 << 2;
 static_assert(proto::kRcChannelCount == 8, "RC and SET_RAW_RC carry the [rc] channels");
 constexpr float kRadToDeg = 180.0f / kPi;
 
@@ -67,7 +64,8 @@ namespace {
 bool writes_config(uint8_t cmd, const uint8_t* payload) {
   switch (cmd) {
     case kMspSetPid: case kMspEepromWrite: case kMspQhSetGains: case kMspQhSetConfig:
-    case kMspQhTrajSetPoint:
+    case kMspQhTrajSetPoint: case kMspSetBox: case kMspSetRcTuning: case kMspAccCalibration:
+    case kMspSetMisc: case kMspResetConf: case kMspSetServoConf: case kMspSetAccTrim:
       return true;
     case kMspQhTrajCmd: {
       const TrajCmd c = static_cast<TrajCmd>(payload[0]);
@@ -160,8 +158,12 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
                              round16(s.yaw * deg)};
       return reply(out, cmd, r);
     }
-    case kMspAltitude: {  // altitude = -z
-      const AltitudeOut r = {round16(-s.z * kLsbPos * 100.0f), round16(-s.vz * kLsbVel * 100.0f)};
+    case kMspAltitude: {  // altitude = -z: the barometer's estimate if there is one
+      const bool baro = fc_.baro_present();
+      const int16_t z = baro ? fc_.baro_z() : s.z, vz = baro ? fc_.baro_vz() : s.vz;
+      AltitudeOut r;
+      r.altitude = round16(-z * kLsbPos * 100.0f);
+      r.vario = round16(-vz * kLsbVel * 100.0f);
       return reply(out, cmd, r);
     }
     case kMspAnalog: {
@@ -169,14 +171,22 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       return reply(out, cmd, r);
     }
     case kMspPid: {
-      PidOut r = {};
+      PidOut r;
       // pos_x and pos_y share slot 4: going backwards lets the lower-numbered loop show.
       for (uint8_t i = kLoopCount; i-- > 0;) {
         pid_bytes(cfg.gains[i], loop_defaults(i), &r.pid[3 * loop_defaults(i).msp_slot]);
       }
+      for (uint8_t slot = 0; slot < kPidSlots; ++slot) {
+        const uint8_t k = kPidSlotUnflown[slot];
+        if (k != 255) memcpy(&r.pid[3 * slot], &cfg.mw.pid_unflown[3 * k], 3);
+      }
       return reply(out, cmd, r);
     }
     case kMspSetPid: {
+      for (uint8_t slot = 0; slot < kPidSlots; ++slot) {  // kept as sent, read back by PID
+        const uint8_t k = kPidSlotUnflown[slot];
+        if (k != 255) memcpy(&fc_.multiwii().pid_unflown[3 * k], payload + 3 * slot, 3);
+      }
       // A loop whose bytes are unchanged keeps its full-precision gains (set by QH_SET_GAINS):
       // MultiWiiConf writes all ten slots whenever it writes one.
       for (uint8_t i = 0; i < kLoopCount; ++i) {
@@ -194,9 +204,65 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       return ack(out, cmd);
     }
     case kMspBox: {
-      const BoxOut r = {{kBoxAux1High, 0}};
+      BoxOut r;
+      memcpy(r.box, cfg.mw.box, sizeof r.box);
       return reply(out, cmd, r);
     }
+    case kMspSetBox:
+      memcpy(fc_.multiwii().box, payload, sizeof(SetBoxIn));
+      return ack(out, cmd);
+    case kMspBoxids: {
+      BoxidsOut r;
+      memcpy(r.id, kMwBoxIds, sizeof r.id);
+      return reply(out, cmd, r);
+    }
+    case kMspServo: {
+      ServoOut r;
+      memcpy(r.servo, kMwServoUs, sizeof r.servo);
+      return reply(out, cmd, r);
+    }
+    case kMspServoConf:
+      return msp_encode(out, '>', cmd, cfg.mw.servo_conf, sizeof cfg.mw.servo_conf);
+    case kMspSetServoConf:
+      memcpy(fc_.multiwii().servo_conf, payload, sizeof(SetServoConfIn));
+      return ack(out, cmd);
+    case kMspRcTuning:
+      return reply(out, cmd, cfg.mw.rc_tuning);
+    case kMspSetRcTuning:
+      memcpy(&fc_.multiwii().rc_tuning, payload, sizeof(SetRcTuningIn));
+      return ack(out, cmd);
+    case kMspMisc:
+      return misc(cmd, out);
+    case kMspSetMisc:
+      return set_misc(cmd, decode<SetMiscIn>(payload), out);
+    case kMspMotorPins: {
+      MotorPinsOut r = {};
+      memcpy(r.pin, kMotorPins, sizeof kMotorPins);
+      return reply(out, cmd, r);
+    }
+    case kMspAccTrim: {
+      AccTrimOut r;
+      r.roll = cfg.mw.acc_trim[0];
+      r.pitch = cfg.mw.acc_trim[1];
+      return reply(out, cmd, r);
+    }
+    case kMspSetAccTrim: {
+      const SetAccTrimIn in = decode<SetAccTrimIn>(payload);
+      fc_.multiwii().acc_trim[0] = in.roll;
+      fc_.multiwii().acc_trim[1] = in.pitch;
+      return ack(out, cmd);
+    }
+    case kMspAccCalibration:  // as EEPROM_WRITE: a disarmed board only
+      if (fc_.armed()) return refuse(out, cmd);
+      fc_.start_acc_calibration();
+      return ack(out, cmd);
+    case kMspResetConf:
+      if (!fc_.reset_config(now_ms)) return refuse(out, cmd);  // armed
+      board_.save_config(cfg);
+      return ack(out, cmd);
+    case kMspSetHead:
+      fc_.set_heading(decode<SetHeadIn>(payload).heading);
+      return ack(out, cmd);
     case kMspBoxnames:
       return msp_encode(out, '>', cmd, kBoxnamesText, sizeof kBoxnamesText - 1);
     case kMspPidnames:
@@ -303,6 +369,45 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
 }
 
 void Board::baro(QhBaroOut& out) { memset(&out, 0, sizeof out); }
+
+// MISC: the throttle limits are the board's own pulses (min_throttle = the armed idle); the
+// fields it has no concept of are kept as SET_MISC sent them; no permanent log (2.4's default).
+uint8_t MspHandler::misc(uint8_t cmd, uint8_t* out) {
+  const Config& c = fc_.config();
+  MiscOut r;
+  r.power_trigger = c.mw.power_trigger;
+  r.min_throttle = c.sys.motor_idle_us;
+  r.max_throttle = c.sys.motor_max_us;
+  r.min_command = c.sys.motor_min_us;
+  r.failsafe_throttle = c.mw.failsafe_throttle;
+  r.arm_count = 0;
+  r.lifetime = 0;
+  r.mag_declination = c.mw.mag_declination;
+  r.vbat_scale = c.mw.vbat_scale;
+  r.vbat_warn1 = c.mw.vbat_warn1;
+  r.vbat_warn2 = c.mw.vbat_warn2;
+  r.vbat_crit = c.mw.vbat_crit;
+  return reply(out, cmd, r);
+}
+
+// SET_MISC: min_throttle sets motor_idle_us (QH_SET_CONFIG's checks; a change refused while
+// armed); max_throttle and min_command are 2.4's compile-time constants, not set here either.
+uint8_t MspHandler::set_misc(uint8_t cmd, const SetMiscIn& in, uint8_t* out) {
+  QhConfigOut sys = fc_.config().sys;
+  if (in.min_throttle != sys.motor_idle_us) {
+    sys.motor_idle_us = in.min_throttle;
+    if (!fc_.set_sys(sys)) return fc_.armed() ? refuse(out, cmd) : bad_value(cmd, out);
+  }
+  MultiWiiSettings& mw = fc_.multiwii();
+  mw.power_trigger = in.power_trigger;
+  mw.failsafe_throttle = in.failsafe_throttle;
+  mw.mag_declination = in.mag_declination;
+  mw.vbat_scale = in.vbat_scale;
+  mw.vbat_warn1 = in.vbat_warn1;
+  mw.vbat_warn2 = in.vbat_warn2;
+  mw.vbat_crit = in.vbat_crit;
+  return ack(out, cmd);
+}
 
 // Out of line: the dispatcher's other paths (the HIL frames') keep their code as it was.
 __attribute__((noinline)) uint8_t MspHandler::baro(uint8_t cmd, uint8_t* out) {

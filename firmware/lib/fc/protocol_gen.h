@@ -39,6 +39,7 @@ constexpr const char* kHeartbeatSymbol = "qh_tick_count";
 // motor n -> timer number and output channel ('A'..'C')
 constexpr uint8_t kMotorTimer[4] = {3, 3, 4, 3};
 constexpr char kMotorChannel[4] = {'C', 'A', 'A', 'B'};
+constexpr uint8_t kMotorPins[4] = {3, 5, 6, 2};
 
 // RC receiver (PPM on ICP5)
 constexpr uint16_t kRcFrameUs = 22500;
@@ -76,6 +77,21 @@ constexpr uint16_t kTickHz = 1000;
 constexpr uint16_t kOnboardRateHz = 250;
 constexpr uint16_t kImuTimeoutMs = 50;
 constexpr uint16_t kTrajectoryPoints = 16;
+
+// MultiWii 2.4's settings kept for ground tools
+constexpr uint8_t kMwPidUnflown[15] = {34, 14, 53, 25, 33, 83, 90, 10, 100, 40, 0, 0, 0, 0, 0};
+constexpr uint8_t kMwRcTuning[7] = {90, 65, 0, 0, 0, 50, 0};
+constexpr uint16_t kMwServoConf[4] = {1020, 2000, 1500, 100};
+constexpr uint16_t kMwServoUs[8] = {1500, 1500, 1500, 1500, 1500, 1500, 1500, 1000};
+constexpr uint8_t kMwBoxIds[2] = {0, 99};
+constexpr uint8_t kMwBoxActivate[2] = {4, 0};
+constexpr uint16_t kMwAccCalibrationSamples = 512;
+constexpr uint16_t kMwAcc1g = 4096;
+constexpr uint8_t kPidSlots = 10;
+// a PIDNAMES slot -> its index among the slots no loop flies (kMwPidUnflown / 3);
+// 255: a loop flies it
+constexpr uint8_t kPidSlotUnflown[kPidSlots] = {255, 255, 255, 255, 255, 0, 1, 2, 3, 4};
+constexpr uint8_t kBoxCount = 2;
 
 enum class Source : uint8_t {
   hil = 0,

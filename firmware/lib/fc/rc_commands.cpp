@@ -2,7 +2,14 @@
 
 namespace fc {
 
-uint8_t RcCommands::update(const uint16_t* ch, uint32_t now_ms) {
+bool box_active(const uint16_t* ch, uint16_t activate) {
+  for (uint8_t aux = 0; aux < 4; ++aux) {
+    if (activate & (1u << (3 * aux + aux_position(ch[proto::kRcAux1 + aux])))) return true;
+  }
+  return false;
+}
+
+uint8_t RcCommands::update(const uint16_t* ch, uint32_t now_ms, uint16_t arm_box) {
   using namespace proto;
   const bool throttle_low = ch[kRcThrottle] < kRcStickLowUs;
   const bool centred = ch[kRcRoll] >= kRcStickLowUs && ch[kRcRoll] <= kRcStickHighUs &&
@@ -22,15 +29,15 @@ uint8_t RcCommands::update(const uint16_t* ch, uint32_t now_ms) {
     act |= hold == kArmHold ? kRcArm : kRcDisarm;
   }
 
-  const bool aux1 = aux_position(ch[kRcAux1]) == 2, aux3 = aux_position(ch[kRcAux3]) == 2;
+  const bool arm = box_active(ch, arm_box), aux3 = aux_position(ch[kRcAux3]) == 2;
   if (known_) {
-    if (aux1 && !aux1_high_ && throttle_low) act |= kRcArm;
-    if (!aux1 && aux1_high_) act |= kRcDisarm;
+    if (arm && !arm_box_ && throttle_low) act |= kRcArm;
+    if (!arm && arm_box_) act |= kRcDisarm;
     if (aux3 && !aux3_high_) act |= kRcTrajStart;
     if (!aux3 && aux3_high_) act |= kRcTrajStop;
   }
   known_ = true;
-  aux1_high_ = aux1;
+  arm_box_ = arm;
   aux3_high_ = aux3;
   return act;
 }

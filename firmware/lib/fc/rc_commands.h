@@ -3,8 +3,9 @@
 //   - stick arming: throttle low (< stick_low_us), roll and pitch centred, yaw right
 //     (> stick_high_us), held arm_hold_ms -> arm; the same with yaw left (< stick_low_us) ->
 //     disarm. A command fires once per hold: the sticks must leave the position to repeat it.
-//   - AUX1 (the ARM box, BOX reports it on AUX1 high): switching it to high (> aux_high_us) arms
-//     if the throttle is low at that moment; switching it away from high disarms.
+//   - the ARM box (MSP BOX / SET_BOX: 3 bits per AUX channel for its low, middle and high
+//     positions; by default AUX1 high): the box becoming active arms if the throttle is low at
+//     that moment; becoming inactive disarms. No bit set: no switch arms.
 //   - AUX3: switching it to high starts the trajectory, away from high stops it.
 // Switches act on edges only, never on levels: a switch that is already high when RC appears
 // (at boot, after a loss, or a receiver appearing or vanishing under a SET_RAW_RC stream) does
@@ -31,9 +32,13 @@ inline uint8_t aux_position(uint16_t us) {
   return us > proto::kRcAuxHighUs ? 2 : (us < proto::kRcAuxLowUs ? 0 : 1);
 }
 
+// A box is active while any AUX channel is in a position its activation bits name (MultiWii's
+// bit 3 * aux + position, AUX1..AUX4).
+bool box_active(const uint16_t* ch, uint16_t activate);
+
 class RcCommands {
  public:
-  uint8_t update(const uint16_t* ch, uint32_t now_ms);  // RcAction bits
+  uint8_t update(const uint16_t* ch, uint32_t now_ms, uint16_t arm_box);  // RcAction bits
   void lost();
 
  private:
@@ -42,7 +47,7 @@ class RcCommands {
   Hold hold_ = kNoHold;
   bool fired_ = false;
   bool known_ = false;  // the switch positions below are from a previous sample
-  bool aux1_high_ = false, aux3_high_ = false;
+  bool arm_box_ = false, aux3_high_ = false;
 };
 
 }  // namespace fc

@@ -41,6 +41,10 @@ class RcSetpoint {
   void update(const uint16_t* ch, const State& s, uint32_t now_ms, bool z_measured,
               uint16_t idle_us, uint16_t max_us, Setpoint& out);
   int16_t heading() const { return yaw_; }
+  void set_heading(int16_t yaw) {  // MSP SET_HEAD (angle LSB, within +-pi)
+    yaw_ = yaw;
+    yaw_rest_ = 0;
+  }
 
  private:
   uint32_t last_ms_ = 0;

@@ -51,6 +51,8 @@ void Stabilizer::onboard_state(const State& est, uint32_t now_ms) {
 }
 
 void Stabilizer::onboard_altitude(int16_t z, int16_t vz) {
+  baro_z_ = z;
+  baro_vz_ = vz;
   if (source() != proto::Source::onboard || !baro_present_) return;
   state_.z = z;
   state_.vz = vz;
@@ -81,7 +83,7 @@ void Stabilizer::rc_override(const uint8_t* payload, uint8_t channels, uint32_t 
 void Stabilizer::rc_sample(uint32_t now_ms) {
   uint16_t ch[proto::kRcChannelCount];
   rc_.channels(now_ms, ch);
-  const uint8_t act = rc_commands_.update(ch, now_ms);
+  const uint8_t act = rc_commands_.update(ch, now_ms, config_.mw.box[0]);
   if (act & kRcDisarm) {
     disarm();
   } else if (act & kRcArm) {
@@ -147,6 +149,39 @@ bool Stabilizer::set_gains(uint8_t loop, const Gains& g) {
   config_.gains[loop] = g;
   controller_.configure(loop, g, dt());
   return true;
+}
+
+bool Stabilizer::reset_config(uint32_t now_ms) {
+  if (armed_) return false;
+  Config d;
+  config_defaults(d);
+  traj_clear(now_ms);
+  set_sys(d.sys);  // valid by construction
+  for (uint8_t i = 0; i < proto::kLoopCount; ++i) set_gains(i, d.gains[i]);
+  config_ = d;
+  return true;
+}
+
+void Stabilizer::set_heading(int16_t deg) {
+  int32_t lsb = static_cast<int32_t>(deg % 360) * kPiLsb / 180;  // within +-2 pi
+  if (lsb > kPiLsb) lsb -= 2 * kPiLsb;
+  if (lsb < -kPiLsb) lsb += 2 * kPiLsb;
+  rc_map_.set_heading(static_cast<int16_t>(lsb));
+}
+
+void Stabilizer::acc_calibration_sample(const int16_t chip[3]) {
+  if (!acc_cal_left_) return;
+  if (acc_cal_left_ == proto::kMwAccCalibrationSamples) {
+    for (int32_t& s : acc_cal_sum_) s = 0;
+  }
+  for (uint8_t i = 0; i < 3; ++i) acc_cal_sum_[i] += chip[i];
+  if (--acc_cal_left_) return;
+  // The mean at rest, less 1 g on the chip's z (up): a level board then reads (0, 0, 1 g).
+  constexpr int32_t n = proto::kMwAccCalibrationSamples;
+  for (uint8_t i = 0; i < 3; ++i) {
+    const int32_t mean = (acc_cal_sum_[i] + (acc_cal_sum_[i] >= 0 ? n / 2 : -n / 2)) / n;
+    config_.mw.acc_zero[i] = static_cast<int16_t>(mean - (i == 2 ? proto::kMwAcc1g : 0));
+  }
 }
 
 bool Stabilizer::set_sys(const proto::QhConfigOut& s) {

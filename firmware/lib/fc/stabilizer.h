@@ -46,8 +46,11 @@ class Stabilizer {
   // The onboard estimate (roll, pitch, yaw, p, q, r of est): all of the attitude with source
   // onboard, all but yaw with mocap; ignored with hil.
   void onboard_state(const State& est, uint32_t now_ms);
-  // The onboard altitude estimate (z, vz), used with source onboard when a barometer is present.
+  // The onboard altitude estimate (z, vz), used with source onboard when a barometer is present
+  // and reported by MSP ALTITUDE whenever there is one.
   void onboard_altitude(int16_t z, int16_t vz);
+  int16_t baro_z() const { return baro_z_; }
+  int16_t baro_vz() const { return baro_vz_; }
   void set_baro_present(bool present) { baro_present_ = present; }
 
   // Pilot input. A PPM falling-edge capture (Timer5 ticks); rc_idle() on ticks without one.
@@ -66,6 +69,16 @@ class Stabilizer {
   bool set_setpoint(const proto::QhSetpointIn& in);
   bool set_gains(uint8_t loop, const Gains& g);
   bool set_sys(const proto::QhConfigOut& s);  // refused while armed
+  // RESET_CONF: every setting to its factory default (refused while armed).
+  bool reset_config(uint32_t now_ms);
+  // SET_HEAD: the sticks' heading hold (rc setpoint source), degrees; armed only, as disarmed
+  // the heading follows the vehicle.
+  void set_heading(int16_t deg);
+  MultiWiiSettings& multiwii() { return config_.mw; }
+  // ACC_CALIBRATION: the next kMwAccCalibrationSamples IMU samples at rest set the zero.
+  void start_acc_calibration() { acc_cal_left_ = proto::kMwAccCalibrationSamples; }
+  bool acc_calibrating() const { return acc_cal_left_ != 0; }
+  void acc_calibration_sample(const int16_t chip[3]);  // raw counts, chip axes
 
   // The waypoint table. Points are written in order (index <= count), not while it plays.
   bool traj_set_point(uint8_t index, const Waypoint& p);
@@ -136,6 +149,9 @@ class Stabilizer {
   proto::Mode flown_ = proto::Mode::attitude;  // the mode of the last run()
   bool armed_ = false, failsafe_ = false, imu_present_ = false, due_ = false;
   bool baro_present_ = false;
+  int16_t baro_z_ = 0, baro_vz_ = 0;
+  uint16_t acc_cal_left_ = 0;
+  int32_t acc_cal_sum_[3] = {};
 };
 
 }  // namespace fc

@@ -358,7 +358,9 @@ TEST_CASE("PID: the u8 view with each loop's slot and scale; PIDNAMES and BOXNAM
   CHECK(+p.pid[6] == 68);   // yaw kp 270 / 4, rounded
   const LoopDefaults& pos = kLoopDefaults[kLoopPosX];
   CHECK(+p.pid[12] == static_cast<int>(pos.kp / pos.msp_scale[0] + 0.5f));  // rounded
-  CHECK(+p.pid[15] == 0);   // PosR: no loop
+  // PosR, NavR, LEVEL, MAG, VEL: no loop flies them; MultiWii 2.4's defaults
+  const uint8_t unflown[15] = {34, 14, 53, 25, 33, 83, 90, 10, 100, 40, 0, 0, 0, 0, 0};
+  CHECK(Bytes(p.pid + 15, p.pid + 30) == Bytes(unflown, unflown + 15));
   const Reply names = b.send(kMspPidnames);
   CHECK(std::string(names.payload.begin(), names.payload.end()) == kPidnamesText);
   const Reply boxes = b.send(kMspBoxnames);
@@ -381,6 +383,209 @@ TEST_CASE("SET_PID: changed slots retune, unchanged ones keep full precision") {
   CHECK(c.gains[kLoopPosX].kp == doctest::Approx(0.1f));
   CHECK(c.gains[kLoopPosY].kp == doctest::Approx(0.1f));
   CHECK(c.gains[kLoopPosY].kd == doctest::Approx(kLoopDefaults[kLoopPosY].kd));  // via its byte
+}
+
+TEST_CASE("SET_PID keeps all 30 bytes: PID reads them back, EEPROM_WRITE saves them") {
+  Bench b;
+  PidOut in;
+  for (uint8_t i = 0; i < 30; ++i) in.pid[i] = static_cast<uint8_t>(i + 1);
+  CHECK(acked(b.send_struct(kMspSetPid, in), kMspSetPid));
+  const PidOut back = as<PidOut>(b.send(kMspPid));
+  CHECK(Bytes(back.pid, back.pid + 30) == Bytes(in.pid, in.pid + 30));
+  CHECK(acked(b.send(kMspEepromWrite), kMspEepromWrite));
+  Bench rebooted;
+  rebooted.fc.begin(b.board.saved, ConfigStatus::loaded, false);
+  const PidOut saved = as<PidOut>(rebooted.send(kMspPid));
+  CHECK(Bytes(saved.pid, saved.pid + 30) == Bytes(in.pid, in.pid + 30));
+}
+
+// A MultiWii 2.4 setting that is stored: the set acks, the get reads it back, EEPROM_WRITE
+// saves it and RESET_CONF restores the default.
+template <class Out>
+void check_stored(uint8_t get, uint8_t set, const Out& value) {
+  Bench b;
+  const Out before = as<Out>(b.send(get));
+  CHECK(acked(b.send_struct(set, value), set));
+  const Out back = as<Out>(b.send(get));
+  CHECK(memcmp(&back, &value, sizeof value) == 0);
+  CHECK(acked(b.send(kMspEepromWrite), kMspEepromWrite));
+  Bench rebooted;
+  rebooted.fc.begin(b.board.saved, ConfigStatus::loaded, false);
+  const Out saved = as<Out>(rebooted.send(get));
+  CHECK(memcmp(&saved, &value, sizeof value) == 0);
+  CHECK(acked(b.send(kMspResetConf), kMspResetConf));
+  const Out reset = as<Out>(b.send(get));
+  CHECK(memcmp(&reset, &before, sizeof before) == 0);
+  CHECK(b.board.saves == 2);  // RESET_CONF saves the factory settings
+}
+
+TEST_CASE("RC_TUNING / SET_RC_TUNING: 7 bytes, 2.4's defaults, stored") {
+  Bench b;
+  const RcTuningOut d = as<RcTuningOut>(b.send(kMspRcTuning));
+  CHECK(+d.rc_rate == 90);
+  CHECK(+d.rc_expo == 65);
+  CHECK(+d.thr_mid == 50);
+  CHECK(+d.roll_pitch_rate + d.yaw_rate + d.dyn_thr_pid + d.thr_expo == 0);
+  check_stored(kMspRcTuning, kMspSetRcTuning, SetRcTuningIn{10, 20, 30, 40, 50, 60, 70});
+}
+
+TEST_CASE("ACC_TRIM / SET_ACC_TRIM: roll and pitch i16, stored") {
+  Bench b;
+  const AccTrimOut d = as<AccTrimOut>(b.send(kMspAccTrim));
+  CHECK(+d.roll == 0);
+  CHECK(+d.pitch == 0);
+  check_stored(kMspAccTrim, kMspSetAccTrim, SetAccTrimIn{-12, 345});
+}
+
+TEST_CASE("SERVO_CONF / SET_SERVO_CONF: 8 x (min, max, middle, rate), 2.4's defaults, stored") {
+  Bench b;
+  const ServoConfOut d = as<ServoConfOut>(b.send(kMspServoConf));
+  for (uint8_t i = 0; i < 8; ++i) {
+    const uint8_t* c = d.conf + 7 * i;
+    CHECK((c[0] | c[1] << 8) == 1020);
+    CHECK((c[2] | c[3] << 8) == 2000);
+    CHECK((c[4] | c[5] << 8) == 1500);
+    CHECK(+c[6] == 100);
+  }
+  SetServoConfIn v;
+  for (uint8_t i = 0; i < sizeof v.conf; ++i) v.conf[i] = static_cast<uint8_t>(3 * i + 1);
+  check_stored(kMspServoConf, kMspSetServoConf, v);
+}
+
+TEST_CASE("BOX / SET_BOX: activation bits per box; the ARM box's arm the board") {
+  Bench b;
+  const BoxOut d = as<BoxOut>(b.send(kMspBox));
+  CHECK(+d.box[0] == 1 << 2);  // ARM: AUX1 high
+  CHECK(+d.box[1] == 0);       // HIL: the link, not a switch
+  check_stored(kMspBox, kMspSetBox, SetBoxIn{{1 << 4, 0}});  // ARM: AUX2 middle
+  // ARM on AUX2 middle: AUX1 high no longer arms, AUX2 middle does (throttle low).
+  b.hil();
+  CHECK(acked(b.send_struct(kMspSetBox, SetBoxIn{{1 << 4, 0}}), kMspSetBox));
+  const auto rc = [&](uint16_t aux1, uint16_t aux2) {
+    const SetRawRcIn in = {{1500, 1500, 1500, 1000, aux1, aux2, 1000, 1000}};
+    b.send_struct(kMspSetRawRc, in);
+    b.now += 20;
+    b.hil();
+  };
+  rc(1000, 1000);
+  rc(2000, 1000);
+  CHECK_FALSE(b.fc.armed());
+  rc(2000, 1500);
+  CHECK(b.fc.armed());
+  rc(2000, 2000);
+  CHECK_FALSE(b.fc.armed());
+}
+
+TEST_CASE("BOXIDS: each box's permanent id, ARM 0") {
+  Bench b;
+  const BoxidsOut r = as<BoxidsOut>(b.send(kMspBoxids));
+  CHECK(+r.id[0] == 0);
+  CHECK(+r.id[1] == kMwBoxIds[1]);
+  CHECK(kMwBoxIds[1] > 21);  // past 2.4's permanent ids
+}
+
+TEST_CASE("SERVO: 16 bytes, a quad's idle servos as 2.4 reports them") {
+  Bench b;
+  const ServoOut r = as<ServoOut>(b.send(kMspServo));
+  for (uint8_t i = 0; i < 7; ++i) CHECK(+r.servo[i] == 1500);
+  CHECK(+r.servo[7] == 1000);
+}
+
+TEST_CASE("MOTOR_PINS: the motors' Mega pins (rear, right, left, front), 0 for the rest") {
+  Bench b;
+  const MotorPinsOut r = as<MotorPinsOut>(b.send(kMspMotorPins));
+  const uint8_t want[8] = {3, 5, 6, 2, 0, 0, 0, 0};
+  CHECK(Bytes(r.pin, r.pin + 8) == Bytes(want, want + 8));
+}
+
+TEST_CASE("MISC / SET_MISC: 22 bytes; min_throttle is the armed idle, the rest stored") {
+  Bench b;
+  MiscOut m = as<MiscOut>(b.send(kMspMisc));
+  CHECK(+m.min_throttle == kMotorIdleUs);
+  CHECK(+m.max_throttle == kMotorMaxUs);
+  CHECK(+m.min_command == kMotorMinUs);
+  CHECK(+m.power_trigger + m.failsafe_throttle + m.arm_count + m.lifetime + m.vbat_scale == 0);
+  SetMiscIn in;
+  memcpy(&in, &m, sizeof in);
+  in.min_throttle = 1150;  // 2.4's MINTHROTTLE
+  in.max_throttle = 1850;  // a 2.4 constant: not set
+  in.min_command = 900;    // likewise
+  in.power_trigger = 7, in.failsafe_throttle = 1200, in.arm_count = 5, in.lifetime = 99;
+  in.mag_declination = -35, in.vbat_scale = 131, in.vbat_warn1 = 107, in.vbat_warn2 = 99,
+  in.vbat_crit = 93;
+  CHECK(acked(b.send_struct(kMspSetMisc, in), kMspSetMisc));
+  CHECK(b.fc.config().sys.motor_idle_us == 1150);
+  m = as<MiscOut>(b.send(kMspMisc));
+  CHECK(+m.min_throttle == 1150);
+  CHECK(+m.max_throttle == kMotorMaxUs);
+  CHECK(+m.min_command == kMotorMinUs);
+  CHECK(+m.power_trigger == 7);
+  CHECK(+m.failsafe_throttle == 1200);
+  CHECK(+m.arm_count == 0);  // no permanent log
+  CHECK(+m.lifetime == 0);
+  CHECK(+m.mag_declination == -35);
+  CHECK(+m.vbat_scale == 131);
+  CHECK(+m.vbat_crit == 93);
+  in.min_throttle = 1400;  // above hover_us: QH_SET_CONFIG's checks refuse it
+  CHECK(refused(b.send_struct(kMspSetMisc, in), kMspSetMisc));
+  CHECK(b.fc.config().sys.motor_idle_us == 1150);
+}
+
+TEST_CASE("RESET_CONF: factory settings, saved; refused while armed") {
+  Bench b;
+  CHECK(acked(b.send_struct(kMspQhSetGains, set_gains(kLoopRoll, 1, 2, 3, 4, 5)), kMspQhSetGains));
+  CHECK(acked(b.send_struct(kMspSetRcTuning, SetRcTuningIn{1, 2, 3, 4, 5, 6, 7}), kMspSetRcTuning));
+  b.hil();
+  CHECK(as<QhArmOut>(b.arm(1)).armed == 1);
+  CHECK(refused(b.send(kMspResetConf), kMspResetConf));
+  CHECK(b.fc.config().gains[kLoopRoll].kp == 1.0f);
+  b.arm(0);
+  CHECK(acked(b.send(kMspResetConf), kMspResetConf));
+  CHECK(b.fc.config().gains[kLoopRoll].kp == kLoopDefaults[kLoopRoll].kp);
+  CHECK(as<RcTuningOut>(b.send(kMspRcTuning)).rc_rate == 90);
+  CHECK(b.board.saves == 1);
+  CHECK(b.board.saved.gains[kLoopRoll].kp == kLoopDefaults[kLoopRoll].kp);
+}
+
+TEST_CASE("ACC_CALIBRATION: the mean of 512 samples at rest, less 1 g on z; not while armed") {
+  Bench b;
+  CHECK(acked(b.send(kMspAccCalibration), kMspAccCalibration));
+  CHECK(b.fc.acc_calibrating());
+  for (int i = 0; i < 511; ++i) {
+    const int16_t chip[3] = {static_cast<int16_t>(40 + i % 3 - 1), -25, 4096 + 70};
+    b.fc.acc_calibration_sample(chip);
+  }
+  CHECK(b.fc.acc_calibrating());
+  const int16_t last[3] = {40, -25, 4096 + 70};
+  b.fc.acc_calibration_sample(last);
+  CHECK_FALSE(b.fc.acc_calibrating());
+  CHECK(b.fc.config().mw.acc_zero[0] == 40);
+  CHECK(b.fc.config().mw.acc_zero[1] == -25);
+  CHECK(b.fc.config().mw.acc_zero[2] == 70);
+  b.hil();
+  b.arm(1);
+  CHECK(refused(b.send(kMspAccCalibration), kMspAccCalibration));
+  CHECK_FALSE(b.fc.acc_calibrating());
+}
+
+TEST_CASE("SET_HEAD: the sticks' heading hold, degrees") {
+  Bench b;
+  fc::Config c = b.fc.config();
+  c.sys.setpoint_source = static_cast<uint8_t>(SetpointSource::rc);
+  REQUIRE(b.fc.set_sys(c.sys));
+  b.hil();
+  const SetRawRcIn sticks = {{1500, 1500, 1500, 1000, 1000, 1000, 1000, 1000}};
+  b.send_struct(kMspSetRawRc, sticks);
+  REQUIRE(as<QhArmOut>(b.arm(1)).armed == 1);
+  const auto head = [&](int16_t deg) {  // the setpoint follows at the next RC sample
+    CHECK(acked(b.send_struct(kMspSetHead, SetHeadIn{deg}), kMspSetHead));
+    b.now += 20;
+    b.send_struct(kMspSetRawRc, sticks);
+    return b.fc.rc_setpoint().yaw;
+  };
+  CHECK(head(-90) == doctest::Approx(-15708).epsilon(0.001));
+  CHECK(head(270) == doctest::Approx(-15708).epsilon(0.001));  // = -90
+  CHECK(head(180) == doctest::Approx(31416).epsilon(0.001));
 }
 
 TEST_CASE("QH_GAINS / QH_SET_GAINS: full-precision floats, NaN, Inf, negative refused") {

@@ -18,6 +18,8 @@ using namespace proto;
 
 namespace {
 
+constexpr uint16_t kArmBox = proto::kMwBoxActivate[0];  // the default: AUX1 high
+
 struct Sticks {  // MultiWii order: roll, pitch, yaw, throttle, aux1..aux4
   uint16_t ch[8] = {1500, 1500, 1500, 1000, 1000, 1000, 1000, 1000};
   Sticks& set(uint8_t i, uint16_t v) {
@@ -106,24 +108,24 @@ TEST_CASE("RcInput: SET_RAW_RC overrides channels above 900 us for 125 ms (Multi
 TEST_CASE("stick arming: throttle low + yaw right held arm_hold_ms arms, once per hold") {
   fc::RcCommands cmd;
   uint32_t t = 0;
-  for (; t < kRcArmHoldMs; t += 20) CHECK(cmd.update(arm_sticks().ch, t) == fc::kRcNoAction);
-  CHECK(cmd.update(arm_sticks().ch, t) == fc::kRcArm);
-  CHECK(cmd.update(arm_sticks().ch, t + 20) == fc::kRcNoAction);  // still held: no repeat
-  CHECK(cmd.update(arm_sticks().ch, t + 5000) == fc::kRcNoAction);
+  for (; t < kRcArmHoldMs; t += 20) CHECK(cmd.update(arm_sticks().ch, t, kArmBox) == fc::kRcNoAction);
+  CHECK(cmd.update(arm_sticks().ch, t, kArmBox) == fc::kRcArm);
+  CHECK(cmd.update(arm_sticks().ch, t + 20, kArmBox) == fc::kRcNoAction);  // still held: no repeat
+  CHECK(cmd.update(arm_sticks().ch, t + 5000, kArmBox) == fc::kRcNoAction);
   // Released and held again: fires again.
-  CHECK(cmd.update(Sticks().ch, t + 5020) == fc::kRcNoAction);
-  CHECK(cmd.update(arm_sticks().ch, t + 5040) == fc::kRcNoAction);
-  CHECK(cmd.update(arm_sticks().ch, t + 5040 + kRcArmHoldMs) == fc::kRcArm);
+  CHECK(cmd.update(Sticks().ch, t + 5020, kArmBox) == fc::kRcNoAction);
+  CHECK(cmd.update(arm_sticks().ch, t + 5040, kArmBox) == fc::kRcNoAction);
+  CHECK(cmd.update(arm_sticks().ch, t + 5040 + kRcArmHoldMs, kArmBox) == fc::kRcArm);
 }
 
 TEST_CASE("stick disarming: throttle low + yaw left held; an interrupted hold restarts") {
   fc::RcCommands cmd;
-  CHECK(cmd.update(disarm_sticks().ch, 0) == fc::kRcNoAction);
-  CHECK(cmd.update(disarm_sticks().ch, 600) == fc::kRcNoAction);
-  CHECK(cmd.update(Sticks().ch, 620) == fc::kRcNoAction);  // yaw back to centre
-  CHECK(cmd.update(disarm_sticks().ch, 640) == fc::kRcNoAction);
-  CHECK(cmd.update(disarm_sticks().ch, 640 + kRcArmHoldMs - 1) == fc::kRcNoAction);
-  CHECK(cmd.update(disarm_sticks().ch, 640 + kRcArmHoldMs) == fc::kRcDisarm);
+  CHECK(cmd.update(disarm_sticks().ch, 0, kArmBox) == fc::kRcNoAction);
+  CHECK(cmd.update(disarm_sticks().ch, 600, kArmBox) == fc::kRcNoAction);
+  CHECK(cmd.update(Sticks().ch, 620, kArmBox) == fc::kRcNoAction);  // yaw back to centre
+  CHECK(cmd.update(disarm_sticks().ch, 640, kArmBox) == fc::kRcNoAction);
+  CHECK(cmd.update(disarm_sticks().ch, 640 + kRcArmHoldMs - 1, kArmBox) == fc::kRcNoAction);
+  CHECK(cmd.update(disarm_sticks().ch, 640 + kRcArmHoldMs, kArmBox) == fc::kRcDisarm);
 }
 
 TEST_CASE("stick commands need the throttle low and roll and pitch centred") {
@@ -133,41 +135,41 @@ TEST_CASE("stick commands need the throttle low and roll and pitch centred") {
   const Sticks pitched = arm_sticks().set(kRcPitch, 1050);
   for (const Sticks* s : {&high_throttle, &rolled, &pitched}) {
     fc::RcCommands c;
-    c.update(s->ch, 0);
-    CHECK(c.update(s->ch, 2 * kRcArmHoldMs) == fc::kRcNoAction);
+    c.update(s->ch, 0, kArmBox);
+    CHECK(c.update(s->ch, 2 * kRcArmHoldMs, kArmBox) == fc::kRcNoAction);
   }
   // Switching from the arm to the disarm hold restarts the clock.
-  cmd.update(arm_sticks().ch, 0);
-  cmd.update(disarm_sticks().ch, 900);
-  CHECK(cmd.update(disarm_sticks().ch, 1000) == fc::kRcNoAction);
-  CHECK(cmd.update(disarm_sticks().ch, 1900) == fc::kRcDisarm);
+  cmd.update(arm_sticks().ch, 0, kArmBox);
+  cmd.update(disarm_sticks().ch, 900, kArmBox);
+  CHECK(cmd.update(disarm_sticks().ch, 1000, kArmBox) == fc::kRcNoAction);
+  CHECK(cmd.update(disarm_sticks().ch, 1900, kArmBox) == fc::kRcDisarm);
 }
 
 TEST_CASE("AUX1: switching to high arms (throttle low), away from high disarms; edges only") {
   fc::RcCommands cmd;
   const Sticks on = Sticks().set(kRcAux1, 2000), mid = Sticks().set(kRcAux1, 1500);
-  CHECK(cmd.update(on.ch, 0) == fc::kRcNoAction);  // high in the first sample: no edge
-  CHECK(cmd.update(on.ch, 20) == fc::kRcNoAction);
-  CHECK(cmd.update(mid.ch, 40) == fc::kRcDisarm);
-  CHECK(cmd.update(Sticks().ch, 60) == fc::kRcNoAction);
-  CHECK(cmd.update(on.ch, 80) == fc::kRcArm);
-  CHECK(cmd.update(on.ch, 100) == fc::kRcNoAction);  // a level is no command
-  CHECK(cmd.update(Sticks().ch, 120) == fc::kRcDisarm);
+  CHECK(cmd.update(on.ch, 0, kArmBox) == fc::kRcNoAction);  // high in the first sample: no edge
+  CHECK(cmd.update(on.ch, 20, kArmBox) == fc::kRcNoAction);
+  CHECK(cmd.update(mid.ch, 40, kArmBox) == fc::kRcDisarm);
+  CHECK(cmd.update(Sticks().ch, 60, kArmBox) == fc::kRcNoAction);
+  CHECK(cmd.update(on.ch, 80, kArmBox) == fc::kRcArm);
+  CHECK(cmd.update(on.ch, 100, kArmBox) == fc::kRcNoAction);  // a level is no command
+  CHECK(cmd.update(Sticks().ch, 120, kArmBox) == fc::kRcDisarm);
   // With the throttle up the switch does not arm (and it must be cycled to try again).
-  CHECK(cmd.update(Sticks(on).set(kRcThrottle, 1500).ch, 140) == fc::kRcNoAction);
-  CHECK(cmd.update(on.ch, 160) == fc::kRcNoAction);
+  CHECK(cmd.update(Sticks(on).set(kRcThrottle, 1500).ch, 140, kArmBox) == fc::kRcNoAction);
+  CHECK(cmd.update(on.ch, 160, kArmBox) == fc::kRcNoAction);
   // After an RC loss the positions are unknown: a switch already high does nothing.
-  cmd.update(Sticks().ch, 180);
+  cmd.update(Sticks().ch, 180, kArmBox);
   cmd.lost();
-  CHECK(cmd.update(on.ch, 500) == fc::kRcNoAction);
+  CHECK(cmd.update(on.ch, 500, kArmBox) == fc::kRcNoAction);
 }
 
 TEST_CASE("AUX3: switching to high starts the trajectory, away from high stops it") {
   fc::RcCommands cmd;
-  cmd.update(Sticks().ch, 0);
-  CHECK(cmd.update(Sticks().set(kRcAux3, 1900).ch, 20) == fc::kRcTrajStart);
-  CHECK(cmd.update(Sticks().set(kRcAux3, 1900).ch, 40) == fc::kRcNoAction);
-  CHECK(cmd.update(Sticks().set(kRcAux3, 1100).ch, 60) == fc::kRcTrajStop);
+  cmd.update(Sticks().ch, 0, kArmBox);
+  CHECK(cmd.update(Sticks().set(kRcAux3, 1900).ch, 20, kArmBox) == fc::kRcTrajStart);
+  CHECK(cmd.update(Sticks().set(kRcAux3, 1900).ch, 40, kArmBox) == fc::kRcNoAction);
+  CHECK(cmd.update(Sticks().set(kRcAux3, 1100).ch, 60, kArmBox) == fc::kRcTrajStop);
 }
 
 TEST_CASE("stick mapping: deadband, linear to the maximum at +-500 us, clamped") {

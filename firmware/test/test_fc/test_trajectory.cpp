@@ -349,7 +349,7 @@ TEST_CASE("save: the table goes to EEPROM with the config (not while armed); a r
   CHECK(b.board.saves == 1);
 }
 
-TEST_CASE("EEPROM image: layout version 2; a version-1 image or a bad table loads defaults") {
+TEST_CASE("EEPROM image: layout version 3; a version-1 or -2 image or a bad table loads defaults") {
   fc::Config c;
   fc::config_defaults(c);
   CHECK(c.trajectory.count == 0);
@@ -357,9 +357,10 @@ TEST_CASE("EEPROM image: layout version 2; a version-1 image or a bad table load
   c.trajectory.point[0] = Waypoint{7, 1, 2, 3, 4, kLinear};
   std::vector<uint8_t> image(fc::kConfigImageSize);
   fc::config_serialize(c, image.data());
-  CHECK(image[0] == 2);
-  CHECK(fc::kConfigVersion == 2);
-  CHECK(fc::kConfigImageSize == 2 + 13 + 6 * 20 + 1 + 11 * kTrajectoryPoints);
+  CHECK(image[0] == 3);
+  CHECK(fc::kConfigVersion == 3);
+  // + the MultiWii settings: box 4, acc zero 6, trim 4, MISC 10, PID 15, RC tuning 7, servos 56
+  CHECK(fc::kConfigImageSize == 2 + 13 + 6 * 20 + 1 + 11 * kTrajectoryPoints + 102);
   fc::Config out;
   REQUIRE(fc::config_deserialize(image.data(), out) == ConfigStatus::loaded);
   CHECK(+out.trajectory.point[0].t == 7);
@@ -370,6 +371,8 @@ TEST_CASE("EEPROM image: layout version 2; a version-1 image or a bad table load
   memcpy(padded.data(), v1.data(), v1.size());
   CHECK(fc::config_deserialize(padded.data(), out) == ConfigStatus::defaults_old_layout);
   CHECK(out.trajectory.count == 0);
+  padded[0] = 2;  // layout 2: no MultiWii settings
+  CHECK(fc::config_deserialize(padded.data(), out) == ConfigStatus::defaults_old_layout);
   // A consistent image whose table is invalid.
   c.trajectory.count = kTrajectoryPoints + 3;
   fc::config_serialize(c, image.data());
