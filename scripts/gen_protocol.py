@@ -33,6 +33,23 @@ def c_struct(name: str, lay: Layout) -> list[str]:
     return lines
 
 
+SIZES = {"u8": 1, "i8": 1, "u16": 2, "i16": 2, "u32": 4, "i32": 4, "f32": 4}
+
+
+def c_packer(name: str, lay: Layout) -> list[str]:
+    """A reply's payload written field by field at protocol.toml's offsets, by name: the wire
+    follows the toml whatever order the caller filled the struct in."""
+    lines = [f"inline uint8_t pack(const {name}& v, uint8_t* p) {{"]
+    at = 0
+    for f in lay.fields:
+        ref = f"v.{f.name}" if f.count > 1 else f"&v.{f.name}"
+        size = SIZES[f.type] * f.count
+        lines.append(f"  memcpy(p + {at}, {ref}, {size});")
+        at += size
+    lines += [f"  return {at};", "}", ""]
+    return lines
+
+
 def header(proto) -> str:
     raw = proto.raw
     pid_names = proto["PIDNAMES"].text.rstrip(";").split(";")
@@ -41,7 +58,8 @@ def header(proto) -> str:
         raise SystemExit(f"multiwii.pid_unflown: 3 bytes for each of slots {unflown}")
     if len(raw["multiwii"]["box_ids"]) != len(proto["BOXNAMES"].text.rstrip(";").split(";")):
         raise SystemExit("multiwii.box_ids: one id per BOXNAMES box")
-    out = [f"// {BANNER}", "#pragma once", "#include <stdint.h>", "", "namespace proto {", ""]
+    out = [f"// {BANNER}", "#pragma once", "#include <stdint.h>", "#include <string.h>", "",
+           "namespace proto {", ""]
     out.append("// Link")
     for k, v in raw["link"].items():
         out.append(f"constexpr uint32_t k{camel(k)} = {v};")
@@ -104,6 +122,7 @@ def header(proto) -> str:
     out += [f"  kMsp{camel(m.name)} = {m.id}," for m in proto.messages.values()]
     out += ["};", ""]
     seen: dict = {}     # a layout already emitted -> its struct name (set/get pairs share one)
+    replies: dict = {}  # a reply's layout -> its struct name, in message order
     for m in proto.messages.values():
         if m.text is not None:
             out += [f"constexpr const char k{camel(m.name)}Text[] = \"{m.text}\";", ""]
@@ -116,6 +135,12 @@ def header(proto) -> str:
             else:
                 seen[lay.fields] = name
                 out += c_struct(name, lay)
+            if suffix == "Out":
+                replies.setdefault(lay.fields, (seen[lay.fields], lay))
+    out += ["// Reply packers: each reply's payload from its struct, in protocol.toml's order; the",
+            "// payload size returned.", ""]
+    for name, lay in replies.values():
+        out += c_packer(name, lay)
     # static: internal linkage, as the handler's former local table had. An external inline
     # function compiles to the same code but reorders avr-ld's trampoline table for nothing.
     out += ["// The request payload size of every known id (reads carry none); -1: unknown.",

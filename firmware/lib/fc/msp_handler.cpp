@@ -22,13 +22,14 @@ T decode(const uint8_t* p) {
   return v;
 }
 
+// Every reply through its generated packer: the fields go where protocol.toml puts them.
 template <class T>
-uint8_t reply(uint8_t* out, uint8_t cmd, const T& payload) {
-  return msp_encode(out, '>', cmd, &payload, sizeof payload);
+uint8_t reply(uint8_t* out, uint8_t cmd, const T& r) {
+  return msp_seal(out, '>', cmd, pack(r, out + kMspHeader));
 }
 
-uint8_t ack(uint8_t* out, uint8_t cmd) { return msp_encode(out, '>', cmd, nullptr, 0); }
-uint8_t refuse(uint8_t* out, uint8_t cmd) { return msp_encode(out, '!', cmd, nullptr, 0); }
+uint8_t ack(uint8_t* out, uint8_t cmd) { return msp_seal(out, '>', cmd, 0); }
+uint8_t refuse(uint8_t* out, uint8_t cmd) { return msp_seal(out, '!', cmd, 0); }
 
 uint8_t to_u8(float v) { return v >= 254.5f ? 255 : static_cast<uint8_t>(v + 0.5f); }
 
@@ -89,7 +90,9 @@ uint8_t MspHandler::lock(uint8_t cmd, const QhLockIn& in, uint8_t* out) {
     locked_ = in.lock == static_cast<uint8_t>(Lock::on);
     board_.save_lock(locked_);
   }
-  const QhLockOut r = {locked_, fc_.counters.lock_refused};
+  QhLockOut r;
+  r.locked = locked_;
+  r.refused = fc_.counters.lock_refused;
   return reply(out, cmd, r);
 }
 
@@ -120,7 +123,11 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       fc_.rc_override(payload, size / 2, now_ms);
       return 0;
     case kMspIdent: {
-      const IdentOut r = {kMultiWiiVersion, kMultitype, 0, 0};
+      IdentOut r;
+      r.version = kMultiWiiVersion;
+      r.multitype = kMultitype;
+      r.msp_version = 0;
+      r.capability = 0;
       return reply(out, cmd, r);
     }
     case kMspStatus: {
@@ -132,7 +139,12 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
                                   1u << static_cast<uint8_t>(Flags::hil_active));
       const uint16_t sensors = static_cast<uint16_t>((fc_.imu_present() ? kSensorAcc : 0) |
                                                      (fc_.baro_present() ? kSensorBaro : 0));
-      const StatusOut r = {fc_.counters.loop_us, board_.i2c_errors(), sensors, boxes, 0};
+      StatusOut r;
+      r.cycle_time = fc_.counters.loop_us;
+      r.i2c_errors = board_.i2c_errors();
+      r.sensors = sensors;
+      r.flags = boxes;
+      r.profile = 0;
       return reply(out, cmd, r);
     }
     case kMspRawImu: {
@@ -141,7 +153,8 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       return reply(out, cmd, r);
     }
     case kMspMotor: {
-      MotorOut r = {};
+      MotorOut r;
+      memset(r.motor, 0, sizeof r.motor);  // motors 5-8: none on a quad
       for (uint8_t i = 0; i < 4; ++i) r.motor[i] = fc_.motors().us[i];
       return reply(out, cmd, r);
     }
@@ -154,8 +167,10 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
     }
     case kMspAttitude: {
       const float deg = kLsbAngle * kRadToDeg;
-      const AttitudeOut r = {round16(s.roll * deg * 10.0f), round16(s.pitch * deg * 10.0f),
-                             round16(s.yaw * deg)};
+      AttitudeOut r;
+      r.roll = round16(s.roll * deg * 10.0f);
+      r.pitch = round16(s.pitch * deg * 10.0f);
+      r.heading = round16(s.yaw * deg);
       return reply(out, cmd, r);
     }
     case kMspAltitude: {  // altitude = -z: the barometer's estimate if there is one
@@ -167,7 +182,9 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       return reply(out, cmd, r);
     }
     case kMspAnalog: {
-      const AnalogOut r = {board_.vbat(), 0, 0, 0};  // no current sensing on this board
+      AnalogOut r;
+      r.vbat = board_.vbat();
+      r.power_meter_sum = r.rssi = r.amperage = 0;  // no current sensing on this board
       return reply(out, cmd, r);
     }
     case kMspPid: {
@@ -236,7 +253,8 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
     case kMspSetMisc:
       return set_misc(cmd, decode<SetMiscIn>(payload), out);
     case kMspMotorPins: {
-      MotorPinsOut r = {};
+      MotorPinsOut r;
+      memset(r.pin, 0, sizeof r.pin);  // the outputs a quad does not drive
       memcpy(r.pin, kMotorPins, sizeof kMotorPins);
       return reply(out, cmd, r);
     }
@@ -273,10 +291,11 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       return ack(out, cmd);
     case kMspDebug: {
       const uint32_t age = fc_.hil_age_ms(now_ms);
-      const DebugOut r = {{static_cast<int16_t>(age > INT16_MAX ? INT16_MAX : age),
-                           static_cast<int16_t>(fc_.counters.cycle_us),
-                           static_cast<int16_t>(fc_.counters.cycle_max_us),
-                           static_cast<int16_t>(fc_.counters.tx_dropped)}};
+      DebugOut r;
+      r.debug[0] = static_cast<int16_t>(age > INT16_MAX ? INT16_MAX : age);
+      r.debug[1] = static_cast<int16_t>(fc_.counters.cycle_us);
+      r.debug[2] = static_cast<int16_t>(fc_.counters.cycle_max_us);
+      r.debug[3] = static_cast<int16_t>(fc_.counters.tx_dropped);
       return reply(out, cmd, r);
     }
     case kMspQhSetpoint:
@@ -289,14 +308,21 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       } else if (!fc_.arm(now_ms)) {
         return refuse(out, cmd);  // no fresh state
       }
-      const QhArmOut r = {static_cast<uint8_t>(fc_.armed())};
+      QhArmOut r;
+      r.armed = fc_.armed();
       return reply(out, cmd, r);
     }
     case kMspQhGains: {
       const uint8_t loop = decode<QhGainsIn>(payload).loop;
       if (loop >= kLoopCount) return bad_value(cmd, out);
       const Gains& g = cfg.gains[loop];
-      const QhGainsOut r = {loop, g.kp, g.ki, g.kd, g.i_limit, g.out_limit};
+      QhGainsOut r;
+      r.loop = loop;
+      r.kp = g.kp;
+      r.ki = g.ki;
+      r.kd = g.kd;
+      r.i_limit = g.i_limit;
+      r.out_limit = g.out_limit;
       return reply(out, cmd, r);
     }
     case kMspQhSetGains: {
@@ -309,12 +335,34 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       const Control& u = fc_.control();
       const Motors& m = fc_.motors();
       const Counters& c = fc_.counters;
-      const QhTelemetryOut r = {fc_.flags(now_ms), cfg.sys.source, t.roll, t.pitch, t.yaw, t.z,
-                                u.uy, u.up, u.ur, u.uz, {m.us[0], m.us[1], m.us[2], m.us[3]},
-                                s.roll, s.pitch, s.yaw, s.z, c.cycle_us, c.cycle_max_us,
-                                c.hil_frames, c.rx_bad_crc, c.rx_bad_size, c.rx_bad_value,
-                                c.failsafe_count, c.last_seq, cfg.sys.setpoint_source,
-                                c.rc_frames, c.rc_bad_frames, c.rx_timeout};
+      QhTelemetryOut r;
+      r.flags = fc_.flags(now_ms);
+      r.source = cfg.sys.source;
+      r.roll_sp = t.roll;
+      r.pitch_sp = t.pitch;
+      r.yaw_sp = t.yaw;
+      r.z_sp = t.z;
+      r.uy = u.uy;
+      r.up = u.up;
+      r.ur = u.ur;
+      r.uz = u.uz;
+      memcpy(r.motor, m.us, sizeof r.motor);
+      r.roll = s.roll;
+      r.pitch = s.pitch;
+      r.yaw = s.yaw;
+      r.z = s.z;
+      r.cycle_us = c.cycle_us;
+      r.cycle_max_us = c.cycle_max_us;
+      r.hil_frames = c.hil_frames;
+      r.rx_bad_crc = c.rx_bad_crc;
+      r.rx_bad_size = c.rx_bad_size;
+      r.rx_bad_value = c.rx_bad_value;
+      r.failsafe_count = c.failsafe_count;
+      r.last_seq = c.last_seq;
+      r.setpoint_source = cfg.sys.setpoint_source;
+      r.rc_frames = c.rc_frames;
+      r.rc_bad_frames = c.rc_bad_frames;
+      r.rx_timeout = c.rx_timeout;
       return reply(out, cmd, r);
     }
     case kMspQhConfig:
@@ -336,7 +384,15 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       const TrajectoryTable& t = cfg.trajectory;
       if (i >= t.count) return bad_value(cmd, out);
       const Waypoint& p = t.point[i];
-      const QhTrajPointOut r = {i, t.count, p.t, p.x, p.y, p.z, p.yaw, p.interp};
+      QhTrajPointOut r;
+      r.index = i;
+      r.count = t.count;
+      r.t = p.t;
+      r.x = p.x;
+      r.y = p.y;
+      r.z = p.z;
+      r.yaw = p.yaw;
+      r.interp = p.interp;
       return reply(out, cmd, r);
     }
     case kMspQhTrajCmd:
@@ -357,9 +413,13 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
     case kMspQhLock:
       return lock(cmd, decode<QhLockIn>(payload), out);
     case kMspQhBoardInfo: {
-      const QhBoardInfoOut r = {board_.reset_cause(), static_cast<uint8_t>(fc_.config_status()),
-                                kConfigVersion, board_.stack_free(), kTickHz,
-                                board_.build_hash()};
+      QhBoardInfoOut r;
+      r.reset_cause = board_.reset_cause();
+      r.config_status = static_cast<uint8_t>(fc_.config_status());
+      r.config_version = kConfigVersion;
+      r.stack_free = board_.stack_free();
+      r.tick_hz = kTickHz;
+      r.build_hash = board_.build_hash();
       return reply(out, cmd, r);
     }
     case kMspQhBaro:
@@ -418,8 +478,11 @@ __attribute__((noinline)) uint8_t MspHandler::baro(uint8_t cmd, uint8_t* out) {
 
 uint8_t MspHandler::traj_status(uint8_t cmd, uint32_t now_ms, uint8_t* out) {
   const Trajectory& t = fc_.trajectory();
-  const QhTrajCmdOut r = {static_cast<uint8_t>(t.state()), fc_.config().trajectory.count,
-                          t.segment(), t.elapsed(now_ms)};
+  QhTrajCmdOut r;
+  r.state = static_cast<uint8_t>(t.state());
+  r.count = fc_.config().trajectory.count;
+  r.segment = t.segment();
+  r.elapsed = t.elapsed(now_ms);
   return reply(out, cmd, r);
 }
 
