@@ -3,7 +3,8 @@
 = emulated cycles minus cycles asleep, per step), the firmware's own control-law timing
 (its Timer2 stopwatch, 4 us resolution, QH_TELEMETRY cycle_us / cycle_max_us), idle
 fraction, the HIL-state latency (a frame's last byte on the wire to the new motor commands in
-the compare registers, exact to 10 us), the idle duty disarmed on the desk (no host: busy
+the compare registers, exact to 10 us, over the tick's phase; alone and with a ground tool
+polling the radio port), the idle duty disarmed on the desk (no host: busy
 cycles per 1 kHz tick over the second after a 1 s boot), stack high-water mark (QH_BOARD_INFO), and static RAM / flash from
 the ELF. --source mocap or onboard flies the board on its emulated MPU-6050 (read and filtered
 at 250 Hz, the default IMU noise 0.005 rad/s, 0.05 m/s^2), so the figures include the onboard
@@ -52,32 +53,71 @@ def idle_busy_per_tick(elf: str) -> float:
     return busy / 1000
 
 
-def hil_latency_s(elf: str) -> float:
-    """Seconds from a pitched HIL frame's last byte (at the wire's 11 bits a byte) to the new
-    motor commands, on an armed board streaming level frames."""
+# A ground tool's poll beside the HIL stream: MultiWiiConf's first ten reads, every 100 ms.
+GROUND_POLL = ["IDENT", "STATUS", "RAW_IMU", "SERVO", "MOTOR", "RC", "ATTITUDE", "ALTITUDE",
+               "ANALOG", "RC_TUNING"]
+
+
+def hil_latency_s(elf: str, ground_tool: bool = False) -> tuple[list[float], int]:
+    """Seconds from a HIL frame's last byte (at the wire's 11 bits a byte) to the new motor
+    commands, on an armed board streaming frames, for 25 frames spread over the 1 ms tick's
+    phase; and the HIL frames the board missed. ground_tool: a ground tool polls the radio
+    port (USART1) meanwhile, every 100 ms, and each period also asks QH_TELEMETRY."""
     p = protocol.load()
 
     def request(name: str, **values) -> bytes:
-        return msp.encode(p[name].id, p[name].inp.pack(values))
+        return msp.encode(p[name].id, p[name].inp.pack(values) if p[name].inp else b"")
 
     def hil(seq: int, pitch: int = 0) -> bytes:
-        return request("QH_HIL_STATE", seq=seq, roll=0, pitch=pitch, yaw=0, p=0, q=0, r=0,
+        return request("QH_HIL_STATE", seq=seq % 256, roll=0, pitch=pitch, yaw=0, p=0, q=0, r=0,
                        x=0, y=0, z=0, vx=0, vy=0, vz=0)
 
     period = int(F_CPU) // p.raw["link"]["hil_rate_hz"]
+    byte_cycles = int(F_CPU) * 11 // p.raw["link"]["baud"]
+    b, c = p.raw["board"], p.raw["controller"]
+    radio = request("QH_SET_CONFIG", failsafe_ms=p.raw["link"]["failsafe_ms"], source=0,
+                    telemetry_uart=1, motor_min_us=b["motor_min_us"],
+                    motor_idle_us=b["motor_idle_us"], motor_max_us=b["motor_max_us"],
+                    hover_us=c["hover_us"], setpoint_source=0)
+    poll = b"".join(request(n) for n in GROUND_POLL)
+    latencies = []
+
+    def hil_frames(emu) -> int:
+        emu.uart_read(0)
+        emu.uart_write(0, request("QH_TELEMETRY"))
+        emu.step(period)
+        frames = msp.FrameParser().feed(emu.uart_read(0))
+        payload = next(pl for _, cmd, pl in frames if cmd == p["QH_TELEMETRY"].id)
+        return p["QH_TELEMETRY"].out.unpack(payload)["hil_frames"]
+
     with tempfile.TemporaryDirectory() as tmp, \
             Emulator(elf, eeprom_path=str(Path(tmp) / "ee.bin")) as emu:
         for i in range(50):     # boot, then level frames, armed at the 45th
-            emu.step_with_input(period, 0, hil(i) + (request("QH_ARM", arm=1) if i == 45 else b""))
-        before = list(emu.motors_us())
-        frame = hil(99, pitch=1000)
-        emu.uart_write(0, frame)
-        last_byte = emu.cycle + len(frame) * int(F_CPU) * 11 // p.raw["link"]["baud"]
-        while list(emu.motors_us()) == before:
-            emu.step(160)
-            if emu.cycle - last_byte > F_CPU / 100:
-                raise RuntimeError("the board did not answer the HIL frame within 10 ms")
-        return (emu.cycle - last_byte) / F_CPU
+            extra = request("QH_ARM", arm=1) if i == 45 else radio if i == 40 and ground_tool else b""
+            emu.step_with_input(period, 0, hil(i) + extra)
+        taken = hil_frames(emu)
+        sent = 0
+        for k in range(125):
+            if ground_tool and k % 12 == 0:
+                emu.uart_write(1, poll)
+            if k % 5 == 0:      # 37 us later each time: the frames sample the 1 ms tick's phase
+                emu.step(37 * 16)
+            before = list(emu.motors_us())
+            frame = hil(100 + k, pitch=1000 * ((k + 1) % 2))
+            emu.uart_write(0, frame + (request("QH_TELEMETRY") if ground_tool else b""))
+            start = emu.cycle
+            last_byte = start + len(frame) * byte_cycles
+            sent += 1
+            if k % 5 == 0:
+                while list(emu.motors_us()) == before:
+                    emu.step(160)
+                    if emu.cycle - last_byte > F_CPU / 100:
+                        raise RuntimeError("the board did not answer a HIL frame within 10 ms")
+                latencies.append((emu.cycle - last_byte) / F_CPU)
+            emu.run_to(start + period)
+            emu.uart_read(1)
+        taken = hil_frames(emu) - taken
+    return latencies, sent - taken
 
 
 def main() -> None:
@@ -119,8 +159,12 @@ def main() -> None:
     print(f"  idle fraction: {r.emulator['sleep_fraction']:.3f}")
     print(f"  control law (the firmware's own 4 us stopwatch): last {t.get('cycle_us')} us, "
           f"worst {t.get('cycle_max_us')} us")
-    print(f"  HIL-state latency, last byte to new compare registers: "
-          f"{1e3 * hil_latency_s(a.elf):.2f} ms (10 us resolution)")
+    for ground, what in ((False, ""), (True, ", a ground tool polling 10 requests every "
+                                             "100 ms on the radio port")):
+        lat, lost = hil_latency_s(a.elf, ground_tool=ground)
+        print(f"  HIL-state latency, last byte to new compare registers{what}: mean "
+              f"{1e3 * np.mean(lat):.2f} ms, max {1e3 * max(lat):.2f} ms over {len(lat)} frames "
+              f"at spread tick phases (10 us resolution); HIL frames lost: {lost}")
     idle = idle_busy_per_tick(a.elf)
     print(f"idle, disarmed, no host: {idle:.1f} busy cycles per 1 kHz tick "
           f"({100 * idle / (F_CPU / 1000):.2f} % duty)")

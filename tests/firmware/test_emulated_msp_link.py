@@ -102,7 +102,7 @@ def test_a_ground_tool_on_the_radio_beside_the_hil_stream(link):
     """The HIL stream on USB (a state and a telemetry request every 8 ms), a ground tool on the
     radio port polling 10 requests every 100 ms: every HIL frame is taken, every request is
     answered, and a HIL frame still reaches the compare registers within 2 ms of its last
-    byte whatever the ground tool's phase."""
+    byte whatever the ground tool's phase and the tick's."""
     cfg = link.ask("QH_CONFIG")
     link.emu.uart_write(0, request("QH_SET_CONFIG", **dict(cfg, telemetry_uart=1)))
     link.steps(3)
@@ -117,6 +117,8 @@ def test_a_ground_tool_on_the_radio_beside_the_hil_stream(link):
     for k in range(125):  # 1 s
         if k % 12 == 0:
             emu.uart_write(1, poll)
+        if k % 5 == 0:  # 37 us later each time: the measured frames sample the tick's phase
+            emu.step(37 * MS // 1000)
         frame = hil(sent % 256, pitch=((k + 1) % 2) * 1000)  # a new state each frame
         before = list(emu.motors_us())
         emu.uart_write(0, frame + request("QH_TELEMETRY"))

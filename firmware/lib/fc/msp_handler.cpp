@@ -220,67 +220,11 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       }
       return ack(out, cmd);
     }
-    case kMspBox: {
-      BoxOut r;
-      memcpy(r.box, cfg.mw.box, sizeof r.box);
-      return reply(out, cmd, r);
-    }
-    case kMspSetBox:
-      memcpy(fc_.multiwii().box, payload, sizeof(SetBoxIn));
-      return ack(out, cmd);
-    case kMspBoxids: {
-      BoxidsOut r;
-      memcpy(r.id, kMwBoxIds, sizeof r.id);
-      return reply(out, cmd, r);
-    }
-    case kMspServo: {
-      ServoOut r;
-      memcpy(r.servo, kMwServoUs, sizeof r.servo);
-      return reply(out, cmd, r);
-    }
-    case kMspServoConf:
-      return msp_encode(out, '>', cmd, cfg.mw.servo_conf, sizeof cfg.mw.servo_conf);
-    case kMspSetServoConf:
-      memcpy(fc_.multiwii().servo_conf, payload, sizeof(SetServoConfIn));
-      return ack(out, cmd);
-    case kMspRcTuning:
-      return reply(out, cmd, cfg.mw.rc_tuning);
-    case kMspSetRcTuning:
-      memcpy(&fc_.multiwii().rc_tuning, payload, sizeof(SetRcTuningIn));
-      return ack(out, cmd);
-    case kMspMisc:
-      return misc(cmd, out);
-    case kMspSetMisc:
-      return set_misc(cmd, decode<SetMiscIn>(payload), out);
-    case kMspMotorPins: {
-      MotorPinsOut r;
-      memset(r.pin, 0, sizeof r.pin);  // the outputs a quad does not drive
-      memcpy(r.pin, kMotorPins, sizeof kMotorPins);
-      return reply(out, cmd, r);
-    }
-    case kMspAccTrim: {
-      AccTrimOut r;
-      r.roll = cfg.mw.acc_trim[0];
-      r.pitch = cfg.mw.acc_trim[1];
-      return reply(out, cmd, r);
-    }
-    case kMspSetAccTrim: {
-      const SetAccTrimIn in = decode<SetAccTrimIn>(payload);
-      fc_.multiwii().acc_trim[0] = in.roll;
-      fc_.multiwii().acc_trim[1] = in.pitch;
-      return ack(out, cmd);
-    }
-    case kMspAccCalibration:  // as EEPROM_WRITE: a disarmed board only
-      if (fc_.armed()) return refuse(out, cmd);
-      fc_.start_acc_calibration();
-      return ack(out, cmd);
-    case kMspResetConf:
-      if (!fc_.reset_config(now_ms)) return refuse(out, cmd);  // armed
-      board_.save_config(cfg);
-      return ack(out, cmd);
-    case kMspSetHead:
-      fc_.set_heading(decode<SetHeadIn>(payload).heading);
-      return ack(out, cmd);
+    case kMspBox: case kMspSetBox: case kMspBoxids: case kMspServo: case kMspServoConf:
+    case kMspSetServoConf: case kMspRcTuning: case kMspSetRcTuning: case kMspMisc:
+    case kMspSetMisc: case kMspMotorPins: case kMspAccTrim: case kMspSetAccTrim:
+    case kMspAccCalibration: case kMspResetConf: case kMspSetHead:
+      return settings(cmd, payload, now_ms, out);
     case kMspBoxnames:
       return msp_encode(out, '>', cmd, kBoxnamesText, sizeof kBoxnamesText - 1);
     case kMspPidnames:
@@ -424,6 +368,77 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
     }
     case kMspQhBaro:
       return baro(cmd, out);
+  }
+  return refuse(out, cmd);
+}
+
+// MultiWii 2.4's settings and the commands that act on them. Out of line, like baro(): the
+// dispatcher's hot path (the HIL frame's) keeps its code and its registers.
+__attribute__((noinline)) uint8_t MspHandler::settings(uint8_t cmd, const uint8_t* payload,
+                                                       uint32_t now_ms, uint8_t* out) {
+  const Config& cfg = fc_.config();
+  switch (cmd) {
+    case kMspBox: {
+      BoxOut r;
+      memcpy(r.box, cfg.mw.box, sizeof r.box);
+      return reply(out, cmd, r);
+    }
+    case kMspSetBox:
+      memcpy(fc_.multiwii().box, payload, sizeof(SetBoxIn));
+      return ack(out, cmd);
+    case kMspBoxids: {
+      BoxidsOut r;
+      memcpy(r.id, kMwBoxIds, sizeof r.id);
+      return reply(out, cmd, r);
+    }
+    case kMspServo: {
+      ServoOut r;
+      memcpy(r.servo, kMwServoUs, sizeof r.servo);
+      return reply(out, cmd, r);
+    }
+    case kMspServoConf:
+      return msp_encode(out, '>', cmd, cfg.mw.servo_conf, sizeof cfg.mw.servo_conf);
+    case kMspSetServoConf:
+      memcpy(fc_.multiwii().servo_conf, payload, sizeof(SetServoConfIn));
+      return ack(out, cmd);
+    case kMspRcTuning:
+      return reply(out, cmd, cfg.mw.rc_tuning);
+    case kMspSetRcTuning:
+      memcpy(&fc_.multiwii().rc_tuning, payload, sizeof(SetRcTuningIn));
+      return ack(out, cmd);
+    case kMspMisc:
+      return misc(cmd, out);
+    case kMspSetMisc:
+      return set_misc(cmd, decode<SetMiscIn>(payload), out);
+    case kMspMotorPins: {
+      MotorPinsOut r;
+      memset(r.pin, 0, sizeof r.pin);  // the outputs a quad does not drive
+      memcpy(r.pin, kMotorPins, sizeof kMotorPins);
+      return reply(out, cmd, r);
+    }
+    case kMspAccTrim: {
+      AccTrimOut r;
+      r.roll = cfg.mw.acc_trim[0];
+      r.pitch = cfg.mw.acc_trim[1];
+      return reply(out, cmd, r);
+    }
+    case kMspSetAccTrim: {
+      const SetAccTrimIn in = decode<SetAccTrimIn>(payload);
+      fc_.multiwii().acc_trim[0] = in.roll;
+      fc_.multiwii().acc_trim[1] = in.pitch;
+      return ack(out, cmd);
+    }
+    case kMspAccCalibration:  // as EEPROM_WRITE: a disarmed board only
+      if (fc_.armed()) return refuse(out, cmd);
+      fc_.start_acc_calibration();
+      return ack(out, cmd);
+    case kMspResetConf:
+      if (!fc_.reset_config(now_ms)) return refuse(out, cmd);  // armed
+      board_.save_config(cfg);
+      return ack(out, cmd);
+    case kMspSetHead:
+      fc_.set_heading(decode<SetHeadIn>(payload).heading);
+      return ack(out, cmd);
   }
   return refuse(out, cmd);
 }

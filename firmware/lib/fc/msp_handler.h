@@ -48,6 +48,7 @@ class MspHandler {
   uint8_t bad_value(uint8_t cmd, uint8_t* out);
   uint8_t traj_status(uint8_t cmd, uint32_t now_ms, uint8_t* out);
   uint8_t baro(uint8_t cmd, uint8_t* out);
+  uint8_t settings(uint8_t cmd, const uint8_t* payload, uint32_t now_ms, uint8_t* out);
   uint8_t misc(uint8_t cmd, uint8_t* out);
   uint8_t set_misc(uint8_t cmd, const proto::SetMiscIn& in, uint8_t* out);
 

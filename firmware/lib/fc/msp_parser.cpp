@@ -57,6 +57,7 @@ MspParser::Result MspParser::bad_crc() {
   memmove(buf_ + end, buf_ + rd_, rest);
   rd_ = from;
   end_ = static_cast<uint8_t>(end + rest);
+  if (rd_ == end_) rd_ = end_ = 0;  // nothing to parse again
   return kBadCrc;
 }
 

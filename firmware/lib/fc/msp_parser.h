@@ -38,7 +38,7 @@ class MspParser {
   // request (a half frame left within the timeout). Its bytes from the first '$' after its
   // header are parsed again: while replaying(), resume() feeds the next of them (and feed()
   // must wait, the replay reading where a new byte's frame would be written).
-  bool replaying() const { return rd_ < end_; }
+  bool replaying() const { return end_ != 0; }  // one byte to test: the receive drain's, per tick
   Result resume();
 
   // The last complete frame; valid until the next feed() or resume().
@@ -51,7 +51,7 @@ class MspParser {
   // A frame's bytes after `$M<` in order, so that a failed one can be parsed again in place:
   // a frame found in them is written behind the byte being read.
   static constexpr uint8_t kSizeAt = 0, kCmdAt = 1, kPayloadAt = 2;
-  Result bad_crc();
+  __attribute__((noinline)) Result bad_crc();  // rare: feed() keeps its few registers
 
   State state_ = kIdle;
   uint8_t n_ = 0, crc_ = 0, rd_ = 0, end_ = 0;
