@@ -123,7 +123,9 @@ __attribute__((always_inline)) inline void drain(Uart& port, fc::MspParser& pars
 // the estimator's large frame is set up by every tick, sampled or not.
 __attribute__((noinline)) void sample_imu(uint32_t now) {
   if (!imu.finish_read()) return;
-  if (stabilizer.acc_calibrating()) stabilizer.acc_calibration_sample(imu.raw_acc());
+  if (stabilizer.acc_calibrating() && stabilizer.acc_calibration_sample(imu.raw_acc())) {
+    board.save_config(stabilizer.config());  // the zero is kept at once, as 2.4 keeps it
+  }
   int16_t gyro[3], acc[3];
   imu.body_counts(gyro, acc);
   estimator.update(gyro, acc);

@@ -172,6 +172,6 @@ def test_a_board_on_its_defaults_is_warned_about_and_a_saved_one_is_not(tmp_path
     capsys.readouterr()
     assert main(["pid", "get", "--eeprom", str(ee)]) == 0
     assert "warning" not in capsys.readouterr().err
-    ee.write_bytes(bytes([2]) + b"\x00" * 4095)         # our layout, but a wrong checksum
+    ee.write_bytes(ee.read_bytes()[:1] + b"\x00" * 4095)  # our layout, but a wrong checksum
     assert main(["config", "get", "--eeprom", str(ee)]) == 0
     assert "failed its checksum" in capsys.readouterr().err

@@ -60,7 +60,7 @@ def test_a_ground_tools_settings_persist_across_a_reboot(elf, tmp_path):
         assert defaults["PID"]["pid"][21:24] == [90, 10, 100]  # 2.4's LEVEL
 
 
-def test_acc_calibration_levels_the_reading_and_keeps_it(elf, tmp_path):
+def test_acc_calibration_levels_the_reading_and_saves_it(elf, tmp_path):
     eeprom = tmp_path / "eeprom.bin"
     bias = (0.35, -0.2, 0.5)  # m/s^2 on the chip's axes, z up
     with emulator.Emulator(elf, eeprom_path=eeprom, mpu6050=True) as emu:
@@ -73,7 +73,6 @@ def test_acc_calibration_levels_the_reading_and_keeps_it(elf, tmp_path):
         b.steps(270)  # 512 samples at 250 Hz: 2.05 s
         acc = b.ask("RAW_IMU")["acc"]
         assert [abs(a) <= 1 for a in acc[:2]] == [True, True] and abs(acc[2] - ONE_G_MW) <= 1, acc
-        assert b.ask("EEPROM_WRITE") == {}
     with emulator.Emulator(elf, eeprom_path=eeprom, mpu6050=True) as emu:
         b = Board(emu)
         emu.mpu6050_set((0, 0, 0), (bias[0], bias[1], G + bias[2]))

@@ -111,7 +111,7 @@ bool Stabilizer::state_fresh(uint32_t now_ms) const {
 
 bool Stabilizer::arm(uint32_t now_ms) {
   if (armed_) return true;  // a repeated ARM must not reset the integrators in flight
-  if (!state_fresh(now_ms)) return false;
+  if (!state_fresh(now_ms) || acc_calibrating()) return false;
   if (setpoint_source() == proto::SetpointSource::rc && !rc_.live(now_ms)) return false;
   controller_.reset();
   rc_map_.reset(state_);
@@ -169,19 +169,20 @@ void Stabilizer::set_heading(int16_t deg) {
   rc_map_.set_heading(static_cast<int16_t>(lsb));
 }
 
-void Stabilizer::acc_calibration_sample(const int16_t chip[3]) {
-  if (!acc_cal_left_) return;
+bool Stabilizer::acc_calibration_sample(const int16_t chip[3]) {
+  if (!acc_cal_left_) return false;
   if (acc_cal_left_ == proto::kMwAccCalibrationSamples) {
     for (int32_t& s : acc_cal_sum_) s = 0;
   }
   for (uint8_t i = 0; i < 3; ++i) acc_cal_sum_[i] += chip[i];
-  if (--acc_cal_left_) return;
+  if (--acc_cal_left_) return false;
   // The mean at rest, less 1 g on the chip's z (up): a level board then reads (0, 0, 1 g).
   constexpr int32_t n = proto::kMwAccCalibrationSamples;
   for (uint8_t i = 0; i < 3; ++i) {
     const int32_t mean = (acc_cal_sum_[i] + (acc_cal_sum_[i] >= 0 ? n / 2 : -n / 2)) / n;
     config_.mw.acc_zero[i] = static_cast<int16_t>(mean - (i == 2 ? proto::kMwAcc1g : 0));
   }
+  return true;
 }
 
 bool Stabilizer::set_sys(const proto::QhConfigOut& s) {

@@ -75,10 +75,12 @@ class Stabilizer {
   // the heading follows the vehicle.
   void set_heading(int16_t deg);
   MultiWiiSettings& multiwii() { return config_.mw; }
-  // ACC_CALIBRATION: the next kMwAccCalibrationSamples IMU samples at rest set the zero.
+  // ACC_CALIBRATION: the next kMwAccCalibrationSamples IMU samples at rest set the zero; no
+  // arming meanwhile. The sample that completes it returns true: the caller saves the config,
+  // as MultiWii 2.4 does.
   void start_acc_calibration() { acc_cal_left_ = proto::kMwAccCalibrationSamples; }
   bool acc_calibrating() const { return acc_cal_left_ != 0; }
-  void acc_calibration_sample(const int16_t chip[3]);  // raw counts, chip axes
+  bool acc_calibration_sample(const int16_t chip[3]);  // raw counts, chip axes
 
   // The waypoint table. Points are written in order (index <= count), not while it plays.
   bool traj_set_point(uint8_t index, const Waypoint& p);

@@ -547,17 +547,19 @@ TEST_CASE("RESET_CONF: factory settings, saved; refused while armed") {
   CHECK(b.board.saved.gains[kLoopRoll].kp == kLoopDefaults[kLoopRoll].kp);
 }
 
-TEST_CASE("ACC_CALIBRATION: the mean of 512 samples at rest, less 1 g on z; not while armed") {
+TEST_CASE("ACC_CALIBRATION: the mean of 512 samples at rest, less 1 g on z; no arming meanwhile") {
   Bench b;
   CHECK(acked(b.send(kMspAccCalibration), kMspAccCalibration));
   CHECK(b.fc.acc_calibrating());
+  b.hil();
   for (int i = 0; i < 511; ++i) {
     const int16_t chip[3] = {static_cast<int16_t>(40 + i % 3 - 1), -25, 4096 + 70};
-    b.fc.acc_calibration_sample(chip);
+    CHECK_FALSE(b.fc.acc_calibration_sample(chip));
   }
   CHECK(b.fc.acc_calibrating());
+  CHECK(refused(b.arm(1), kMspQhArm));  // no arming while calibrating
   const int16_t last[3] = {40, -25, 4096 + 70};
-  b.fc.acc_calibration_sample(last);
+  CHECK(b.fc.acc_calibration_sample(last));
   CHECK_FALSE(b.fc.acc_calibrating());
   CHECK(b.fc.config().mw.acc_zero[0] == 40);
   CHECK(b.fc.config().mw.acc_zero[1] == -25);
