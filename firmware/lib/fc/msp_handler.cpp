@@ -173,8 +173,8 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       r.heading = round16(s.yaw * deg);
       return reply(out, cmd, r);
     }
-    case kMspAltitude: {  // altitude = -z: the barometer's estimate if there is one
-      const bool baro = fc_.baro_present();
+    case kMspAltitude: {  // altitude = -z: the streamed state's, else the barometer's estimate
+      const bool baro = fc_.baro_present() && !fc_.hil_streaming(now_ms);
       const int16_t z = baro ? fc_.baro_z() : s.z, vz = baro ? fc_.baro_vz() : s.vz;
       AltitudeOut r;
       r.altitude = round16(-z * kLsbPos * 100.0f);

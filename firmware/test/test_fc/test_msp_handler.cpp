@@ -349,6 +349,20 @@ TEST_CASE("ATTITUDE in 0.1 deg and deg; ALTITUDE in cm with altitude = -z") {
   CHECK(+h.vario == -30);  // sinking at 0.3 m/s
 }
 
+TEST_CASE("ALTITUDE: the barometer's estimate unless states stream") {
+  Bench b;
+  b.fc.set_baro_present(true);
+  b.fc.onboard_altitude(-2000, 150);  // 2 m up, sinking at 0.15 m/s
+  AltitudeOut h = as<AltitudeOut>(b.send(kMspAltitude));
+  CHECK(+h.altitude == 200);
+  CHECK(+h.vario == -15);
+  b.hil(-1250);  // a HIL stream's state wins while it streams
+  h = as<AltitudeOut>(b.send(kMspAltitude));
+  CHECK(+h.altitude == 125);
+  b.now += kFailsafeMs + 1;
+  CHECK(as<AltitudeOut>(b.send(kMspAltitude)).altitude == 200);
+}
+
 TEST_CASE("PID: the u8 view with each loop's slot and scale; PIDNAMES and BOXNAMES text") {
   Bench b;
   const PidOut p = as<PidOut>(b.send(kMspPid));
