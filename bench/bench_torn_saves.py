@@ -128,8 +128,9 @@ def run(cuts: int, kills: int, folder: Path, seed: int = 1) -> dict:
     margin = (last - first) // 20
     out = {"save_window_cycles": [first, last], "cut_during_save": 0,
            "cuts": {"old": 0, "new": 0, "torn": 0}, "kills": {"old": 0, "new": 0, "torn": 0}}
-    for _ in range(cuts):   # mostly inside the save, a few just before and after it
-        at = rng.randint(first - margin, last + margin)
+    for i in range(cuts):   # mostly inside the save; one in ten before it, one in ten after
+        lo, hi = {8: (first - margin, first), 9: (last, last + margin)}.get(i % 10, (first, last))
+        at = rng.randint(lo, hi)
         out["cut_during_save"] += first <= at < last
         cut(path, elf, base, at)
         check(path, elf, out["cuts"])

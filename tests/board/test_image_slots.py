@@ -77,7 +77,7 @@ def test_an_image_of_the_previous_layout_is_named(tmp_path, elf):
     ee.write_bytes(bytes([2]) + b"\x00" * 400 + b"\xff" * (4096 - 401))
     slots = read_slots(ee.read_bytes())
     assert slots.status == "defaults_old_layout" == boot(ee, elf)[0]
-    assert "another layout (version 2, this firmware reads 3)" in slots.warning(str(ee))
+    assert f"another layout (version 2, this firmware reads {EE['config_version']})" in slots.warning(str(ee))
 
 
 def test_step_on_a_corrupt_image_says_what_it_flies_and_records_it(tmp_path, elf, capsys):

@@ -88,9 +88,11 @@ def test_a_signal_as_the_run_starts_leaves_a_header(elf, tmp_path, sig):
 def test_ctrl_c_while_starting_is_quiet(tmp_path):
     p = subprocess.Popen([*QUADHIL, "sim", "--out", str(tmp_path)], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True)
-    time.sleep(0.3)                 # the commands' imports take about a second
+    time.sleep(0.1)                 # the start-up's imports take about that
     stop(p, signal.SIGINT)
-    assert not list(tmp_path.iterdir())
+    # Stopped before its log opened, or after: then the log says so.
+    for sidecar in tmp_path.glob("*.json"):
+        assert json.loads(sidecar.read_text())["status"] == "interrupted"
 
 
 def test_a_closed_stdout_ends_quietly(tmp_path):

@@ -1,5 +1,5 @@
 // The persistent configuration and its EEPROM image: two slots (protocol.toml [eeprom]), each
-//   [commit byte = layout version][seq u16][body length u16][crc u16][sys][gains][trajectory]
+//   [commit byte = layout version][seq u16][body length u16][crc u16][sys][gains][trajectory][mw]
 // each section copied byte for byte (none has padding, whatever the target's struct layout), the
 // crc a CRC-16/CCITT over seq, length and body. A save goes to the slot not holding the image the
 // board loaded (or last saved): it clears that slot's commit byte first and writes it last, so a
@@ -7,7 +7,8 @@
 // loads. Of two valid slots the later sequence number loads. A slot that fails its crc or holds
 // out-of-range values is corrupt; with none valid the defaults from protocol.toml load, and the
 // ConfigStatus says which case it was. Layout versions: 1 sys (12 B) + gains; 2 adds
-// sys.setpoint_source and the trajectory table; 3 the two slots (2 had one under an 8-bit sum).
+// sys.setpoint_source and the trajectory table; 3 the two slots (2 had one under an 8-bit sum);
+// 4 adds the MultiWii settings.
 #pragma once
 #include <stdint.h>
 
@@ -19,15 +20,36 @@ namespace fc {
 
 constexpr uint8_t kConfigVersion = proto::kEepromConfigVersion;
 
+// MultiWii 2.4's settings a ground tool reads and writes (protocol.toml [multiwii]). The
+// firmware flies with the ARM box's activation and the accelerometer zero; the rest is kept
+// and read back only. 16-bit fields first: no padding on any target.
+struct MultiWiiSettings {
+  uint16_t box[proto::kBoxCount];  // BOX / SET_BOX activation bits, BOXNAMES order
+  int16_t acc_zero[3];             // ACC_CALIBRATION's result, MPU-6050 chip counts
+  int16_t acc_trim[2];             // ACC_TRIM roll, pitch
+  uint16_t power_trigger, failsafe_throttle;  // MISC fields without a concept here
+  int16_t mag_declination;
+  uint8_t vbat_scale, vbat_warn1, vbat_warn2, vbat_crit;
+  uint8_t pid_unflown[sizeof proto::kMwPidUnflown];  // PID bytes of the slots no loop flies
+  proto::RcTuningOut rc_tuning;
+  uint8_t servo_conf[sizeof(proto::ServoConfOut)];
+};
+static_assert(sizeof(MultiWiiSettings) ==
+                  2 * proto::kBoxCount + 20 + sizeof proto::kMwPidUnflown +
+                      sizeof(proto::RcTuningOut) + sizeof(proto::ServoConfOut),
+              "MultiWiiSettings has no padding");
+
 struct Config {
   proto::QhConfigOut sys;           // the QH_CONFIG fields, same layout
   Gains gains[proto::kLoopCount];   // indexed by proto::Loop
   TrajectoryTable trajectory;
+  MultiWiiSettings mw;
 };
 static_assert(sizeof(Gains) == 5 * sizeof(float), "Gains has no padding");
 
 constexpr uint16_t kConfigBodySize =
-    sizeof(proto::QhConfigOut) + sizeof(Config::gains) + sizeof(TrajectoryTable);
+    sizeof(proto::QhConfigOut) + sizeof(Config::gains) + sizeof(TrajectoryTable) +
+    sizeof(MultiWiiSettings);
 constexpr uint16_t kConfigImageSize = proto::kEepromSlotHeaderBytes + kConfigBodySize;  // a slot
 constexpr uint16_t kConfigEepromSize = 2 * proto::kEepromSlotBytes;  // both slots' span
 static_assert(kConfigImageSize <= proto::kEepromSlotBytes, "an image fits its slot");
@@ -40,6 +62,7 @@ struct ImageSlot {
 };
 
 void config_defaults(Config& c);
+void multiwii_defaults(MultiWiiSettings& mw);
 bool sys_valid(const proto::QhConfigOut& s);   // QH_SET_CONFIG's range checks
 bool gains_valid(uint8_t loop, const Gains& g);  // QH_SET_GAINS's: finite, >= 0, bounded
 bool config_valid(const Config& c);
@@ -65,11 +88,12 @@ struct Section {
   uint8_t* p;
   uint16_t n;
 };
-constexpr uint8_t kSections = 3;
+constexpr uint8_t kSections = 4;
 inline void sections(Config& c, Section (&s)[kSections]) {
   s[0] = Section{reinterpret_cast<uint8_t*>(&c.sys), sizeof c.sys};
   s[1] = Section{reinterpret_cast<uint8_t*>(c.gains), sizeof c.gains};
   s[2] = Section{reinterpret_cast<uint8_t*>(&c.trajectory), sizeof c.trajectory};
+  s[3] = Section{reinterpret_cast<uint8_t*>(&c.mw), sizeof c.mw};
 }
 
 constexpr uint8_t kErased = 0xFF;  // an erased cell: never a layout version

@@ -12,9 +12,6 @@ using namespace proto;
 constexpr uint8_t kMultiWiiVersion = 240;  // MultiWii 2.4
 constexpr uint16_t kSensorAcc = 1;         // STATUS sensors bits: ACC 1, BARO 2, MAG 4
 constexpr uint16_t kSensorBaro = 2;
-// BOX: MultiWii's activation bits per box, three per AUX channel (low, middle, high): ARM is
-// AUX1 high (rc_commands.h); HIL follows the link, not a switch.
-constexpr uint16_t kBoxAux1High = 1 << 2;
 static_assert(proto::kRcChannelCount == 8, "RC and SET_RAW_RC carry the [rc] channels");
 constexpr float kRadToDeg = 180.0f / kPi;
 
@@ -25,13 +22,14 @@ T decode(const uint8_t* p) {
   return v;
 }
 
+// Every reply through its generated packer: the fields go where protocol.toml puts them.
 template <class T>
-uint8_t reply(uint8_t* out, uint8_t cmd, const T& payload) {
-  return msp_encode(out, '>', cmd, &payload, sizeof payload);
+uint8_t reply(uint8_t* out, uint8_t cmd, const T& r) {
+  return msp_seal(out, '>', cmd, pack(r, out + kMspHeader));
 }
 
-uint8_t ack(uint8_t* out, uint8_t cmd) { return msp_encode(out, '>', cmd, nullptr, 0); }
-uint8_t refuse(uint8_t* out, uint8_t cmd) { return msp_encode(out, '!', cmd, nullptr, 0); }
+uint8_t ack(uint8_t* out, uint8_t cmd) { return msp_seal(out, '>', cmd, 0); }
+uint8_t refuse(uint8_t* out, uint8_t cmd) { return msp_seal(out, '!', cmd, 0); }
 
 uint8_t to_u8(float v) { return v >= 254.5f ? 255 : static_cast<uint8_t>(v + 0.5f); }
 
@@ -67,7 +65,8 @@ namespace {
 bool writes_config(uint8_t cmd, const uint8_t* payload) {
   switch (cmd) {
     case kMspSetPid: case kMspEepromWrite: case kMspQhSetGains: case kMspQhSetConfig:
-    case kMspQhTrajSetPoint:
+    case kMspQhTrajSetPoint: case kMspSetBox: case kMspSetRcTuning: case kMspAccCalibration:
+    case kMspSetMisc: case kMspResetConf: case kMspSetServoConf: case kMspSetAccTrim:
       return true;
     case kMspQhTrajCmd: {
       const TrajCmd c = static_cast<TrajCmd>(payload[0]);
@@ -91,7 +90,9 @@ uint8_t MspHandler::lock(uint8_t cmd, const QhLockIn& in, uint8_t* out) {
     locked_ = in.lock == static_cast<uint8_t>(Lock::on);
     board_.save_lock(locked_);
   }
-  const QhLockOut r = {locked_, fc_.counters.lock_refused};
+  QhLockOut r;
+  r.locked = locked_;
+  r.refused = fc_.counters.lock_refused;
   return reply(out, cmd, r);
 }
 
@@ -99,10 +100,14 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
                            uint8_t* out) {
   const int8_t want = request_size(cmd);
   if (want < 0) return refuse(out, cmd);
-  const bool silent = cmd == kMspQhHilState || cmd == kMspSetRawRc;  // never answered
-  if (size != want) {
+  // As MultiWii 2.4: a read ignores its payload and SET_RAW_RC carries 4 channels or more
+  // (those past the [rc] channels ignored). A write of another size is refused rather than
+  // read past its end, as 2.4 would.
+  const bool size_ok = cmd == kMspSetRawRc ? size >= 2 * kRcMinChannels && size % 2 == 0
+                                           : want == 0 || size == want;
+  if (!size_ok) {
     ++fc_.counters.rx_bad_size;
-    return silent ? 0 : refuse(out, cmd);
+    return replies(cmd) ? refuse(out, cmd) : 0;
   }
   if (locked_ && writes_config(cmd, payload)) {
     ++fc_.counters.lock_refused;
@@ -115,10 +120,14 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       fc_.hil_state(decode<QhHilStateIn>(payload), now_ms);
       return 0;
     case kMspSetRawRc:
-      fc_.rc_override(decode<SetRawRcIn>(payload), now_ms);
+      fc_.rc_override(payload, size / 2, now_ms);
       return 0;
     case kMspIdent: {
-      const IdentOut r = {kMultiWiiVersion, kMultitype, 0, 0};
+      IdentOut r;
+      r.version = kMultiWiiVersion;
+      r.multitype = kMultitype;
+      r.msp_version = 0;
+      r.capability = 0;
       return reply(out, cmd, r);
     }
     case kMspStatus: {
@@ -130,7 +139,12 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
                                   1u << static_cast<uint8_t>(Flags::hil_active));
       const uint16_t sensors = static_cast<uint16_t>((fc_.imu_present() ? kSensorAcc : 0) |
                                                      (fc_.baro_present() ? kSensorBaro : 0));
-      const StatusOut r = {fc_.counters.loop_us, board_.i2c_errors(), sensors, boxes, 0};
+      StatusOut r;
+      r.cycle_time = fc_.counters.loop_us;
+      r.i2c_errors = board_.i2c_errors();
+      r.sensors = sensors;
+      r.flags = boxes;
+      r.profile = 0;
       return reply(out, cmd, r);
     }
     case kMspRawImu: {
@@ -139,7 +153,8 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       return reply(out, cmd, r);
     }
     case kMspMotor: {
-      MotorOut r = {};
+      MotorOut r;
+      memset(r.motor, 0, sizeof r.motor);  // motors 5-8: none on a quad
       for (uint8_t i = 0; i < 4; ++i) r.motor[i] = fc_.motors().us[i];
       return reply(out, cmd, r);
     }
@@ -152,27 +167,43 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
     }
     case kMspAttitude: {
       const float deg = kLsbAngle * kRadToDeg;
-      const AttitudeOut r = {round16(s.roll * deg * 10.0f), round16(s.pitch * deg * 10.0f),
-                             round16(s.yaw * deg)};
+      AttitudeOut r;
+      r.roll = round16(s.roll * deg * 10.0f);
+      r.pitch = round16(s.pitch * deg * 10.0f);
+      r.heading = round16(s.yaw * deg);
       return reply(out, cmd, r);
     }
-    case kMspAltitude: {  // altitude = -z
-      const AltitudeOut r = {round16(-s.z * kLsbPos * 100.0f), round16(-s.vz * kLsbVel * 100.0f)};
+    case kMspAltitude: {  // altitude = -z: the streamed state's, else the barometer's estimate
+      const bool baro = fc_.baro_present() && !fc_.hil_streaming(now_ms);
+      const int16_t z = baro ? fc_.baro_z() : s.z, vz = baro ? fc_.baro_vz() : s.vz;
+      AltitudeOut r;
+      r.altitude = round16(-z * kLsbPos * 100.0f);
+      r.vario = round16(-vz * kLsbVel * 100.0f);
       return reply(out, cmd, r);
     }
     case kMspAnalog: {
-      const AnalogOut r = {board_.vbat(), 0, 0, 0};  // no current sensing on this board
+      AnalogOut r;
+      r.vbat = board_.vbat();
+      r.power_meter_sum = r.rssi = r.amperage = 0;  // no current sensing on this board
       return reply(out, cmd, r);
     }
     case kMspPid: {
-      PidOut r = {};
+      PidOut r;
       // pos_x and pos_y share slot 4: going backwards lets the lower-numbered loop show.
       for (uint8_t i = kLoopCount; i-- > 0;) {
         pid_bytes(cfg.gains[i], loop_defaults(i), &r.pid[3 * loop_defaults(i).msp_slot]);
       }
+      for (uint8_t slot = 0; slot < kPidSlots; ++slot) {
+        const uint8_t k = kPidSlotUnflown[slot];
+        if (k != 255) memcpy(&r.pid[3 * slot], &cfg.mw.pid_unflown[3 * k], 3);
+      }
       return reply(out, cmd, r);
     }
     case kMspSetPid: {
+      for (uint8_t slot = 0; slot < kPidSlots; ++slot) {  // kept as sent, read back by PID
+        const uint8_t k = kPidSlotUnflown[slot];
+        if (k != 255) memcpy(&fc_.multiwii().pid_unflown[3 * k], payload + 3 * slot, 3);
+      }
       // A loop whose bytes are unchanged keeps its full-precision gains (set by QH_SET_GAINS):
       // MultiWiiConf writes all ten slots whenever it writes one.
       for (uint8_t i = 0; i < kLoopCount; ++i) {
@@ -189,10 +220,11 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       }
       return ack(out, cmd);
     }
-    case kMspBox: {
-      const BoxOut r = {{kBoxAux1High, 0}};
-      return reply(out, cmd, r);
-    }
+    case kMspBox: case kMspSetBox: case kMspBoxids: case kMspServo: case kMspServoConf:
+    case kMspSetServoConf: case kMspRcTuning: case kMspSetRcTuning: case kMspMisc:
+    case kMspSetMisc: case kMspMotorPins: case kMspAccTrim: case kMspSetAccTrim:
+    case kMspAccCalibration: case kMspResetConf: case kMspSetHead:
+      return settings(cmd, payload, now_ms, out);
     case kMspBoxnames:
       return msp_encode(out, '>', cmd, kBoxnamesText, sizeof kBoxnamesText - 1);
     case kMspPidnames:
@@ -203,10 +235,11 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       return ack(out, cmd);
     case kMspDebug: {
       const uint32_t age = fc_.hil_age_ms(now_ms);
-      const DebugOut r = {{static_cast<int16_t>(age > INT16_MAX ? INT16_MAX : age),
-                           static_cast<int16_t>(fc_.counters.cycle_us),
-                           static_cast<int16_t>(fc_.counters.cycle_max_us),
-                           static_cast<int16_t>(fc_.counters.tx_dropped)}};
+      DebugOut r;
+      r.debug[0] = static_cast<int16_t>(age > INT16_MAX ? INT16_MAX : age);
+      r.debug[1] = static_cast<int16_t>(fc_.counters.cycle_us);
+      r.debug[2] = static_cast<int16_t>(fc_.counters.cycle_max_us);
+      r.debug[3] = static_cast<int16_t>(fc_.counters.tx_dropped);
       return reply(out, cmd, r);
     }
     case kMspQhSetpoint:
@@ -219,14 +252,21 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       } else if (!fc_.arm(now_ms)) {
         return refuse(out, cmd);  // no fresh state
       }
-      const QhArmOut r = {static_cast<uint8_t>(fc_.armed())};
+      QhArmOut r;
+      r.armed = fc_.armed();
       return reply(out, cmd, r);
     }
     case kMspQhGains: {
       const uint8_t loop = decode<QhGainsIn>(payload).loop;
       if (loop >= kLoopCount) return bad_value(cmd, out);
       const Gains& g = cfg.gains[loop];
-      const QhGainsOut r = {loop, g.kp, g.ki, g.kd, g.i_limit, g.out_limit};
+      QhGainsOut r;
+      r.loop = loop;
+      r.kp = g.kp;
+      r.ki = g.ki;
+      r.kd = g.kd;
+      r.i_limit = g.i_limit;
+      r.out_limit = g.out_limit;
       return reply(out, cmd, r);
     }
     case kMspQhSetGains: {
@@ -239,12 +279,34 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       const Control& u = fc_.control();
       const Motors& m = fc_.motors();
       const Counters& c = fc_.counters;
-      const QhTelemetryOut r = {fc_.flags(now_ms), cfg.sys.source, t.roll, t.pitch, t.yaw, t.z,
-                                u.uy, u.up, u.ur, u.uz, {m.us[0], m.us[1], m.us[2], m.us[3]},
-                                s.roll, s.pitch, s.yaw, s.z, c.cycle_us, c.cycle_max_us,
-                                c.hil_frames, c.rx_bad_crc, c.rx_bad_size, c.rx_bad_value,
-                                c.failsafe_count, c.last_seq, cfg.sys.setpoint_source,
-                                c.rc_frames, c.rc_bad_frames, c.rx_timeout};
+      QhTelemetryOut r;
+      r.flags = fc_.flags(now_ms);
+      r.source = cfg.sys.source;
+      r.roll_sp = t.roll;
+      r.pitch_sp = t.pitch;
+      r.yaw_sp = t.yaw;
+      r.z_sp = t.z;
+      r.uy = u.uy;
+      r.up = u.up;
+      r.ur = u.ur;
+      r.uz = u.uz;
+      memcpy(r.motor, m.us, sizeof r.motor);
+      r.roll = s.roll;
+      r.pitch = s.pitch;
+      r.yaw = s.yaw;
+      r.z = s.z;
+      r.cycle_us = c.cycle_us;
+      r.cycle_max_us = c.cycle_max_us;
+      r.hil_frames = c.hil_frames;
+      r.rx_bad_crc = c.rx_bad_crc;
+      r.rx_bad_size = c.rx_bad_size;
+      r.rx_bad_value = c.rx_bad_value;
+      r.failsafe_count = c.failsafe_count;
+      r.last_seq = c.last_seq;
+      r.setpoint_source = cfg.sys.setpoint_source;
+      r.rc_frames = c.rc_frames;
+      r.rc_bad_frames = c.rc_bad_frames;
+      r.rx_timeout = c.rx_timeout;
       return reply(out, cmd, r);
     }
     case kMspQhConfig:
@@ -266,7 +328,15 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       const TrajectoryTable& t = cfg.trajectory;
       if (i >= t.count) return bad_value(cmd, out);
       const Waypoint& p = t.point[i];
-      const QhTrajPointOut r = {i, t.count, p.t, p.x, p.y, p.z, p.yaw, p.interp};
+      QhTrajPointOut r;
+      r.index = i;
+      r.count = t.count;
+      r.t = p.t;
+      r.x = p.x;
+      r.y = p.y;
+      r.z = p.z;
+      r.yaw = p.yaw;
+      r.interp = p.interp;
       return reply(out, cmd, r);
     }
     case kMspQhTrajCmd:
@@ -287,9 +357,13 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
     case kMspQhLock:
       return lock(cmd, decode<QhLockIn>(payload), out);
     case kMspQhBoardInfo: {
-      const QhBoardInfoOut r = {board_.reset_cause(), static_cast<uint8_t>(fc_.config_status()),
-                                kConfigVersion, board_.stack_free(), kTickHz,
-                                board_.build_hash()};
+      QhBoardInfoOut r;
+      r.reset_cause = board_.reset_cause();
+      r.config_status = static_cast<uint8_t>(fc_.config_status());
+      r.config_version = kConfigVersion;
+      r.stack_free = board_.stack_free();
+      r.tick_hz = kTickHz;
+      r.build_hash = board_.build_hash();
       return reply(out, cmd, r);
     }
     case kMspQhBaro:
@@ -298,7 +372,117 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
   return refuse(out, cmd);
 }
 
+// MultiWii 2.4's settings and the commands that act on them. Out of line, like baro(): the
+// dispatcher's hot path (the HIL frame's) keeps its code and its registers.
+__attribute__((noinline)) uint8_t MspHandler::settings(uint8_t cmd, const uint8_t* payload,
+                                                       uint32_t now_ms, uint8_t* out) {
+  const Config& cfg = fc_.config();
+  switch (cmd) {
+    case kMspBox: {
+      BoxOut r;
+      memcpy(r.box, cfg.mw.box, sizeof r.box);
+      return reply(out, cmd, r);
+    }
+    case kMspSetBox:
+      memcpy(fc_.multiwii().box, payload, sizeof(SetBoxIn));
+      return ack(out, cmd);
+    case kMspBoxids: {
+      BoxidsOut r;
+      memcpy(r.id, kMwBoxIds, sizeof r.id);
+      return reply(out, cmd, r);
+    }
+    case kMspServo: {
+      ServoOut r;
+      memcpy(r.servo, kMwServoUs, sizeof r.servo);
+      return reply(out, cmd, r);
+    }
+    case kMspServoConf:
+      return msp_encode(out, '>', cmd, cfg.mw.servo_conf, sizeof cfg.mw.servo_conf);
+    case kMspSetServoConf:
+      memcpy(fc_.multiwii().servo_conf, payload, sizeof(SetServoConfIn));
+      return ack(out, cmd);
+    case kMspRcTuning:
+      return reply(out, cmd, cfg.mw.rc_tuning);
+    case kMspSetRcTuning:
+      memcpy(&fc_.multiwii().rc_tuning, payload, sizeof(SetRcTuningIn));
+      return ack(out, cmd);
+    case kMspMisc:
+      return misc(cmd, out);
+    case kMspSetMisc:
+      return set_misc(cmd, decode<SetMiscIn>(payload), out);
+    case kMspMotorPins: {
+      MotorPinsOut r;
+      memset(r.pin, 0, sizeof r.pin);  // the outputs a quad does not drive
+      memcpy(r.pin, kMotorPins, sizeof kMotorPins);
+      return reply(out, cmd, r);
+    }
+    case kMspAccTrim: {
+      AccTrimOut r;
+      r.roll = cfg.mw.acc_trim[0];
+      r.pitch = cfg.mw.acc_trim[1];
+      return reply(out, cmd, r);
+    }
+    case kMspSetAccTrim: {
+      const SetAccTrimIn in = decode<SetAccTrimIn>(payload);
+      fc_.multiwii().acc_trim[0] = in.roll;
+      fc_.multiwii().acc_trim[1] = in.pitch;
+      return ack(out, cmd);
+    }
+    case kMspAccCalibration:  // as EEPROM_WRITE: a disarmed board only
+      if (fc_.armed()) return refuse(out, cmd);
+      fc_.start_acc_calibration();
+      return ack(out, cmd);
+    case kMspResetConf:
+      if (!fc_.reset_config(now_ms)) return refuse(out, cmd);  // armed
+      board_.save_config(cfg);
+      return ack(out, cmd);
+    case kMspSetHead:
+      fc_.set_heading(decode<SetHeadIn>(payload).heading);
+      return ack(out, cmd);
+  }
+  return refuse(out, cmd);
+}
+
 void Board::baro(QhBaroOut& out) { memset(&out, 0, sizeof out); }
+
+// MISC: the throttle limits are the board's own pulses (min_throttle = the armed idle); the
+// fields it has no concept of are kept as SET_MISC sent them; no permanent log (2.4's default).
+uint8_t MspHandler::misc(uint8_t cmd, uint8_t* out) {
+  const Config& c = fc_.config();
+  MiscOut r;
+  r.power_trigger = c.mw.power_trigger;
+  r.min_throttle = c.sys.motor_idle_us;
+  r.max_throttle = c.sys.motor_max_us;
+  r.min_command = c.sys.motor_min_us;
+  r.failsafe_throttle = c.mw.failsafe_throttle;
+  r.arm_count = 0;
+  r.lifetime = 0;
+  r.mag_declination = c.mw.mag_declination;
+  r.vbat_scale = c.mw.vbat_scale;
+  r.vbat_warn1 = c.mw.vbat_warn1;
+  r.vbat_warn2 = c.mw.vbat_warn2;
+  r.vbat_crit = c.mw.vbat_crit;
+  return reply(out, cmd, r);
+}
+
+// SET_MISC: min_throttle sets motor_idle_us (QH_SET_CONFIG's checks; a change refused while
+// armed); max_throttle and min_command are 2.4's compile-time constants, not set here either.
+uint8_t MspHandler::set_misc(uint8_t cmd, const SetMiscIn& in, uint8_t* out) {
+  QhConfigOut sys = fc_.config().sys;
+  if (in.min_throttle != sys.motor_idle_us) {
+    sys.motor_idle_us = in.min_throttle;
+    if (!fc_.set_sys(sys)) return fc_.armed() ? refuse(out, cmd) : bad_value(cmd, out);
+  }
+  MultiWiiSettings& mw = fc_.multiwii();
+  mw.power_trigger = in.power_trigger;
+  mw.failsafe_throttle = in.failsafe_throttle;
+  mw.mag_declination = in.mag_declination;
+  mw.vbat_scale = in.vbat_scale;
+  mw.vbat_warn1 = in.vbat_warn1;
+  mw.vbat_warn2 = in.vbat_warn2;
+  mw.vbat_crit = in.vbat_crit;
+  return ack(out, cmd);
+}
 
 // Out of line: the dispatcher's other paths (the HIL frames') keep their code as it was.
 __attribute__((noinline)) uint8_t MspHandler::baro(uint8_t cmd, uint8_t* out) {
@@ -309,8 +493,11 @@ __attribute__((noinline)) uint8_t MspHandler::baro(uint8_t cmd, uint8_t* out) {
 
 uint8_t MspHandler::traj_status(uint8_t cmd, uint32_t now_ms, uint8_t* out) {
   const Trajectory& t = fc_.trajectory();
-  const QhTrajCmdOut r = {static_cast<uint8_t>(t.state()), fc_.config().trajectory.count,
-                          t.segment(), t.elapsed(now_ms)};
+  QhTrajCmdOut r;
+  r.state = static_cast<uint8_t>(t.state());
+  r.count = fc_.config().trajectory.count;
+  r.segment = t.segment();
+  r.elapsed = t.elapsed(now_ms);
   return reply(out, cmd, r);
 }
 

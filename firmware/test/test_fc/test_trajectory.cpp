@@ -8,6 +8,7 @@
 #include "config.h"
 #include "fastmath.h"
 #include "msp_handler.h"
+#include "stabilizer_fixture.h"
 #include "trajectory.h"
 
 using namespace proto;
@@ -315,12 +316,12 @@ TEST_CASE("a disarm (or failsafe) stops the table; AUX3 starts and stops it") {
   CHECK(b.fc.setpoint().z == -1000);
   // AUX3 through SET_RAW_RC.
   SetRawRcIn rc = {{1500, 1500, 1500, 1000, 1000, 1000, 1000, 1000}};
-  b.fc.rc_override(rc, b.now);
+  rc_override(b.fc, rc, b.now);
   rc.channel[kRcAux3] = 2000;
-  b.fc.rc_override(rc, b.now + 20);
+  rc_override(b.fc, rc, b.now + 20);
   CHECK(b.fc.trajectory().running());
   rc.channel[kRcAux3] = 1000;
-  b.fc.rc_override(rc, b.now + 40);
+  rc_override(b.fc, rc, b.now + 40);
   CHECK_FALSE(b.fc.trajectory().running());
 }
 
@@ -350,7 +351,7 @@ TEST_CASE("save: the table goes to EEPROM with the config (not while armed); a r
   CHECK(b.board.saves == 1);
 }
 
-TEST_CASE("EEPROM image: layout version 3; a version-1 image or a bad table loads defaults") {
+TEST_CASE("EEPROM image: layout version 4; a version-1 or -2 image or a bad table loads defaults") {
   fc::Config c;
   fc::config_defaults(c);
   CHECK(c.trajectory.count == 0);
@@ -358,9 +359,10 @@ TEST_CASE("EEPROM image: layout version 3; a version-1 image or a bad table load
   c.trajectory.point[0] = Waypoint{7, 1, 2, 3, 4, kLinear};
   std::vector<uint8_t> image(fc::kConfigImageSize);
   fc::config_serialize(c, image.data());
-  CHECK(image[0] == 3);
-  CHECK(fc::kConfigVersion == 3);
-  CHECK(fc::kConfigImageSize == 7 + 13 + 6 * 20 + 1 + 11 * kTrajectoryPoints);
+  CHECK(image[0] == 4);
+  CHECK(fc::kConfigVersion == 4);
+  // + the MultiWii settings: box 4, acc zero 6, trim 4, MISC 10, PID 15, RC tuning 7, servos 56
+  CHECK(fc::kConfigImageSize == 7 + 13 + 6 * 20 + 1 + 11 * kTrajectoryPoints + 102);
   fc::Config out;
   REQUIRE(fc::config_deserialize(image.data(), out) == ConfigStatus::loaded);
   CHECK(+out.trajectory.point[0].t == 7);
@@ -371,6 +373,8 @@ TEST_CASE("EEPROM image: layout version 3; a version-1 image or a bad table load
   memcpy(padded.data(), v1.data(), v1.size());
   CHECK(fc::config_deserialize(padded.data(), out) == ConfigStatus::defaults_old_layout);
   CHECK(out.trajectory.count == 0);
+  padded[0] = 2;  // layout 2: no MultiWii settings
+  CHECK(fc::config_deserialize(padded.data(), out) == ConfigStatus::defaults_old_layout);
   // A consistent image whose table is invalid.
   c.trajectory.count = kTrajectoryPoints + 3;
   fc::config_serialize(c, image.data());

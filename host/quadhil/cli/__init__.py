@@ -48,19 +48,50 @@ def _stop(signum, frame) -> None:
     raise Interrupted(signum)
 
 
-def _import_commands():
-    """quadhil.cli.commands, with a stop signal held until the imports are done: raised inside a
-    native module's initialisation it would surface as an ImportError (or worse)."""
-    held = []
-    old = {s: signal.signal(s, lambda signum, frame: held.append(signum))
-           for s in STOP_SIGNALS} if threading.current_thread() is threading.main_thread() else {}
+@contextmanager
+def _signals_held():
+    """Stop signals that arrive in the block are raised at its end (main thread only): raised
+    inside a native module's initialisation one would surface as an ImportError, or abort the
+    interpreter (nanobind's enums)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    old = {s: signal.signal(s, lambda signum, frame: held.append(signum)) for s in STOP_SIGNALS}
     try:
-        from quadhil.cli import commands
+        yield
     finally:
         for s, handler in old.items():
             signal.signal(s, handler)
     if held:
         _stop(held[0], None)
+
+
+@contextmanager
+def _native_imports_hold_signals():
+    """Every native extension a command imports on first use (numpy, scipy, the dynamics core)
+    initialises with the stop signals held."""
+    from importlib.machinery import ExtensionFileLoader
+    create, execute = ExtensionFileLoader.create_module, ExtensionFileLoader.exec_module
+
+    def held_create(self, spec):
+        with _signals_held():
+            return create(self, spec)
+
+    def held_exec(self, module):
+        with _signals_held():
+            return execute(self, module)
+    ExtensionFileLoader.create_module, ExtensionFileLoader.exec_module = held_create, held_exec
+    try:
+        yield
+    finally:
+        ExtensionFileLoader.create_module, ExtensionFileLoader.exec_module = create, execute
+
+
+def _import_commands():
+    """quadhil.cli.commands, with a stop signal held until the imports are done."""
+    with _signals_held():
+        from quadhil.cli import commands
     return commands
 
 
@@ -130,7 +161,8 @@ def main(argv: list[str] | None = None) -> int:
                 except CliError as e:
                     _say(f"quadhil: error: {e}")
                     return e.code
-                code = _import_commands().run(argv, __doc__)
+                with _native_imports_hold_signals():
+                    code = _import_commands().run(argv, __doc__)
                 sys.stdout.flush()          # a closed stdout shows here, not at interpreter exit
                 return code
             except (KeyboardInterrupt, ImportError) as e:
