@@ -1,12 +1,14 @@
 """Gain tuning: improves a detuned start within a small budget, respects the budget and the
 bounds, equal serially and in parallel, and writes, verifies and saves the result on a target."""
 
+import io
 import json
 
 import pytest
 
 import fakeboard
 import fakeloop
+from quadhil.analysis.metrics import step_metrics, step_traces
 from quadhil.board.gains import read_gains
 from quadhil.cli import experiments as ce
 from quadhil.cli import main as cli_main
@@ -73,8 +75,20 @@ def test_tune_input_errors(tmp_path):
 
 def test_step_cost_normalization(tmp_path):
     res = tune(tmp_path, budget=2, start=DETUNED)
-    c = ex.step_cost(res.scenarios[0]["start_log"], "pitch", "rmse", overshoot_weight=0.0)
+    log = res.scenarios[0]["start_log"]
+    c = ex.step_cost(log, "pitch", "rmse", overshoot_weight=0.0, steady_weight=0.0,
+                     oscillation_weight=0.0)
     assert 0 < c["cost"] == c["rmse"] < 1 and 0 < c["itae"] < 1
+    # the default objective adds the overshoot, the final error and the end swing, each per
+    # step size
+    rec, start = step_metrics(log, "pitch"), res.scenarios[0]["start"]
+    full = ex.step_cost(log, "pitch")
+    _, _, sp = step_traces(log, "pitch")
+    size = abs(sp[-1] - sp[0])
+    assert full["cost"] == pytest.approx(c["itae"] + rec["overshoot_pct"] / 100
+                                         + abs(rec["final_error_rad"]) / size
+                                         + rec["oscillation_rad"] / size, rel=1e-9)
+    assert start["cost"] == pytest.approx(full["cost"], rel=1e-9)
 
 
 # --- the CLI: start from the target, write, verify, save -----------------------------------
@@ -92,7 +106,7 @@ def test_cli_tune_writes_verifies_and_saves(tmp_path, board, monkeypatch, capsys
     board.gains["pitch"].update(DETUNED)
     rc = cli_main(["tune", "--axis", "pitch", "--target", board.url, "--budget", "12",
                   "--window", "2", "--jobs", "1", "--out", str(tmp_path / "tune"), "--save",
-                  "--quiet"])
+                  "--quiet", "--yes"])
     out = capsys.readouterr().out
     assert rc == 0, out
     assert "written to socket://" in out and "verified; saved to EEPROM" in out
@@ -108,6 +122,55 @@ def test_cli_tune_writes_verifies_and_saves(tmp_path, board, monkeypatch, capsys
     # A later session sees the saved gains.
     assert fakeboard.FakeBoard(tmp_path / "eeprom.json").gains["pitch"]["kp"] == \
         pytest.approx(res["best"]["pitch"]["kp"], rel=1e-6)
+
+
+def test_cli_tune_asks_before_it_writes_to_a_real_board(tmp_path, board, monkeypatch, capsys):
+    """Without a terminal and without --yes nothing flies; a "no" on the terminal leaves the
+    board as it was, its gains in gains.json."""
+    monkeypatch.setattr(ce, "RUNNER", fakeloop.fake_runner)
+    board.gains["pitch"].update(DETUNED)
+    argv = ["tune", "--axis", "pitch", "--target", board.url, "--budget", "4", "--window", "1",
+            "-j", "1", "--quiet"]
+    assert cli_main([*argv, "--out", str(tmp_path / "a")]) == 2
+    assert "confirm on a terminal, or pass --yes" in capsys.readouterr().err
+    assert not (tmp_path / "a").exists() and "QH_SET_GAINS" not in board.log
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+    monkeypatch.setattr("sys.stdin", Terminal("n\n"))
+    assert cli_main([*argv, "--out", str(tmp_path / "b")]) == 1
+    cap = capsys.readouterr()
+    assert f"write the tuned gains to {board.url}? [y/N]" in cap.out
+    assert "not confirmed" in cap.err and "QH_SET_GAINS" not in board.log
+    assert (tmp_path / "b" / "gains.json").exists()
+
+
+def test_cli_tune_constraints_are_met_or_nothing_is_written(tmp_path, monkeypatch, capsys):
+    """The model's pitch loop from the detuned start: an overshoot limit it reaches is met and
+    said so; one no gain set reaches (0.001 %) is NOT MET, exit 1, nothing written."""
+    monkeypatch.setattr(ce, "RUNNER", fakeloop.fake_runner)
+    eeprom = tmp_path / "ee.bin"
+    argv = ["tune", "--axis", "pitch", "--start", f"kp={DETUNED['kp']:g},kd={DETUNED['kd']:g}",
+            "--budget", "12", "--window", "2", "-j", "1", "--quiet", "--eeprom", str(eeprom)]
+    assert cli_main([*argv, "--max-overshoot", "40", "--out", str(tmp_path / "met")]) == 0
+    out = capsys.readouterr().out
+    line = next(ln for ln in out.splitlines() if ln.startswith("constraint pitch:"))
+    assert line.startswith("constraint pitch: overshoot_pct <= 40.00 %: start ") and \
+        line.endswith(", met"), line
+    assert out.splitlines()[out.splitlines().index(line) + 1].startswith(
+        "result: every constraint met")
+    res = json.loads((tmp_path / "met" / "tune.json").read_text())
+    assert res["constraints"][0]["tuned"] <= 40 and res["constraints"][0]["met"]
+    assert "written to emu" in out
+
+    assert cli_main([*argv, "--max-overshoot", "0.001", "--max-final-error", "0.5", "--out",
+                     str(tmp_path / "unmet")]) == 1
+    out = capsys.readouterr().out
+    assert "overshoot_pct <= 0.00 %" in out and ", NOT MET" in out
+    assert "|final_error_rad| <= 0.500 deg" in out
+    assert "result: NOT MET: the tuned gains break" in out
+    assert "not written to emu: the tuned gains break the constraints" in out
 
 
 def test_cli_tune_no_write_leaves_the_target_alone(tmp_path, monkeypatch, capsys):

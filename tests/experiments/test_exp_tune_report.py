@@ -95,14 +95,14 @@ def test_bound_warning_when_a_gain_ends_at_its_bound_and_not_otherwise(tmp_path,
     text, doc = tune_cli(capsys, tmp_path, "--axis", "pitch", *bounds, "--budget", "20",
                          name="edge")
     line = (f"warning: pitch.kd = {2 * KD:g} ended within 5 % of its upper bound {2 * KD:g} (5 % "
-            f"of the log-space search range {KD / 4:g}..{2 * KD:g}); widen it with --bounds "
-            "pitch.kd=LO:HI")
-    assert line in text.splitlines() and doc["warnings"] == [line]
+            f"of the log-space search range {KD / 4:g}..{2 * KD:g}): the best gain may lie "
+            f"beyond it; widen it, e.g. --bounds pitch.kd=0.25:4 (factors of {KD:g})")
+    assert line in text.splitlines() and doc["warnings"][0] == line
     assert doc["best"]["pitch"]["kd"] == 2 * KD
     text, doc = tune_cli(capsys, tmp_path, "--axis", "pitch", *bounds, "--budget", "3",
                          name="inside")
-    assert not any(x.startswith("warning") for x in text.splitlines())
-    assert doc["warnings"] == []
+    assert not any(" bound " in w for w in doc["warnings"])
+    assert not any(x.startswith("warning: pitch.") for x in text.splitlines())
 
 
 @pytest.mark.parametrize("share, side", [(0.04, "lower"), (0.0, "lower"), (0.06, None),

@@ -240,6 +240,30 @@ def shown(axis: str, key: str, value) -> str:
     return f"{ax.display(value):{sign}.{3 if ax.is_angle else 4}f} {ax.unit}{pp}"
 
 
+# The record's figures that have a better direction: all lower-better, the final error by its
+# magnitude; None (never settled, never rose) is the worst value.
+LOWER_BETTER = ("overshoot_pct", "settling_time_s", "rise_time_s", "final_error", "rmse",
+                "oscillation")
+
+
+def judged(key: str, value: float | None) -> float:
+    """A figure as its direction judges it: lower is better, |final error|, None worst."""
+    if value is None:
+        return math.inf
+    return abs(value) if key.startswith("final_error") else value
+
+
+def change(key: str, before: float | None, after: float | None, tolerance: float = 0.0) -> str:
+    """"improved", "regressed" or "ok": whether `after` is better or worse than `before` by
+    more than `tolerance`, in the figure's direction (judged)."""
+    if before is None and after is None:
+        return "ok"
+    a, b = judged(key, before), judged(key, after)
+    if math.isinf(a) or math.isinf(b):
+        return "improved" if math.isinf(a) else "regressed"
+    return "regressed" if b - a > tolerance else "improved" if a - b > tolerance else "ok"
+
+
 def settling_shown(axis: str, record: dict) -> str:
     """A record's settling time as text, never a bare "settled" for a run that still swings:
     "1.104 s, still oscillating 0.878 deg p-p"."""

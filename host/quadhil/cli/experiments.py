@@ -46,8 +46,17 @@ examples:
 Each cost evaluation is one closed-loop step run on the emulator (the paper's step for the axis);
 the target's current gains (or --gains FILE's) are the start and the gains of the other loops.
 The cost is the normalized ITAE (or RMSE) of the response against the ideal step, plus
-overshoot-weight * O/100; with --reference, the RMSE (rad or m) to the recorded trace after the
+overshoot-weight * O/100, plus the final error and the swing left in the last second (peak-to-
+peak), each per step size; with --reference, the RMSE (rad or m) to the recorded trace after the
 paper's preprocessing (each onset-aligned, windowed, resampled to 100 Hz) and nothing else.
+--max-overshoot, --max-settling and --max-final-error constrain the --axis step: a candidate
+that breaks one costs 1 more plus 10x its excess over the limit (as a share of it); when the
+tuned gains still break one, tune says NOT MET, writes nothing to the target and exits 1. Every
+figure of the before/after table that got worse is named in a warning and in the result line.
+
+The runs always fly the emulated board; the result is written to --target (default: the emulated
+board, whose EEPROM --save persists). Writing to a real board asks on the terminal first, or
+needs --yes (without a terminal, --yes or --no-write).
 
 Several loops (--loops): in sequence (the default) inner loops first, each on its own axis's
 step, then the outer ones on top of them, --axis being the last one's step; or all at once on
@@ -133,6 +142,17 @@ def register(sub) -> None:
                              "SI, e.g. pitch_rad): find the gains whose run matches it",
                           "the axis's state column", checked=False)
     t.add_argument("--save", action="store_true", help="persist the result (EEPROM_WRITE)")
+    t.add_argument("--yes", action="store_true",
+                   help="write the result to a real --target without asking")
+    c = t.add_argument_group("constraints on the --axis step (met by the tuned gains, or exit 1)")
+    c.add_argument("--max-overshoot", type=Number("--max-overshoot", 0, 1000, lo_open=True,
+                                                  unit="%"), metavar="PCT",
+                   help="largest overshoot, %%")
+    c.add_argument("--max-settling", type=Number("--max-settling", 0, 3600, lo_open=True,
+                                                 unit="s"), metavar="S",
+                   help="longest settling time into the axis's band, s")
+    c.add_argument("--max-final-error", type=Number("--max-final-error", 0, 1000, lo_open=True),
+                   metavar="E", help="largest |final error|: deg for an angle, m for a position")
     t.add_argument("--no-write", action="store_true",
                    help="tune only: do not write the result to the target")
     t.add_argument("--budget", type=Number("--budget", lo=1, integer=True), default=40,
@@ -291,7 +311,8 @@ def cmd_tune(args) -> int:
     tune_kw = dict(loops=loops, strategy=args.strategy, start=start, keys=keys, bounds=bounds,
                    budget=args.budget, method=args.method, objective=args.objective,
                    overshoot_weight=args.overshoot_weight, robust=args.robust,
-                   reference=args.reference, ref_column=args.ref_column)
+                   reference=args.reference, ref_column=args.ref_column,
+                   constraints=constraints(args))
     # Every check that needs no board, before the target is asked or anything flies.
     loops = check_inputs(args.axis, **tune_kw)["loops"]
 
@@ -308,11 +329,13 @@ def cmd_tune(args) -> int:
                 base = read_gains(c)
             except MspError as e:
                 raise CliError(f"reading gains from {args.target}: {e}", EXIT_TARGET) from None
+    confirm = None if args.no_write else write_confirmation(args)
     res = tune_gains(args.axis, base_gains=base, keep_evals=args.keep_evals, board=board,
                      **tune_kw, **inputs)
 
     written = saved = False
-    if not args.no_write:
+    if not args.no_write and not res.unmet:
+        confirm(res.gain_file)
         with opt.open_client(args, args.elf) as c:
             try:
                 for loop in loops:          # QH_SET_GAINS, then verified via QH_GAINS
@@ -326,7 +349,7 @@ def cmd_tune(args) -> int:
     if args.json:
         print(json.dumps({**res.to_dict(), "target": None if args.no_write else args.target,
                           "written": written, "saved": saved}, indent=2, default=str))
-        return 0
+        return EXIT_FAIL if res.unmet else 0
     print("\n".join(summary_lines(res)))
     stages = f" over {len(res.stages)} stages" if len(res.stages) > 1 else ""
     print(f"{res.runs} closed-loop runs{stages} in {res.wall_s:.1f} s")
@@ -335,11 +358,35 @@ def cmd_tune(args) -> int:
     if written:
         print(f"written to {args.target} and verified" + ("; saved to EEPROM" if saved
                                                           else " (not saved: add --save)"))
+    elif res.unmet and not args.no_write:
+        print(f"not written to {args.target}: the tuned gains break the constraints")
     plots = "" if not res.plots else ", tune.png" if len(res.scenarios) == 1 else \
         f", SCENARIO/tune.png for {len(res.plots)} scenarios"
     print(f"results: {res.out_dir}/tune.json, history.csv{plots}")
     print(f"gains:   {res.gain_file} (fly them with --gains {res.gain_file})")
-    return 0
+    return EXIT_FAIL if res.unmet else 0
+
+
+def constraints(args) -> dict:
+    """--max-overshoot, --max-settling, --max-final-error as tune's constraints (SI)."""
+    error = args.max_final_error
+    if error is not None:
+        error = axes.get(args.axis).from_display(error)
+    return {"overshoot_pct": args.max_overshoot, "settling_time_s": args.max_settling,
+            "final_error": error}
+
+
+def write_confirmation(args):
+    """Checked before anything flies: writing the result to a real board needs a yes on the
+    terminal or --yes (as `hil` arms); the emulated board needs neither. Returns the question
+    confirm(gain_file), asked once the tuning is done."""
+    if args.target == "emu" or args.yes:
+        return lambda gain_file: None
+    opt.check_confirmable(args.yes, f"tune writes its gains to {args.target}: confirm on a "
+                                    "terminal, or pass --yes (or --no-write)")
+    return lambda gain_file: opt.confirm(
+        f"write the tuned gains to {args.target}? [y/N] ",
+        f"not written to {args.target}: not confirmed (the gains are in {gain_file})")
 
 
 # --- report --------------------------------------------------------------------------------------

@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -105,15 +104,9 @@ def confirmation(args):
     def confirm(target: str) -> None:
         if args.yes:
             return
-        if not sys.stdin.isatty():
-            raise CliError("hil arms the motors: confirm on a terminal, or pass --yes")
-        try:
-            answer = input(f"arm the motors on {target}? props off or vehicle clamped, load "
-                           "cell tared [y/N] ")
-        except EOFError:                # the terminal closed: no answer is no
-            answer = ""
-        if answer.strip().lower() not in ("y", "yes"):
-            raise CliError("not armed: the run was not confirmed", EXIT_FAIL)
+        opt.check_confirmable(False, "hil arms the motors: confirm on a terminal, or pass --yes")
+        opt.confirm(f"arm the motors on {target}? props off or vehicle clamped, load cell tared "
+                    "[y/N] ", "not armed: the run was not confirmed")
     return confirm
 
 

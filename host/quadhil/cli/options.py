@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 from quadhil import axes, protocol
@@ -17,7 +18,7 @@ from quadhil.board.client import MspClient
 from quadhil.board.client import open_target as open_board
 from quadhil.board import gain_file, image
 from quadhil.board.image import DEFAULT_EEPROM, BoardImage, default_eeprom_path
-from quadhil.cli.errors import EXIT_TARGET, CliError
+from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, CliError
 from quadhil.cli.values import (EepromImage, Firmware, InputFile, Number, OutputDir, OutputFile,
                                 Target, Vector)
 from quadhil.experiments import parse_param_overrides
@@ -266,6 +267,24 @@ def open_target(spec: str, timeout: float, elf: str | Path | None = None,
                           elf=Path(elf) if elf else None)
     except OSError as e:
         raise CliError(f"cannot open target {spec}: {e}", EXIT_TARGET) from None
+
+
+def check_confirmable(yes: bool, refusal: str) -> None:
+    """Before anything happens: a question can be asked (a terminal) or --yes answered it;
+    otherwise CliError(refusal)."""
+    if not yes and not sys.stdin.isatty():
+        raise CliError(refusal)
+
+
+def confirm(question: str, refusal: str) -> None:
+    """Ask on the terminal; anything but y/yes (or a closed terminal) raises CliError(refusal),
+    exit EXIT_FAIL."""
+    try:
+        answer = input(question)
+    except EOFError:                # the terminal closed: no answer is no
+        answer = ""
+    if answer.strip().lower() not in ("y", "yes"):
+        raise CliError(refusal, EXIT_FAIL)
 
 
 def open_client(args, elf: str | None = None) -> MspClient:

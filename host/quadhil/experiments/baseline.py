@@ -221,20 +221,13 @@ class Row:
     def limit(self) -> float | None:
         """The worst value that still passes (a magnitude for BY_MAGNITUDE); None when the
         baseline's is None (never settled or rose): every value passes, and improves on it."""
-        return None if self.baseline is None else self._judged(self.baseline) + self.tolerance
-
-    def _judged(self, v: float) -> float:
-        return abs(v) if self.metric in BY_MAGNITUDE else v
+        return None if self.baseline is None else \
+            metrics.judged(self.metric, self.baseline) + self.tolerance
 
     @property
     def change(self) -> str:
-        """"ok", "improved" or "regressed": one-sided, lower is better, None worst."""
-        if self.baseline is None or self.now is None:
-            if self.baseline is None and self.now is None:
-                return "ok"
-            return "improved" if self.baseline is None else "regressed"
-        d = self._judged(self.now) - self._judged(self.baseline)
-        return "regressed" if d > self.tolerance else "improved" if d < -self.tolerance else "ok"
+        """"ok", "improved" or "regressed": one-sided (metrics.change), lower is better."""
+        return metrics.change(self.metric, self.baseline, self.now, self.tolerance)
 
     @property
     def ok(self) -> bool:

@@ -49,12 +49,22 @@ def step_columns(axis: str) -> tuple[str, str]:
     return a.column, a.setpoint_column
 
 
-def step_cost(log, axis: str, objective: str = "itae", overshoot_weight: float = 1.0) -> dict:
+# The default objective's terms beyond the error measure, each per step size: the final error's
+# magnitude and the swing left at the end (the record's oscillation, peak-to-peak), so that a
+# tune trading a standing offset or a limit cycle for a faster rise pays for it.
+STEADY_WEIGHT = 1.0
+OSCILLATION_WEIGHT = 1.0
+
+
+def step_cost(log, axis: str, objective: str = "itae", overshoot_weight: float = 1.0,
+              steady_weight: float = STEADY_WEIGHT,
+              oscillation_weight: float = OSCILLATION_WEIGHT) -> dict:
     """Cost of a step run against the ideal step (its own setpoint column), from the first row
     flown with the step command on (metrics.step_command): errors are normalized by the step
     size, so 1.0 means "never moved".
     itae = 2 / W^2 * integral of t |e| dt over the window W (1.0 for a vehicle that never moves);
-    rmse = sqrt(mean(e^2)). cost = that + overshoot_weight * O / 100, O the step record's."""
+    rmse = sqrt(mean(e^2)). cost = that + overshoot_weight * O / 100 + steady_weight * |final
+    error| / step + oscillation_weight * oscillation / step, the last three the step record's."""
     check_objective(objective)
     t, y, sp = metrics.step_traces(log, axis)
     try:
@@ -65,15 +75,21 @@ def step_cost(log, axis: str, objective: str = "itae", overshoot_weight: float =
     tau = t[k:] - t[k]
     e = (y[k:] - sp[k:]) / size
     if not np.all(np.isfinite(e)) or len(tau) < 2:
-        return {"cost": FAIL_COST, "itae": None, "rmse": None, "overshoot_pct": None}
+        return {"cost": FAIL_COST, "itae": None, "rmse": None, "overshoot_pct": None,
+                "steady_error": None, "oscillation": None}
     w = tau[-1]
     itae = float(2.0 / (w * w) * _trapezoid(tau * np.abs(e), tau))
     rms = float(np.sqrt(np.mean(e * e)))
-    os_pct = metrics.step_response(t, y, sp, axis)["overshoot_pct"]
+    rec = metrics.step_response(t, y, sp, axis)
+    u = si_unit(axis)
+    steady = abs(rec[f"final_error_{u}"]) / abs(size)
+    swing = rec[f"oscillation_{u}"] / abs(size)
     base = itae if objective == "itae" else rms
-    cost = base + overshoot_weight * os_pct / 100.0
+    cost = base + overshoot_weight * rec["overshoot_pct"] / 100.0 + steady_weight * steady \
+        + oscillation_weight * swing
     return {"cost": float(cost) if math.isfinite(cost) else FAIL_COST, "itae": itae,
-            "rmse": rms, "overshoot_pct": os_pct}
+            "rmse": rms, "overshoot_pct": rec["overshoot_pct"], "steady_error": steady,
+            "oscillation": swing}
 
 
 @dataclass(frozen=True)
@@ -81,16 +97,82 @@ class StepJudge:
     """A run's cost against the ideal step (step_cost)."""
     objective: str = "itae"
     overshoot_weight: float = 1.0
+    steady_weight: float = STEADY_WEIGHT
+    oscillation_weight: float = OSCILLATION_WEIGHT
 
     @property
     def label(self) -> str:
         return self.objective
 
     def columns(self, axis: str) -> tuple[str, ...]:
-        return ("itae", "rmse", "overshoot_pct")
+        return ("itae", "rmse", "overshoot_pct", "steady_error", "oscillation")
 
     def __call__(self, log, axis: str) -> dict:
-        return step_cost(log, axis, self.objective, self.overshoot_weight)
+        return step_cost(log, axis, self.objective, self.overshoot_weight, self.steady_weight,
+                         self.oscillation_weight)
+
+
+# A candidate that breaks a constraint costs this much more, plus CONSTRAINT_SLOPE times its
+# excess over each limit as a share of the limit: any feasible candidate beats every
+# infeasible one whose objective is within 1 of it, and the search still sees which way is in.
+CONSTRAINT_STEP = 1.0
+CONSTRAINT_SLOPE = 10.0
+
+
+@dataclass(frozen=True)
+class Constraints:
+    """Limits the tuned gains must meet on every flight of the `axis` step: record key -> the
+    largest value allowed (SI, the axis's unit; the final error by magnitude). A value of None
+    (never settled) breaks its limit; flights on other axes (a cascade's inner stages) have
+    none."""
+    limits: tuple[tuple[str, float], ...] = ()
+    axis: str | None = None
+
+    def __bool__(self) -> bool:
+        return bool(self.limits)
+
+    def keyed(self, axis: str) -> list[tuple[str, float]]:
+        """The limits with the record's keys for the axis (final_error -> final_error_rad); none
+        on another axis than the constrained one."""
+        if axis != self.axis:
+            return []
+        u = si_unit(axis)
+        return [(f"{k}_{u}" if k in ("final_error", "oscillation") else k, v)
+                for k, v in self.limits]
+
+    def broken(self, record: dict, axis: str) -> list[tuple[str, float | None, float]]:
+        """(key, value, limit) of each limit the record breaks."""
+        return [(k, record[k], lim) for k, lim in self.keyed(axis)
+                if metrics.judged(k, record[k]) > lim]
+
+    def penalty(self, record: dict, axis: str) -> float:
+        out = 0.0
+        for k, v, lim in self.broken(record, axis):
+            excess = 1.0 if v is None else (metrics.judged(k, v) - lim) / lim
+            out += CONSTRAINT_STEP + CONSTRAINT_SLOPE * excess
+        return out
+
+
+@dataclass(frozen=True)
+class ConstrainedJudge:
+    """Another judge's cost plus the constraints' penalty, from the run's step record."""
+    judge: object
+    constraints: Constraints
+
+    @property
+    def label(self) -> str:
+        return self.judge.label
+
+    def columns(self, axis: str) -> tuple[str, ...]:
+        return (*self.judge.columns(axis), "broken")
+
+    def __call__(self, log, axis: str) -> dict:
+        out = dict(self.judge(log, axis))
+        rec = metrics.step_metrics(log, axis)
+        broken = self.constraints.broken(rec, axis)
+        out["cost"] = out["cost"] + self.constraints.penalty(rec, axis)
+        out["broken"] = ", ".join(k for k, _, _ in broken) or None
+        return out
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,8 @@ from pathlib import Path
 from quadhil.board import gain_file
 from quadhil.board.gains import GAIN_KEYS, default_gains
 from quadhil.experiments import cascade, robust as rb, tune_report
-from quadhil.experiments.costs import (StepJudge, check_axis, check_objective, load_reference,
-                                       step_scenario)
+from quadhil.experiments.costs import (ConstrainedJudge, Constraints, StepJudge, check_axis,
+                                       check_objective, load_reference, step_scenario)
 from quadhil.experiments.errors import ExperimentError
 from quadhil.experiments.executors import open_batch, run_tasks
 from quadhil.experiments.params import parse_param_overrides
@@ -29,6 +29,9 @@ from quadhil.experiments.tune_report import TuneResult, StageResult
 TUNE_BOUNDS = {"kp": (0.25, 4.0), "ki": (0.125, 4.0), "kd": (0.25, 4.0),
                "i_limit": (0.5, 2.0), "out_limit": (0.5, 2.0)}
 TUNE_KEYS = ("kp", "ki", "kd")
+# The figures a tuning may be constrained on, and the option that sets each
+CONSTRAINED = {"overshoot_pct": "--max-overshoot", "settling_time_s": "--max-settling",
+               "final_error": "--max-final-error"}
 METHODS = ("nelder-mead", "de")
 
 
@@ -89,7 +92,8 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
                executor=None, runner=None, out_dir=None, progress: bool = True, report=print,
                dt: float = STEP_PERIOD_S, keep_evals: bool = False, disturbances=None,
                board=None, loops=None, strategy: str | None = None, robust: bool = False,
-               reference=None, ref_column: str | None = None) -> TuneResult:
+               reference=None, ref_column: str | None = None,
+               constraints: dict | None = None) -> TuneResult:
     """Tune `keys` of `loops` (or the one `loop`; default: the axis's loop) on the paper's step.
 
     base_gains: every loop's gains as on the target (default protocol.toml); start: overrides
@@ -99,7 +103,10 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
     its own axis's step, --axis the last one's) or "joint" (all on the `axis` step).
     robust: each loop's nominal optimum first, then from there every candidate flies
     robust.VARIATIONS and costs its worst case. reference: a recorded trace of the `axis`
-    step; the cost is the RMSE to it (metrics.compare).
+    step; the cost is the RMSE to it (metrics.compare). constraints: step record figure ->
+    the largest value the tuned gains may fly on every flight (CONSTRAINED: overshoot_pct,
+    settling_time_s, final_error by magnitude, SI); a candidate that breaks one costs more
+    (costs.Constraints), and the result says which ones the tuned gains still break.
     method "nelder-mead" (default): bounded Nelder-Mead from the start, its initial simplex
     one parallel batch - the better use of a small budget; "de": differential_evolution
     (seeded, every generation one parallel batch) - the better use of many workers. At most
@@ -109,7 +116,7 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
     t_start = time.perf_counter()
     s = _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, method,
               objective, overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
-              keep_evals, disturbances, board, robust, reference, ref_column)
+              keep_evals, disturbances, board, robust, reference, ref_column, constraints)
     try:
         with open_batch(executor, s.total_runs, "tune", progress, report,
                         _header(s)) as (ex, bar):
@@ -127,7 +134,7 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
 def check_inputs(axis: str, loop=None, loops=None, strategy=None, start=None, keys=TUNE_KEYS,
                  bounds=None, budget: int = 40, method: str = "nelder-mead", objective=None,
                  overshoot_weight=None, robust: bool = False, reference=None,
-                 ref_column=None) -> dict:
+                 ref_column=None, constraints: dict | None = None) -> dict:
     """Every check that needs neither the target's gains nor a run, so that a caller can make
     them before it asks the target: the loops and their stages, the gains, the budget, the
     --start values against the firmware's range, the bounds, the recorded trace."""
@@ -150,16 +157,20 @@ def check_inputs(axis: str, loop=None, loops=None, strategy=None, start=None, ke
         _check_start(lp, given, given, rel, defaults[lp])
     if reference is not None:
         judge = load_reference(reference, axis, ref_column)
+    limits = check_constraints(constraints, ax.name)
+    if limits:
+        judge = ConstrainedJudge(judge, limits)
     return {"loops": tuned, "strategy": strategy, "stage_axes": stage_axes, "keys": keys,
             "overrides": overrides, "rel": rel, "judge": judge}
 
 
 def _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, method,
           objective, overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
-          keep_evals, disturbances, board, robust, reference, ref_column) -> _Setup:
+          keep_evals, disturbances, board, robust, reference, ref_column,
+          constraints) -> _Setup:
     """Every input checked before anything flies or is written."""
     c = check_inputs(axis, loop, loops, strategy, start, keys, bounds, budget, method,
-                     objective, overshoot_weight, robust, reference, ref_column)
+                     objective, overshoot_weight, robust, reference, ref_column, constraints)
     tuned, keys, rel = c["loops"], c["keys"], c["rel"]
     defaults = default_gains()
     start_g = _start(defaults, base_gains, c["overrides"])
@@ -182,6 +193,20 @@ def _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, 
     return _Setup(axis, tuned, c["strategy"], stages, keys, rel, defaults, start_g, c["judge"],
                   None if reference is None else str(reference), robust, method, budget, seed,
                   elf, dt, board, out_dir, work)
+
+
+def check_constraints(constraints: dict | None, axis: str) -> Constraints:
+    """The constraints as costs.Constraints: known figures, each limit a number > 0."""
+    items = []
+    for k, v in (constraints or {}).items():
+        if k not in CONSTRAINED:
+            raise ExperimentError(f"unknown constraint {k!r}; use one of {', '.join(CONSTRAINED)}")
+        if v is None:
+            continue
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ExperimentError(f"{CONSTRAINED[k]} must be a number > 0, got {v!r}")
+        items.append((k, float(v)))
+    return Constraints(tuple(items), axis)
 
 
 def _judge(objective, overshoot_weight, robust, reference):

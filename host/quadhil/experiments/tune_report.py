@@ -14,7 +14,8 @@ from pathlib import Path
 from quadhil import axes
 from quadhil.board import gain_file
 from quadhil.experiments import robust as rb
-from quadhil.analysis.metrics import settling_shown, shown, si_unit, step_metrics
+from quadhil.analysis.metrics import (change, judged, settling_shown, shown, si_unit,
+                                      step_metrics)
 from quadhil.experiments.costs import FAIL_COST
 
 EDGE = 0.05                 # a tuned gain this close to a bound, as a share of the log2 range
@@ -72,10 +73,16 @@ class TuneResult:
     plots: dict                     # scenario -> overlay PNG
     wall_s: float
     executor: str
+    constraints: list[dict] = field(default_factory=list)   # a limit per scenario, SI
 
     @property
     def improved(self) -> bool:
         return self.best_cost < self.start_cost
+
+    @property
+    def unmet(self) -> list[dict]:
+        """The constraints the tuned gains break."""
+        return [c for c in self.constraints if not c["met"]]
 
     def to_dict(self) -> dict:
         """As tune.json holds it: the files named relative to out_dir."""
@@ -117,8 +124,65 @@ def bound_warnings(plan, best: dict) -> list[str]:
         lo, hi = plan.abs_bounds[f"{lp}.{k}"]
         side, bound = ("lower", lo) if share <= EDGE else ("upper", hi)
         out.append(f"warning: {lp}.{k} = {v:.4g} ended within 5 % of its {side} bound "
-                   f"{bound:.4g} (5 % of the log-space search range {lo:.4g}..{hi:.4g}); "
-                   f"widen it with --bounds {lp}.{k}=LO:HI")
+                   f"{bound:.4g} (5 % of the log-space search range {lo:.4g}..{hi:.4g}): the "
+                   f"best gain may lie beyond it; {_widen(plan, lp, k, side)}")
+    return out
+
+
+def _widen(plan, lp: str, k: str, side: str) -> str:
+    """What to do about a gain at its bound: the --bounds that doubles the range on that side,
+    within the firmware's limit; at the limit, what else can move."""
+    d = plan.defaults[lp][k]
+    lo, hi = (b / d for b in plan.abs_bounds[f"{lp}.{k}"])
+    top = gain_file.limits(lp)[k][1] / d
+    if side == "lower":
+        return f"widen it, e.g. --bounds {lp}.{k}={lo / 2:.4g}:{hi:.4g} (factors of {d:g})"
+    if hi * (1 + 1e-9) >= top:
+        return (f"it is at the firmware's limit {top * d:g} {gain_file.units(lp)[k]}, so no "
+                f"bound can widen it: tune other gains (--tune) or another loop (--loops)")
+    return (f"widen it, e.g. --bounds {lp}.{k}={lo:.4g}:{min(2 * hi, top):.4g} (factors of "
+            f"{d:g})")
+
+
+# The record's figures compared before and after, and what the warnings call them
+COMPARED = {"overshoot_pct": "overshoot", "settling_time_s": "settling time",
+            "rise_time_s": "rise time", "final_error": "final error",
+            "rmse": "RMSE to the step", "oscillation": "swing at the end"}
+
+
+def _keyed(key: str, axis: str) -> str:
+    return f"{key}_{si_unit(axis)}" if key in ("final_error", "rmse", "oscillation") else key
+
+
+def figure_warnings(rows: list[dict]) -> list[str]:
+    """A line per figure of a scenario that the tuned gains fly worse than the start (in its
+    direction: metrics.change), and per scenario they leave oscillating: a lower cost never
+    hides a figure that got worse."""
+    out = []
+    for r in rows:
+        a, b, axis = r["start"], r["tuned"], r["axis"]
+        if "error" in a or "error" in b:
+            continue
+        for key, name in COMPARED.items():
+            k = _keyed(key, axis)
+            if change(k, a[k], b[k]) == "regressed":
+                out.append(f"warning: {r['scenario']}: the {name} got worse with the tuned "
+                           f"gains: {shown(axis, k, a[k])} -> {shown(axis, k, b[k])}")
+        if b["oscillating"] and not a["oscillating"]:
+            out.append(f"warning: {r['scenario']}: the tuned gains leave it oscillating "
+                       f"({settling_shown(axis, b)})")
+    return out
+
+
+def constraint_rows(constraints, rows: list[dict]) -> list[dict]:
+    """Each constraint on each scenario: its limit, the start's and the tuned value, met."""
+    out = []
+    for r in rows:
+        for k, limit in constraints.keyed(r["axis"]) if constraints else ():
+            a, b = r["start"].get(k), r["tuned"].get(k)
+            met = "error" not in r["tuned"] and judged(k, b) <= limit
+            out.append({"scenario": r["scenario"], "axis": r["axis"], "figure": k,
+                        "limit": limit, "start": a, "tuned": b, "met": met})
     return out
 
 
@@ -167,8 +231,9 @@ def finish(s, stages: list[StageResult], checks: list[dict], described: str,
                      sum(st.runs for st in stages) + s.report_runs, rows,
                      # a loop tuned again later (robust after nominal) warns from there
                      [w for st in stages if st.shown for w in st.warnings]
-                     + regression_warnings(rows), s.out_dir, path,
-                     plots, wall_s, described)
+                     + regression_warnings(rows) + figure_warnings(rows), s.out_dir, path,
+                     plots, wall_s, described,
+                     constraint_rows(getattr(s.judge, "constraints", None), rows))
     _write(res)
     return res
 
@@ -314,4 +379,36 @@ def summary_lines(res: TuneResult) -> list[str]:
                      f"{_cost(res.axis, res.start_cost, ref)} -> "
                      f"{_cost(res.axis, res.best_cost, ref)}")
     lines += ["", *table_lines(res.scenarios, res.objective), TABLE_NOTE, *res.warnings]
-    return lines
+    lines += constraint_lines(res.constraints)
+    return lines + [result_line(res)]
+
+
+def constraint_lines(constraints: list[dict]) -> list[str]:
+    return [f"constraint {c['scenario']}: "
+            f"{_magnitude(c['figure'])} <= "
+            f"{shown(c['axis'], c['figure'], c['limit']).lstrip('+')}: start "
+            f"{shown(c['axis'], c['figure'], c['start'])} -> tuned "
+            f"{shown(c['axis'], c['figure'], c['tuned'])}, {'met' if c['met'] else 'NOT MET'}"
+            for c in constraints]
+
+
+def _magnitude(key: str) -> str:
+    return f"|{key}|" if key.startswith("final_error") else key
+
+
+def result_line(res: TuneResult) -> str:
+    """The tuning's outcome in one line: never a bare success while a constraint is broken or a
+    figure got worse."""
+    if res.unmet:
+        return (f"result: NOT MET: the tuned gains break {len(res.unmet)} of "
+                f"{len(res.constraints)} constraints; loosen them, widen --bounds or raise "
+                "--budget")
+    worse = [w for w in res.warnings if " got worse " in w or "leave it oscillating" in w
+             or "worse than the start" in w]
+    if not res.improved:
+        return "result: no better gains found: the start is kept"
+    met = "every constraint met" if res.constraints else f"{res.objective} cost lower"
+    if worse:
+        n = len(worse)
+        return f"result: {met}, but {n} figure{'s' * (n > 1)} got worse (the warnings above)"
+    return f"result: {met}, no figure got worse"
