@@ -3,9 +3,12 @@
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+
+import numpy as np
 
 from quadhil import axes, protocol
 
@@ -69,6 +72,43 @@ class Disturbances:
 
 
 @dataclass(frozen=True)
+class Probe:
+    """A logarithmic chirp added to the state the board is sent (not to the vehicle's): the
+    measurement of `axis` (a STATE component: pitch, x, ...) gets n(t) and its rate component
+    (q, vx, ...) dn/dt, so the board's loop sees a consistent perturbed measurement. Between
+    `start` and start + `duration` (s) the frequency rises from f0 to f1 (Hz); amplitude in the
+    axis's SI unit. Breaking the loop there, L = -Y/M with M = Y + N what the board saw."""
+    axis: str
+    amplitude: float
+    f0: float
+    f1: float
+    start: float
+    duration: float
+
+    def __post_init__(self) -> None:
+        if self.axis not in RATE_OF:
+            raise ValueError(f"probe axis must be one of {', '.join(RATE_OF)}, not {self.axis!r}")
+        if not (0 < self.f0 < self.f1 and self.duration > 0 and self.amplitude > 0):
+            raise ValueError("a probe needs 0 < f0 < f1, duration > 0 and amplitude > 0")
+
+    def value(self, t):
+        """(n, dn/dt) at t (s, scalar or array); 0 outside the chirp."""
+        t = np.asarray(t, dtype=float)
+        tau = np.clip(t - self.start, 0.0, self.duration)
+        k = math.log(self.f1 / self.f0) / self.duration
+        phase = 2 * math.pi * self.f0 * np.expm1(k * tau) / k
+        on = (t >= self.start) & (t - self.start <= self.duration)
+        n = np.where(on, self.amplitude * np.sin(phase), 0.0)
+        rate = np.where(on, self.amplitude * np.cos(phase) * 2 * math.pi * self.f0 *
+                        np.exp(k * tau), 0.0)
+        return n, rate
+
+
+# The rate component a probed measurement carries (state.STATE names)
+RATE_OF = {"x": "vx", "y": "vy", "z": "vz", "roll": "p", "pitch": "q", "yaw": "r"}
+
+
+@dataclass(frozen=True)
 class Scenario:
     name: str
     duration: float                 # s after arming
@@ -78,13 +118,13 @@ class Scenario:
     seed: int = 0
     step_axis: str | None = None    # the axis a step scenario moves, for metrics and plots
     step_size: float = 0.0
+    probe: Probe | None = None      # a chirp on the measurement the board is sent
 
     def setpoint_at(self, t: float) -> Setpoint:
-        current = self.schedule[0][1]
-        for t0, sp in self.schedule:
-            if t0 <= t:
-                current = sp
-        return current
+        """The last entry with t0 <= t (the first entry before any): bisected, so a schedule of
+        a setpoint per step (a chirp) costs log n per step."""
+        i = bisect.bisect_right(self.schedule, t, key=lambda entry: entry[0])
+        return self.schedule[max(i - 1, 0)][1]
 
     @property
     def step_time(self) -> float | None:

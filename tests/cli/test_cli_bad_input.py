@@ -88,6 +88,7 @@ def bases(f) -> dict:
         "sweep": (["kx=1,2", "-j", "1", "-q", "--reference", f["log"], *out],
                   {"spec": [["{}", "-j", "1", "-q", "--reference", f["log"], *out]]}),
         "tune": (["--axis", "pitch", "--no-write", *ee, "-j", "1", "-q", *out], {}),
+        "freq": (["--loop", "pitch", *out], {}),
         "report": ([f["log"], "--out", f["out"] + ".md"], {"inputs": [["{}"]]}),
         "view": (["--no-browser", *out], {}),
         "identify": ([f["flight"], "--params", "kx,mass", *out],

@@ -225,8 +225,11 @@ def step_metrics(log, axis: str) -> dict:
 
 def shown(axis: str, key: str, value) -> str:
     """A step record's value as every text output shows it: angles in deg to 0.001, positions in
-    m to 0.1 mm, times to the ms, overshoot to 0.01 %; None is "never" ("not settled")."""
+    m to 0.1 mm, times to the ms, overshoot to 0.01 %, margins to 0.1 deg or dB; None is "never"
+    ("not settled")."""
     if value is None:
+        if key.endswith("_deg") or key.endswith("_db"):
+            return "none in the trusted band"
         return "not settled" if key == "settling_time_s" else "never"
     if key == "oscillating":
         return "still oscillating" if value else "no"
@@ -234,6 +237,8 @@ def shown(axis: str, key: str, value) -> str:
         return f"{value:.2f} %"
     if key.endswith("_s"):
         return f"{value:.3f} s"
+    if key.endswith("_deg") or key.endswith("_db"):     # margins (analysis.freq)
+        return f"{value:.1f} {'deg' if key.endswith('_deg') else 'dB'}"
     ax = axes.get(axis)
     sign = "+" if key.startswith("final_error") else ""
     pp = " p-p" if key.startswith("oscillation") else ""

@@ -12,8 +12,8 @@ import argparse
 import sys
 
 from quadhil.board.msp import MspError
-from quadhil.cli import (analysis, baseline, board, emu, experiments, firmware, hil, identify,
-                         profile, run, view)
+from quadhil.cli import (analysis, baseline, board, emu, experiments, firmware, freq, hil,
+                         identify, profile, run, view)
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError
 from quadhil.emulator import EmulatorError
 from quadhil.experiments import ExperimentError
@@ -21,7 +21,8 @@ from quadhil.loop.hil_frame import StateOutOfRange
 from quadhil.loop.lockstep import RunError
 from quadhil.pio import PioError
 
-GROUPS = (firmware, run, profile, emu, hil, board, analysis, experiments, baseline, identify, view)
+GROUPS = (firmware, run, profile, emu, hil, board, analysis, experiments, freq, baseline, identify,
+          view)
 # The first match wins: StateOutOfRange is a ValueError, but a state the run flew out of range.
 EXIT_CODES = (
     (MspError, EXIT_TARGET),

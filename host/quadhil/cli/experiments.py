@@ -16,7 +16,7 @@ from quadhil.cli.output import print_gains, say
 from quadhil.cli.values import DaskAddress, InputFile, Number
 from quadhil.experiments import (PARAM_AXIS, STRATEGIES, VARIATIONS, ExperimentError,
                                  make_executor, parse_sweep_spec, run_sweep, tune_gains)
-from quadhil.experiments.tune import check_inputs
+from quadhil.experiments.tune import check_inputs, check_margins
 from quadhil.experiments.tune_report import summary_lines
 
 # Tests point this at a model of the loop; None flies the firmware ELF under the emulator.
@@ -50,8 +50,11 @@ overshoot-weight * O/100, plus the final error and the swing left in the last se
 peak), each per step size; with --reference, the RMSE (rad or m) to the recorded trace after the
 paper's preprocessing (each onset-aligned, windowed, resampled to 100 Hz) and nothing else.
 --max-overshoot, --max-settling and --max-final-error constrain the --axis step: a candidate
-that breaks one costs 1 more plus 10x its excess over the limit (as a share of it); when the
-tuned gains still break one, tune says NOT MET, writes nothing to the target and exits 1. Every
+that breaks one costs 1 more plus 10x its excess over the limit (as a share of it).
+--min-phase-margin and --min-gain-margin are measured on the start and the tuned gains of each
+tuned loop once the search is done (`quadhil freq`'s probe run; judged, not searched). When the
+tuned gains still break a constraint, tune says NOT MET, writes nothing to the target and exits
+1. Every
 figure of the before/after table that got worse is named in a warning and in the result line.
 
 The runs always fly the emulated board; the result is written to --target (default: the emulated
@@ -153,6 +156,13 @@ def register(sub) -> None:
                    help="longest settling time into the axis's band, s")
     c.add_argument("--max-final-error", type=Number("--max-final-error", 0, 1000, lo_open=True),
                    metavar="E", help="largest |final error|: deg for an angle, m for a position")
+    c.add_argument("--min-phase-margin", type=Number("--min-phase-margin", 0, 180, lo_open=True,
+                                                     unit="deg"), metavar="DEG",
+                   help="least phase margin of each tuned loop (measured on the result, as "
+                        "`quadhil freq` does)")
+    c.add_argument("--min-gain-margin", type=Number("--min-gain-margin", 0, 100, lo_open=True,
+                                                    unit="dB"), metavar="DB",
+                   help="least gain margin of each tuned loop, likewise")
     t.add_argument("--no-write", action="store_true",
                    help="tune only: do not write the result to the target")
     t.add_argument("--budget", type=Number("--budget", lo=1, integer=True), default=40,
@@ -315,6 +325,8 @@ def cmd_tune(args) -> int:
                    constraints=constraints(args))
     # Every check that needs no board, before the target is asked or anything flies.
     loops = check_inputs(args.axis, **tune_kw)["loops"]
+    margins = {"phase_margin_deg": args.min_phase_margin, "gain_margin_db": args.min_gain_margin}
+    check_margins(margins, loops, inputs["runner"])
 
     # The runs fly the board image; the start is its gains (a gain file's, the factory's, or
     # the target's). Reading the target first makes an unreachable one fail now, not after.
@@ -331,7 +343,7 @@ def cmd_tune(args) -> int:
                 raise CliError(f"reading gains from {args.target}: {e}", EXIT_TARGET) from None
     confirm = None if args.no_write else write_confirmation(args)
     res = tune_gains(args.axis, base_gains=base, keep_evals=args.keep_evals, board=board,
-                     **tune_kw, **inputs)
+                     margins=margins, **tune_kw, **inputs)
 
     written = saved = False
     if not args.no_write and not res.unmet:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from quadhil.board import gain_file
 from quadhil.board.gains import GAIN_KEYS, default_gains
-from quadhil.experiments import cascade, robust as rb, tune_report
+from quadhil.experiments import cascade, freqresp, robust as rb, tune_report
 from quadhil.experiments.costs import (ConstrainedJudge, Constraints, StepJudge, check_axis,
                                        check_objective, load_reference, step_scenario)
 from quadhil.experiments.errors import ExperimentError
@@ -32,6 +32,9 @@ TUNE_KEYS = ("kp", "ki", "kd")
 # The figures a tuning may be constrained on, and the option that sets each
 CONSTRAINED = {"overshoot_pct": "--max-overshoot", "settling_time_s": "--max-settling",
                "final_error": "--max-final-error"}
+# The margins a tuning may require of each tuned loop (measured by experiments.freqresp on the
+# tuned gains, and on the start's for comparison), and the option that sets each
+MARGINS = {"phase_margin_deg": "--min-phase-margin", "gain_margin_db": "--min-gain-margin"}
 METHODS = ("nelder-mead", "de")
 
 
@@ -93,7 +96,7 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
                dt: float = STEP_PERIOD_S, keep_evals: bool = False, disturbances=None,
                board=None, loops=None, strategy: str | None = None, robust: bool = False,
                reference=None, ref_column: str | None = None,
-               constraints: dict | None = None) -> TuneResult:
+               constraints: dict | None = None, margins: dict | None = None) -> TuneResult:
     """Tune `keys` of `loops` (or the one `loop`; default: the axis's loop) on the paper's step.
 
     base_gains: every loop's gains as on the target (default protocol.toml); start: overrides
@@ -107,6 +110,9 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
     the largest value the tuned gains may fly on every flight (CONSTRAINED: overshoot_pct,
     settling_time_s, final_error by magnitude, SI); a candidate that breaks one costs more
     (costs.Constraints), and the result says which ones the tuned gains still break.
+    margins: MARGINS figure -> the least each tuned loop must keep, measured on the firmware
+    (the frequency response at the loop's measurement, experiments.freqresp) for the start and
+    the tuned gains once the search is done: reported and judged, not searched.
     method "nelder-mead" (default): bounded Nelder-Mead from the start, its initial simplex
     one parallel batch - the better use of a small budget; "de": differential_evolution
     (seeded, every generation one parallel batch) - the better use of many workers. At most
@@ -114,6 +120,8 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
     it began. board: the emulated board every run flies (default: factory); the gains are
     written over it."""
     t_start = time.perf_counter()
+    wanted = check_margins(margins, loops if loops is not None else (loop,) if loop else
+                           (check_axis(axis).loop,), runner)
     s = _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, method,
               objective, overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
               keep_evals, disturbances, board, robust, reference, ref_column, constraints)
@@ -123,7 +131,9 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
             stages = _fly_stages(s, ex, runner, bar, report)
             checks = _fly_checks(s, stages, ex, runner, bar)
             described = ex.describe()
-        return tune_report.finish(s, stages, checks, described, time.perf_counter() - t_start)
+        measured = _margin_rows(s, stages, wanted) if wanted else []
+        return tune_report.finish(s, stages, checks, described, time.perf_counter() - t_start,
+                                  measured)
     finally:
         if not keep_evals:
             shutil.rmtree(s.work_dir, ignore_errors=True)
@@ -195,18 +205,58 @@ def _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, 
                   elf, dt, board, out_dir, work)
 
 
-def check_constraints(constraints: dict | None, axis: str) -> Constraints:
-    """The constraints as costs.Constraints: known figures, each limit a number > 0."""
-    items = []
-    for k, v in (constraints or {}).items():
-        if k not in CONSTRAINED:
-            raise ExperimentError(f"unknown constraint {k!r}; use one of {', '.join(CONSTRAINED)}")
+def _limits(given: dict | None, options: dict, what: str) -> dict:
+    """figure -> limit of the given ones that are set: known figures, each a number > 0."""
+    out = {}
+    for k, v in (given or {}).items():
+        if k not in options:
+            raise ExperimentError(f"unknown {what} {k!r}; use one of {', '.join(options)}")
         if v is None:
             continue
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ExperimentError(f"{CONSTRAINED[k]} must be a number > 0, got {v!r}")
-        items.append((k, float(v)))
-    return Constraints(tuple(items), axis)
+            raise ExperimentError(f"{options[k]} must be a number > 0, got {v!r}")
+        out[k] = float(v)
+    return out
+
+
+def check_constraints(constraints: dict | None, axis: str) -> Constraints:
+    """The constraints as costs.Constraints on the axis's step."""
+    return Constraints(tuple(_limits(constraints, CONSTRAINED, "constraint").items()), axis)
+
+
+def check_margins(margins: dict | None, loops, runner) -> dict:
+    """The margin limits, for loops that have a step axis, on the firmware."""
+    wanted = _limits(margins, MARGINS, "margin")
+    if wanted:
+        if runner is not None:
+            raise ExperimentError(f"{', '.join(MARGINS[k] for k in wanted)}: margins are "
+                                  "measured on the firmware, not on a model of the loop")
+        bad = [lp for lp in loops if lp not in freqresp.LOOP_AXIS]
+        if bad:
+            raise ExperimentError(f"{', '.join(MARGINS[k] for k in wanted)}: no step axis "
+                                  f"measures the loop {', '.join(bad)}")
+    return wanted
+
+
+def _margin_rows(s: _Setup, stages, wanted: dict) -> list[dict]:
+    """Each tuned loop's margins with the start's and the tuned gains (its probe run, in
+    OUT/freq-LOOP-start and -tuned), against the limits: constraint rows of kind "min"."""
+    final = {n: dict(g) for n, g in s.start.items()}
+    for st in stages:
+        final.update(st.best)
+    rows = []
+    for lp in s.loops:
+        p = freqresp.plan(lp)
+        got = {which: freqresp.fly(p, s.elf, s.board, s.out_dir / f"freq-{lp}-{which}",
+                                   gains=travelling(g, s.defaults, s.loops), setpoint=False,
+                                   plot=which == "tuned").figures
+               for which, g in (("start", s.start), ("tuned", final))}
+        for k, limit in wanted.items():
+            a, b = getattr(got["start"], k), getattr(got["tuned"], k)
+            rows.append({"scenario": f"{lp} loop", "axis": p.axis, "figure": k, "kind": "min",
+                         "limit": limit, "start": a, "tuned": b,
+                         "met": b is not None and b >= limit})
+    return rows
 
 
 def _judge(objective, overshoot_weight, robust, reference):

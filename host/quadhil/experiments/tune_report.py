@@ -182,7 +182,7 @@ def constraint_rows(constraints, rows: list[dict]) -> list[dict]:
             a, b = r["start"].get(k), r["tuned"].get(k)
             met = "error" not in r["tuned"] and judged(k, b) <= limit
             out.append({"scenario": r["scenario"], "axis": r["axis"], "figure": k,
-                        "limit": limit, "start": a, "tuned": b, "met": met})
+                        "kind": "max", "limit": limit, "start": a, "tuned": b, "met": met})
     return out
 
 
@@ -198,8 +198,9 @@ def regression_warnings(rows: list[dict]) -> list[str]:
 # --- the whole tuning ------------------------------------------------------------------------
 
 def finish(s, stages: list[StageResult], checks: list[dict], described: str,
-           wall_s: float) -> TuneResult:
-    """The before/after rows from the check logs, the logs and plots kept, the files written."""
+           wall_s: float, margins: list[dict] | None = None) -> TuneResult:
+    """The before/after rows from the check logs, the logs and plots kept, the files written;
+    margins: the measured margin constraint rows (tune._margin_rows)."""
     final = {n: dict(g) for n, g in s.start.items()}
     for st in stages:
         final.update(st.best)
@@ -233,7 +234,8 @@ def finish(s, stages: list[StageResult], checks: list[dict], described: str,
                      [w for st in stages if st.shown for w in st.warnings]
                      + regression_warnings(rows) + figure_warnings(rows), s.out_dir, path,
                      plots, wall_s, described,
-                     constraint_rows(getattr(s.judge, "constraints", None), rows))
+                     constraint_rows(getattr(s.judge, "constraints", None), rows)
+                     + (margins or []))
     _write(res)
     return res
 
@@ -385,7 +387,7 @@ def summary_lines(res: TuneResult) -> list[str]:
 
 def constraint_lines(constraints: list[dict]) -> list[str]:
     return [f"constraint {c['scenario']}: "
-            f"{_magnitude(c['figure'])} <= "
+            f"{_magnitude(c['figure'])} {'>=' if c['kind'] == 'min' else '<='} "
             f"{shown(c['axis'], c['figure'], c['limit']).lstrip('+')}: start "
             f"{shown(c['axis'], c['figure'], c['start'])} -> tuned "
             f"{shown(c['axis'], c['figure'], c['tuned'])}, {'met' if c['met'] else 'NOT MET'}"

@@ -16,12 +16,13 @@ from typing import Callable, Protocol
 
 import numpy as np
 
+from quadhil import state
 from quadhil.board.msp import request_frame
 from quadhil.board.replies import ReplyMatcher
 from quadhil.loop.hil_frame import HilFrameEncoder, StateOutOfRange
 from quadhil.loop.runlog import RunLog
 from quadhil.loop.telemetry import telemetry_row
-from quadhil.scenario import Scenario
+from quadhil.scenario import RATE_OF, Scenario
 
 NO_MOTORS = (None,) * 4         # a real board's pulses are not known to the host
 TELEMETRY_REQUEST = request_frame("QH_TELEMETRY")
@@ -56,6 +57,21 @@ class Clock(Protocol):
     def begin(self, k: int) -> float: ...
 
     def end(self, k: int) -> None: ...
+
+
+_INDEX = {name: i for i, name in enumerate(state.NAMES)}
+
+
+def probed(sent: np.ndarray, probe, t: float) -> np.ndarray:
+    """The state the board is sent: with a scenario.Probe, its chirp added to the probed
+    measurement and its rate (the vehicle's own state is untouched)."""
+    if probe is None:
+        return sent
+    n, rate = probe.value(t)
+    out = sent.copy()
+    out[_INDEX[probe.axis]] += float(n)
+    out[_INDEX[RATE_OF[probe.axis]]] += float(rate)
+    return out
 
 
 class ClosedLoop:
@@ -115,7 +131,7 @@ class ClosedLoop:
                 if dist.drop and self.rng.random() < dist.drop:
                     sent = None
                 else:
-                    data += self._encode(sent, t)
+                    data += self._encode(probed(sent, self.sc.probe, t), t)
             if k % self.telemetry_every == 0:
                 data += TELEMETRY_REQUEST
             a = time.perf_counter()

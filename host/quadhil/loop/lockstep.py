@@ -121,7 +121,7 @@ class LockstepRun:
         self.clock = LockstepClock(self.dt, pace)
         self.general_path_reason = "native off" if not native else general_path_reason(
             live=live, on_step=on_step, pace=pace, rc_schedule=rc_schedule,
-            disturbances=scenario.disturbances, jitter_cycles=jitter)
+            disturbances=scenario.disturbances, jitter_cycles=jitter, probe=scenario.probe)
         self.log = runlog.RunLog(log_path, self._meta(plant_params or {}))
         try:
             self.viewer = ViewerLink(live, self.link.matcher, self.log, self.encoder,
@@ -156,6 +156,7 @@ class LockstepRun:
                 "step_size": self.sc.step_size, "duration_s": self.sc.duration,
                 "schedule": [[t, vars(sp)] for t, sp in self.sc.schedule],
                 "free_dof": self.sc.free_dof, "disturbances": vars(self.sc.disturbances),
+                "probe": vars(self.sc.probe) if self.sc.probe else None,
                 "seed": self.sc.seed, "dt_s": self.dt, "firmware": str(self.elf),
                 "firmware_sha256": file_sha256(self.elf), "plant": plant_meta(self.plant),
                 "gain_overrides": self.overrides, "gains_source": self.board.describe(),

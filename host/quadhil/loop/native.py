@@ -38,11 +38,11 @@ Stop = _dynamics.KernelStop
 
 
 def general_path_reason(*, live, on_step, pace, rc_schedule, disturbances,
-                        jitter_cycles: int) -> str | None:
+                        jitter_cycles: int, probe=None) -> str | None:
     """Why a lockstep run needs Python on every step, or None when it can take the fast path."""
     d = disturbances
     for reason, needed in (("live view", live is not None), ("on_step", on_step is not None),
-                           ("paced", bool(pace)),
+                           ("paced", bool(pace)), ("state probe", probe is not None),
                            ("RC schedule", rc_schedule is not None), ("HIL frame drops", bool(d.drop)),
                            ("HIL jitter", jitter_cycles != 0), ("gusts", bool(d.gust_std))):
         if needed:
