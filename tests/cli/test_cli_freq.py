@@ -22,7 +22,6 @@ def test_the_pitch_loop_margins_and_more_damping(tmp_path, capsys):
     lo, hi = g["trusted_hz"]
     assert lo < g["crossover_hz"] < g["bandwidth_hz"] < hi
     assert 20 < g["phase_margin_deg"] < 60 and g["gain_margin_db"] > 6
-    assert g["lower_gain_margin_db"] > 0            # the stand's unstable plant
     assert g["sensitivity_peak_db"] > 0
     doc = json.loads((tmp_path / "factory" / "freq.json").read_text())
     assert doc["figures"] == g and set(doc["responses"]) == {

@@ -29,7 +29,7 @@ def register(sub) -> None:
     loops = list(dict.fromkeys(a.loop for a in axes.AXES.values()))
     f.add_argument("--loop", required=True, choices=loops, help="the loop to measure")
     f.add_argument("--amplitude", type=Number("--amplitude", 0, 1000, lo_open=True),
-                   help="chirp amplitude, deg for an attitude loop (default 1), m for a "
+                   help="chirp amplitude, deg for an attitude loop (default 0.25), m for a "
                         "position loop (default 0.05)")
     f.add_argument("--f0", type=Number("--f0", 0, 100, lo_open=True, unit="Hz"),
                    help="start frequency, Hz (default 0.2 attitude, 0.05 position)")

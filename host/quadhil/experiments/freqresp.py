@@ -23,8 +23,10 @@ LOOP_AXIS = {a.loop: name for name, a in axes.AXES.items()}
 LEAD_S = 1.0                # hover before the chirp
 LOOP_CURVE = "loop gain L"
 # Defaults per kind of loop: attitude loops cross over at a few Hz, position loops well below
-# 1 Hz. (f0, f1 in Hz, chirp s, Welch segment s, amplitude in the display unit)
-DEFAULTS = {"deg": (0.2, 31.0, 120.0, 8.0, 1.0), "m": (0.05, 5.0, 240.0, 32.0, 0.05)}
+# 1 Hz. (f0, f1 in Hz, chirp s, Welch segment s, amplitude in the display unit.) The probe's
+# rate grows with frequency: 0.25 deg at 31 Hz is 0.85 rad/s, 94 us through a kd of 110, inside
+# the 250 us output limit (1 deg saturated such a loop and read its margins off a clipped one).
+DEFAULTS = {"deg": (0.2, 31.0, 120.0, 8.0, 0.25), "m": (0.05, 5.0, 240.0, 32.0, 0.05)}
 
 
 @dataclass(frozen=True)
