@@ -7,6 +7,7 @@ import pytest
 
 from quadhil.analysis import metrics
 from quadhil.analysis.metrics import Comparison
+from quadhil.analysis.sweep_table import sweep_table
 
 
 def second_order_step(t, zeta=0.5, wn=2 * math.pi):
@@ -233,7 +234,7 @@ def comparison(axis, rmse, r=0.9, oa=5.0):
 def test_sweep_table_text_marks_lowest_rmse_in_degrees():
     rows = [("HIL Sim #1", 0.10, comparison("pitch", math.radians(3.17))),
             ("HIL Sim #2", 0.165, comparison("pitch", math.radians(1.96), r=0.84))]
-    lines = metrics.sweep_table(rows).splitlines()
+    lines = sweep_table(rows).splitlines()
     assert lines[0].split() == ["Trial", "Coefficient", "RMSE", "(deg)", "R", "O", "(%)",
                                 "f_med", "(Hz)"]
     assert lines[2].split() == ["HIL", "Sim", "#1", "0.1", "3.17", "0.90", "5.00", "1.60"]
@@ -246,7 +247,7 @@ def test_sweep_table_text_marks_lowest_rmse_in_degrees():
 def test_sweep_table_markdown_in_metres():
     rows = [("kz", 0.10, comparison("z", 0.07, oa=None)),
             ("kz", 0.20, comparison("z", 0.14))]
-    md = metrics.sweep_table(rows, markdown=True).splitlines()
+    md = sweep_table(rows, markdown=True).splitlines()
     assert md[0] == "| Trial | Coefficient | RMSE (m) | R | O (%) | f_med (Hz) |"
     assert md[1] == "| --- | --- | --- | --- | --- | --- |"
     assert md[2] == "| **kz** | **0.1** | **0.07** | **0.90** | **-** | **1.60** |"
@@ -256,7 +257,7 @@ def test_sweep_table_markdown_in_metres():
 
 def test_sweep_table_rejects_mixed_axes():
     with pytest.raises(ValueError, match="mix axes"):
-        metrics.sweep_table([("a", 1, comparison("z", 1)), ("b", 2, comparison("x", 1))])
+        sweep_table([("a", 1, comparison("z", 1)), ("b", 2, comparison("x", 1))])
 
 
 # --- load_trace -----------------------------------------------------------------------------

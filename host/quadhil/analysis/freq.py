@@ -172,7 +172,8 @@ def figures(loop_name: str, setpoint: Response | None, loop: Response,
     ok = loop.f[loop.trusted]
     return Figures(loop_name, bandwidth(setpoint) if setpoint is not None else None,
                    m.crossover_hz, m.phase_margin_deg, m.phase_crossover_hz, m.gain_margin_db,
-                   m.lower_gain_margin_db, peak, peak_hz, (float(ok[0]), float(ok[-1])) if len(ok) else None)
+                   m.lower_gain_margin_db, peak, peak_hz,
+                   (float(ok[0]), float(ok[-1])) if len(ok) else None)
 
 
 def response_dict(r: Response, low: float = -180.0) -> dict:

@@ -1,14 +1,13 @@
 """Step-response metrics: the one record of a step run's figures (step_metrics) that every output
 prints or stores, and the paper's comparison (section II.C): truncate each trace to its motion
 onset, window it per axis, resample to 100 Hz, then RMSE, Pearson R, percent overshoot O and
-median power frequency f_med; plus the drag-sweep table (the paper's Tables 2-5).
+median power frequency f_med.
 
 Traces are (t, y) numpy arrays in the run log's SI units (rad, m, z down)."""
 
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -367,39 +366,3 @@ def start_value(t, y, commanded_at: float | None = None) -> float:
         raise ValueError(f"the trace ends at {t[-1]:g} s, before the step command at "
                          f"{commanded_at:g} s")
     return float(y[after[0]])
-
-
-def sweep_table(rows, markdown: bool = False, reference_label: str = "Experimental") -> str:
-    """The paper's table: one line per (trial, coefficient, Comparison) in rows, then a line for
-    the shared trace B (its O and f_med only). Angles are shown in degrees, values to 2
-    decimals. The row with the lowest RMSE is marked: " *" in text, bold in Markdown."""
-    rows = list(rows)
-    if not rows:
-        raise ValueError("sweep_table needs at least one row")
-    axes = {c.axis for _, _, c in rows}
-    if len(axes) != 1:
-        raise ValueError(f"sweep_table rows mix axes: {', '.join(sorted(axes))}")
-    scale, unit = (180.0 / math.pi, "deg") if rows[0][2].axis in ANGLE_AXES else (1.0, "m")
-    best = min(range(len(rows)), key=lambda i: rows[i][2].rmse)
-
-    def num(v, spec=".2f"):
-        return "-" if v is None else format(v, spec) if isinstance(v, numbers.Real) else str(v)
-
-    header = ["Trial", "Coefficient", f"RMSE ({unit})", "R", "O (%)", "f_med (Hz)"]
-    body = [[str(trial), num(coef, "g"), num(c.rmse * scale), num(c.r), num(c.overshoot_a_pct),
-             num(c.fmed_a_hz)] for trial, coef, c in rows]
-    ref = rows[0][2]
-    body.append([reference_label, "-", "-", "-", num(ref.overshoot_b_pct), num(ref.fmed_b_hz)])
-    if markdown:
-        body[best] = [f"**{c}**" for c in body[best]]
-        lines = [header, ["---"] * len(header)] + body
-        return "\n".join("| " + " | ".join(r) + " |" for r in lines) + "\n\nBold: lowest RMSE.\n"
-    body[best][0] += " *"
-    widths = [max(len(r[i]) for r in [header] + body) for i in range(len(header))]
-
-    def line(r):
-        # Trial names left-aligned, numbers right-aligned so the decimal points line up.
-        return "  ".join(c.ljust(w) if i == 0 else c.rjust(w)
-                         for i, (c, w) in enumerate(zip(r, widths)))
-    lines = [header, ["-" * w for w in widths]] + body
-    return "\n".join(line(r) for r in lines) + "\n* lowest RMSE\n"

@@ -10,13 +10,14 @@ from pathlib import Path
 from quadhil import axes
 from quadhil.board.gains import GAIN_KEYS, LOOPS, default_gains, read_gains, write_gains
 from quadhil.board.msp import MspError
-from quadhil.cli import options as opt
+from quadhil.cli import options as opt, tune_limits
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError
 from quadhil.cli.output import print_gains, say
 from quadhil.cli.values import DaskAddress, InputFile, Number
 from quadhil.experiments import (PARAM_AXIS, STRATEGIES, VARIATIONS, ExperimentError,
                                  make_executor, parse_sweep_spec, run_sweep, tune_gains)
-from quadhil.experiments.tune import check_inputs, check_margins
+from quadhil.experiments.tune import check_inputs
+from quadhil.experiments.tune_limits import check_margins
 from quadhil.experiments.tune_report import summary_lines
 
 # Tests point this at a model of the loop; None flies the firmware ELF under the emulator.
@@ -147,22 +148,7 @@ def register(sub) -> None:
     t.add_argument("--save", action="store_true", help="persist the result (EEPROM_WRITE)")
     t.add_argument("--yes", action="store_true",
                    help="write the result to a real --target without asking")
-    c = t.add_argument_group("constraints on the --axis step (met by the tuned gains, or exit 1)")
-    c.add_argument("--max-overshoot", type=Number("--max-overshoot", 0, 1000, lo_open=True,
-                                                  unit="%"), metavar="PCT",
-                   help="largest overshoot, %%")
-    c.add_argument("--max-settling", type=Number("--max-settling", 0, 3600, lo_open=True,
-                                                 unit="s"), metavar="S",
-                   help="longest settling time into the axis's band, s")
-    c.add_argument("--max-final-error", type=Number("--max-final-error", 0, 1000, lo_open=True),
-                   metavar="E", help="largest |final error|: deg for an angle, m for a position")
-    c.add_argument("--min-phase-margin", type=Number("--min-phase-margin", 0, 180, lo_open=True,
-                                                     unit="deg"), metavar="DEG",
-                   help="least phase margin of each tuned loop (measured on the result, as "
-                        "`quadhil freq` does)")
-    c.add_argument("--min-gain-margin", type=Number("--min-gain-margin", 0, 100, lo_open=True,
-                                                    unit="dB"), metavar="DB",
-                   help="least gain margin of each tuned loop, likewise")
+    tune_limits.add_options(t)
     t.add_argument("--no-write", action="store_true",
                    help="tune only: do not write the result to the target")
     t.add_argument("--budget", type=Number("--budget", lo=1, integer=True), default=40,
@@ -322,10 +308,10 @@ def cmd_tune(args) -> int:
                    budget=args.budget, method=args.method, objective=args.objective,
                    overshoot_weight=args.overshoot_weight, robust=args.robust,
                    reference=args.reference, ref_column=args.ref_column,
-                   constraints=constraints(args))
+                   constraints=tune_limits.constraints(args))
     # Every check that needs no board, before the target is asked or anything flies.
     loops = check_inputs(args.axis, **tune_kw)["loops"]
-    margins = {"phase_margin_deg": args.min_phase_margin, "gain_margin_db": args.min_gain_margin}
+    margins = tune_limits.margins(args)
     check_margins(margins, loops, inputs["runner"])
 
     # The runs fly the board image; the start is its gains (a gain file's, the factory's, or
@@ -341,7 +327,7 @@ def cmd_tune(args) -> int:
                 base = read_gains(c)
             except MspError as e:
                 raise CliError(f"reading gains from {args.target}: {e}", EXIT_TARGET) from None
-    confirm = None if args.no_write else write_confirmation(args)
+    confirm = None if args.no_write else tune_limits.write_confirmation(args)
     res = tune_gains(args.axis, base_gains=base, keep_evals=args.keep_evals, board=board,
                      margins=margins, **tune_kw, **inputs)
 
@@ -377,28 +363,6 @@ def cmd_tune(args) -> int:
     print(f"results: {res.out_dir}/tune.json, history.csv{plots}")
     print(f"gains:   {res.gain_file} (fly them with --gains {res.gain_file})")
     return EXIT_FAIL if res.unmet else 0
-
-
-def constraints(args) -> dict:
-    """--max-overshoot, --max-settling, --max-final-error as tune's constraints (SI)."""
-    error = args.max_final_error
-    if error is not None:
-        error = axes.get(args.axis).from_display(error)
-    return {"overshoot_pct": args.max_overshoot, "settling_time_s": args.max_settling,
-            "final_error": error}
-
-
-def write_confirmation(args):
-    """Checked before anything flies: writing the result to a real board needs a yes on the
-    terminal or --yes (as `hil` arms); the emulated board needs neither. Returns the question
-    confirm(gain_file), asked once the tuning is done."""
-    if args.target == "emu" or args.yes:
-        return lambda gain_file: None
-    opt.check_confirmable(args.yes, f"tune writes its gains to {args.target}: confirm on a "
-                                    "terminal, or pass --yes (or --no-write)")
-    return lambda gain_file: opt.confirm(
-        f"write the tuned gains to {args.target}? [y/N] ",
-        f"not written to {args.target}: not confirmed (the gains are in {gain_file})")
 
 
 # --- report --------------------------------------------------------------------------------------

@@ -12,6 +12,7 @@ from pathlib import Path
 
 from quadhil import axes
 from quadhil.analysis import metrics
+from quadhil.analysis.sweep_table import sweep_table
 from quadhil.board import gain_file
 from quadhil.experiments.costs import (axis_trace, check_axis, setpoint_trace, step_columns,
                                       step_scenario)
@@ -290,7 +291,7 @@ def _tables(rows: list[SweepRow], ref_label: str) -> tuple[str, str]:
     table_rows = [(r.trial, r.value, r.comparison) for r in rows if r.comparison is not None]
     if not table_rows:
         return ("(no run gave a comparison)\n",) * 2
-    return tuple(metrics.sweep_table(table_rows, markdown=md, reference_label=ref_label)
+    return tuple(sweep_table(table_rows, markdown=md, reference_label=ref_label)
                  for md in (False, True))
 
 

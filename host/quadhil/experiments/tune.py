@@ -16,26 +16,22 @@ from pathlib import Path
 from quadhil.board import gain_file
 from quadhil.board.gains import GAIN_KEYS, default_gains
 from quadhil.experiments import cascade, freqresp, robust as rb, tune_report
-from quadhil.experiments.costs import (ConstrainedJudge, Constraints, StepJudge, check_axis,
-                                       check_objective, load_reference, step_scenario)
+from quadhil.experiments.costs import (ConstrainedJudge, StepJudge, check_axis, check_objective,
+                                       load_reference, step_scenario)
 from quadhil.experiments.errors import ExperimentError
 from quadhil.experiments.executors import open_batch, run_tasks
 from quadhil.experiments.params import parse_param_overrides
 from quadhil.experiments.search import TunePlan, f32, fly_search
 from quadhil.experiments.tasks import STEP_PERIOD_S, RunTask, task_elf
+from quadhil.experiments.tune_limits import check_constraints, check_margins, margin_rows
 from quadhil.experiments.tune_report import TuneResult, StageResult
 
 # Default bounds as factors of the protocol.toml default gain, searched in log2 space.
 TUNE_BOUNDS = {"kp": (0.25, 4.0), "ki": (0.125, 4.0), "kd": (0.25, 4.0),
                "i_limit": (0.5, 2.0), "out_limit": (0.5, 2.0)}
 TUNE_KEYS = ("kp", "ki", "kd")
-# The figures a tuning may be constrained on, and the option that sets each
-CONSTRAINED = {"overshoot_pct": "--max-overshoot", "settling_time_s": "--max-settling",
-               "final_error": "--max-final-error"}
-# The margins a tuning may require of each tuned loop (measured by experiments.freqresp on the
-# tuned gains, and on the start's for comparison), and the option that sets each
-MARGINS = {"phase_margin_deg": "--min-phase-margin", "gain_margin_db": "--min-gain-margin"}
 METHODS = ("nelder-mead", "de")
+
 
 
 @dataclass(frozen=True)
@@ -107,12 +103,12 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
     robust: each loop's nominal optimum first, then from there every candidate flies
     robust.VARIATIONS and costs its worst case. reference: a recorded trace of the `axis`
     step; the cost is the RMSE to it (metrics.compare). constraints: step record figure ->
-    the largest value the tuned gains may fly on every flight (CONSTRAINED: overshoot_pct,
-    settling_time_s, final_error by magnitude, SI); a candidate that breaks one costs more
-    (costs.Constraints), and the result says which ones the tuned gains still break.
-    margins: MARGINS figure -> the least each tuned loop must keep, measured on the firmware
-    (the frequency response at the loop's measurement, experiments.freqresp) for the start and
-    the tuned gains once the search is done: reported and judged, not searched.
+    the largest value the tuned gains may fly on every flight (tune_limits.CONSTRAINED:
+    overshoot_pct, settling_time_s, final_error by magnitude, SI); a candidate that breaks one
+    costs more (costs.Constraints), and the result says which ones the tuned gains still break.
+    margins: tune_limits.MARGINS figure -> the least each tuned loop must keep, measured on the
+    firmware (the frequency response at the loop's measurement, experiments.freqresp) for the
+    start and the tuned gains once the search is done: reported and judged, not searched.
     method "nelder-mead" (default): bounded Nelder-Mead from the start, its initial simplex
     one parallel batch - the better use of a small budget; "de": differential_evolution
     (seeded, every generation one parallel batch) - the better use of many workers. At most
@@ -205,58 +201,17 @@ def _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, 
                   elf, dt, board, out_dir, work)
 
 
-def _limits(given: dict | None, options: dict, what: str) -> dict:
-    """figure -> limit of the given ones that are set: known figures, each a number > 0."""
-    out = {}
-    for k, v in (given or {}).items():
-        if k not in options:
-            raise ExperimentError(f"unknown {what} {k!r}; use one of {', '.join(options)}")
-        if v is None:
-            continue
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ExperimentError(f"{options[k]} must be a number > 0, got {v!r}")
-        out[k] = float(v)
-    return out
-
-
-def check_constraints(constraints: dict | None, axis: str) -> Constraints:
-    """The constraints as costs.Constraints on the axis's step."""
-    return Constraints(tuple(_limits(constraints, CONSTRAINED, "constraint").items()), axis)
-
-
-def check_margins(margins: dict | None, loops, runner) -> dict:
-    """The margin limits, for loops that have a step axis, on the firmware."""
-    wanted = _limits(margins, MARGINS, "margin")
-    if wanted:
-        if runner is not None:
-            raise ExperimentError(f"{', '.join(MARGINS[k] for k in wanted)}: margins are "
-                                  "measured on the firmware, not on a model of the loop")
-        bad = [lp for lp in loops if lp not in freqresp.LOOP_AXIS]
-        if bad:
-            raise ExperimentError(f"{', '.join(MARGINS[k] for k in wanted)}: no step axis "
-                                  f"measures the loop {', '.join(bad)}")
-    return wanted
-
-
 def _margin_rows(s: _Setup, stages, wanted: dict) -> list[dict]:
-    """Each tuned loop's margins with the start's and the tuned gains (its probe run, in
-    OUT/freq-LOOP-start and -tuned), against the limits: constraint rows of kind "min"."""
+    """The tuned loops' margins, start and tuned (their probe runs in OUT/freq-LOOP-WHICH)."""
     final = {n: dict(g) for n, g in s.start.items()}
     for st in stages:
         final.update(st.best)
-    rows = []
-    for lp in s.loops:
-        p = freqresp.plan(lp)
-        got = {which: freqresp.fly(p, s.elf, s.board, s.out_dir / f"freq-{lp}-{which}",
-                                   gains=travelling(g, s.defaults, s.loops), setpoint=False,
-                                   plot=which == "tuned").figures
-               for which, g in (("start", s.start), ("tuned", final))}
-        for k, limit in wanted.items():
-            a, b = getattr(got["start"], k), getattr(got["tuned"], k)
-            rows.append({"scenario": f"{lp} loop", "axis": p.axis, "figure": k, "kind": "min",
-                         "limit": limit, "start": a, "tuned": b,
-                         "met": b is not None and b >= limit})
-    return rows
+
+    def fly(lp: str, which: str, gains: dict):
+        return freqresp.fly(freqresp.plan(lp), s.elf, s.board, s.out_dir / f"freq-{lp}-{which}",
+                            gains=travelling(gains, s.defaults, s.loops), setpoint=False,
+                            plot=which == "tuned").figures
+    return margin_rows(s.loops, s.start, final, wanted, fly)
 
 
 def _judge(objective, overshoot_weight, robust, reference):

@@ -14,9 +14,10 @@ from pathlib import Path
 from quadhil import axes
 from quadhil.board import gain_file
 from quadhil.experiments import robust as rb
-from quadhil.analysis.metrics import (change, judged, settling_shown, shown, si_unit,
-                                      step_metrics)
+from quadhil.analysis.metrics import settling_shown, shown, si_unit, step_metrics
 from quadhil.experiments.costs import FAIL_COST
+from quadhil.experiments.tune_limits import (constraint_lines, constraint_rows, figure_warnings,
+                                             result_line)
 
 EDGE = 0.05                 # a tuned gain this close to a bound, as a share of the log2 range
 
@@ -142,48 +143,6 @@ def _widen(plan, lp: str, k: str, side: str) -> str:
                 f"bound can widen it: tune other gains (--tune) or another loop (--loops)")
     return (f"widen it, e.g. --bounds {lp}.{k}={lo:.4g}:{min(2 * hi, top):.4g} (factors of "
             f"{d:g})")
-
-
-# The record's figures compared before and after, and what the warnings call them
-COMPARED = {"overshoot_pct": "overshoot", "settling_time_s": "settling time",
-            "rise_time_s": "rise time", "final_error": "final error",
-            "rmse": "RMSE to the step", "oscillation": "swing at the end"}
-
-
-def _keyed(key: str, axis: str) -> str:
-    return f"{key}_{si_unit(axis)}" if key in ("final_error", "rmse", "oscillation") else key
-
-
-def figure_warnings(rows: list[dict]) -> list[str]:
-    """A line per figure of a scenario that the tuned gains fly worse than the start (in its
-    direction: metrics.change), and per scenario they leave oscillating: a lower cost never
-    hides a figure that got worse."""
-    out = []
-    for r in rows:
-        a, b, axis = r["start"], r["tuned"], r["axis"]
-        if "error" in a or "error" in b:
-            continue
-        for key, name in COMPARED.items():
-            k = _keyed(key, axis)
-            if change(k, a[k], b[k]) == "regressed":
-                out.append(f"warning: {r['scenario']}: the {name} got worse with the tuned "
-                           f"gains: {shown(axis, k, a[k])} -> {shown(axis, k, b[k])}")
-        if b["oscillating"] and not a["oscillating"]:
-            out.append(f"warning: {r['scenario']}: the tuned gains leave it oscillating "
-                       f"({settling_shown(axis, b)})")
-    return out
-
-
-def constraint_rows(constraints, rows: list[dict]) -> list[dict]:
-    """Each constraint on each scenario: its limit, the start's and the tuned value, met."""
-    out = []
-    for r in rows:
-        for k, limit in constraints.keyed(r["axis"]) if constraints else ():
-            a, b = r["start"].get(k), r["tuned"].get(k)
-            met = "error" not in r["tuned"] and judged(k, b) <= limit
-            out.append({"scenario": r["scenario"], "axis": r["axis"], "figure": k,
-                        "kind": "max", "limit": limit, "start": a, "tuned": b, "met": met})
-    return out
 
 
 def regression_warnings(rows: list[dict]) -> list[str]:
@@ -383,34 +342,3 @@ def summary_lines(res: TuneResult) -> list[str]:
     lines += ["", *table_lines(res.scenarios, res.objective), TABLE_NOTE, *res.warnings]
     lines += constraint_lines(res.constraints)
     return lines + [result_line(res)]
-
-
-def constraint_lines(constraints: list[dict]) -> list[str]:
-    return [f"constraint {c['scenario']}: "
-            f"{_magnitude(c['figure'])} {'>=' if c['kind'] == 'min' else '<='} "
-            f"{shown(c['axis'], c['figure'], c['limit']).lstrip('+')}: start "
-            f"{shown(c['axis'], c['figure'], c['start'])} -> tuned "
-            f"{shown(c['axis'], c['figure'], c['tuned'])}, {'met' if c['met'] else 'NOT MET'}"
-            for c in constraints]
-
-
-def _magnitude(key: str) -> str:
-    return f"|{key}|" if key.startswith("final_error") else key
-
-
-def result_line(res: TuneResult) -> str:
-    """The tuning's outcome in one line: never a bare success while a constraint is broken or a
-    figure got worse."""
-    if res.unmet:
-        return (f"result: NOT MET: the tuned gains break {len(res.unmet)} of "
-                f"{len(res.constraints)} constraints; loosen them, widen --bounds or raise "
-                "--budget")
-    worse = [w for w in res.warnings if " got worse " in w or "leave it oscillating" in w
-             or "worse than the start" in w]
-    if not res.improved:
-        return "result: no better gains found: the start is kept"
-    met = "every constraint met" if res.constraints else f"{res.objective} cost lower"
-    if worse:
-        n = len(worse)
-        return f"result: {met}, but {n} figure{'s' * (n > 1)} got worse (the warnings above)"
-    return f"result: {met}, no figure got worse"
