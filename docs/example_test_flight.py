@@ -8,10 +8,11 @@ from quadhil.pytest_plugin import assert_flight
 
 
 def test_pitch_step_meets_its_spec(closed_loop):
-    # on the single-axis stand, the default pitch rig (flown: 48 % overshoot, settled in 2.2 s)
+    # on the single-axis stand, the default pitch rig: at most the 15 % overshoot of the paper's
+    # HIL pitch trials (flown: 13.7 %, settled in 2.2 s, rise 0.18 s, 0.10 deg off at the end)
     flight = closed_loop(scenario.step("pitch"))
-    assert_flight(flight, overshoot_pct=55.0, settling_time_s=2.5, rise_time_s=0.3,
-                  final_error=0.005)
+    assert_flight(flight, overshoot_pct=15.0, settling_time_s=2.5, rise_time_s=0.25,
+                  final_error=0.003)
 
 
 def test_altitude_step_meets_its_spec(closed_loop):

@@ -61,6 +61,19 @@ AXES: dict[str, Axis] = {a.name: a for a in (
     _position("y", "pos_y", 10.0, "xyzrpy"),
     _position("z", "alt", 14.0, "zrpy"),        # the paper's Z runs held x and y at zero
 )}
+# What the paper's rigs showed, as bounds the factory gains must fly each default step within:
+# the most overshoot, settled into the band within the paper's window (Axis.window_s) and not
+# oscillating at the end. Pitch: the top of its HIL pitch trials (Table 3, 2.00-15.02 %); yaw, z
+# and x: the measured trial of each (Tables 2, 4, 5: 43.67, 29.96, 36.94 %; their HIL trials
+# ranged 51.7-103.6, 18.0-70.6 and 14.4-90.0 %). Roll and y by the vehicle's symmetry.
+PAPER_OVERSHOOT_PCT = {"roll": 15.0, "pitch": 15.0, "yaw": 43.67, "x": 36.94, "y": 36.94,
+                       "z": 29.96}
+PAPER_SOURCE = {"roll": "the paper's HIL pitch trials, Table 3, by symmetry",
+                "pitch": "the paper's HIL pitch trials, Table 3",
+                "yaw": "the paper's measured yaw trial, Table 2",
+                "x": "the paper's measured x trial, Table 5",
+                "y": "the paper's measured x trial, Table 5, by symmetry",
+                "z": "the paper's measured z trial, Table 4"}
 NAMES = tuple(AXES)
 ANGLE_AXES = tuple(n for n, a in AXES.items() if a.is_angle)
 

@@ -61,16 +61,17 @@ def test_a_halved_pitch_kp_regresses_and_names_the_metrics(made, half_kp, capsys
     assert code == 1
     out = capsys.readouterr().out
     verdict = next(ln for ln in out.splitlines() if ln.startswith("pitch    "))
-    assert re.match(r"pitch +regressed +gains now gain file .*half-kp\.json \(gains [0-9a-f]{12}\), "
-                    r"baseline EEPROM image .*none\.bin \(none yet: factory defaults\) "
+    assert re.match(r"pitch +regressed +gains now gain file .*half-kp\.json "
+                    r"\(gains [0-9a-f]{12}\), baseline EEPROM image .*none\.bin \(none yet: factory defaults\) "
                     r"\(gains [0-9a-f]{12}\); firmware [0-9a-f]{12} \(as the baseline's\)$",
                     verdict), verdict
     table = out.split("regressed:\n", 1)[1]
     regressed = {m.group(1) for m in re.finditer(r"^pitch +(\w+) ", table, re.M)}
-    # On the pitch stand gravity's moment about the pivot still speeds the rise: the softer
-    # loop shows in the overshoot (48 -> 71 %)
-    assert "overshoot_pct" in regressed, out
-    assert re.search(r"^pitch +overshoot_pct +48\.01 % +7\d\.\d\d % +<= 50\.01 %$", table, re.M), out
+    # On the pitch stand the softer loop rises slower, and its unstable plant overshoots more
+    # (13.7 -> 30.2 %)
+    assert {"overshoot_pct", "rise_time_s"} <= regressed, out
+    assert re.search(r"^pitch +overshoot_pct +13\.70 % +[23]\d\.\d\d % +<= 15\.70 %$", table,
+                     re.M), out
     # The yaw step never pitches (pitch exactly 0 throughout): the pitch gain can move at most
     # its timing columns, within tolerance (bit-identical on the current firmware)
     assert "yaw      bit-identical" in out or "yaw      within tolerance" in out, out
@@ -85,7 +86,7 @@ def test_a_halved_pitch_kp_regresses_and_names_the_metrics(made, half_kp, capsys
     assert int(suite.get("failures")) == sum(c.find("failure") is not None
                                              for c in cases.values())
     md = (made / "bad.md").read_text()
-    assert "| pitch | overshoot_pct | 48.01 % |" in md and "**regressed**" in md
+    assert "| pitch | overshoot_pct | 13.70 % |" in md and "**regressed**" in md
     assert re.search(r"^- gains now: gain file .*half-kp\.json \(gains [0-9a-f]{12}\)$", md, re.M)
     props = {p.get("name"): p.get("value") for p in suite.iter("property")}
     assert "half-kp.json" in props["gains"] and "factory defaults" in props["baseline gains"]
@@ -104,7 +105,7 @@ def test_a_better_tune_passes_as_improved_and_says_how_to_rebaseline(made, half_
     assert re.match(r"pitch +improved +gains now factory defaults \(gains [0-9a-f]{12}\), "
                     r"baseline gain file .*half-kp\.json", out), out
     table = out.split("improved:\n", 1)[1]
-    assert re.search(r"^pitch +overshoot_pct +7\d\.\d\d % +48\.01 % +<= 7\d\.\d\d %$",
+    assert re.search(r"^pitch +overshoot_pct +[23]\d\.\d\d % +13\.70 % +<= [23]\d\.\d\d %$",
                      table, re.M), out
     assert f"to make these flights the baseline: quadhil baseline pitch --out {soft} " \
            "--factory" in out

@@ -15,8 +15,15 @@ KEYS = ("overshoot_pct", "settling_time_s", "rise_time_s", "final_error_m", "rms
         "oscillation_m", "oscillating")
 
 
-def sha(path) -> str:
-    return hashlib.sha256(path.read_bytes()).hexdigest()
+TIMING = ("fw_cycle_us", "fw_cycle_max_us")
+
+
+def flown(path) -> str:
+    """The hash of a log without its firmware-stopwatch columns."""
+    rows = [r.split(",") for r in path.read_text().splitlines()]
+    keep = [i for i, c in enumerate(rows[0]) if c not in TIMING]
+    return hashlib.sha256("\n".join(",".join(r[i] for i in keep) for r in rows).encode()
+                          ).hexdigest()
 
 
 def cli_json(capsys, *argv):
@@ -76,6 +83,8 @@ def test_every_command_flies_the_same_x_step_and_reports_the_same_figures(tmp_pa
     for k in ("overshoot_pct", "settling_time_s", "final_error_m"):
         assert shown("x", k, record[k]) in run_row, (k, run_row)
 
-    # One scenario definition: every command flew the same rows
-    assert {name: sha(p) for name, p in logs.items()} == \
-        {name: sha(step_run) for name in logs}
+    # One scenario definition: every command flew the same rows. Only the firmware's own
+    # stopwatch may differ: tune sends the tuned loop's gains at boot, which moves when its
+    # cycles fall (fw_cycle_us, fw_cycle_max_us), not what is flown.
+    assert {name: flown(p) for name, p in logs.items()} == \
+        {name: flown(step_run) for name in logs}

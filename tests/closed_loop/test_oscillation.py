@@ -1,7 +1,8 @@
-"""A sustained oscillation is never reported as simply settled: the pitch step with kp halved
-and kd 10 swings ~0.9 deg p-p at ~1 Hz to the end of its run, inside the 1 deg band, so the band
-alone calls it settled after 1.1 s; the record, the summary and assert_flight say it still
-oscillates. The factory pitch step does not."""
+"""A sustained oscillation is never reported as simply settled: the pitch step with kp 200, ki
+250 and kd 10 (the issue's "kp halved, kd 10" of the earlier factory 400 / 250 / 25) swings ~0.9
+deg p-p at ~1 Hz to the end of its run, inside the 1 deg band, so the band alone calls it
+settled after 1.1 s; the record, the summary and assert_flight say it still oscillates. The
+factory pitch step does not."""
 
 import pytest
 
@@ -11,7 +12,7 @@ from quadhil.board.gains import default_gains
 from quadhil.cli import main as cli_main
 from quadhil.pytest_plugin import assert_flight
 
-SOFT = {**default_gains()["pitch"], "kp": default_gains()["pitch"]["kp"] / 2, "kd": 10.0}
+SOFT = {**default_gains()["pitch"], "kp": 200.0, "ki": 250.0, "kd": 10.0}
 
 
 def test_a_swing_inside_the_band_is_reported(closed_loop, tmp_path, capsys):

@@ -154,8 +154,8 @@ enum Loop : uint8_t {
 struct LoopDefaults { float kp, ki, kd, i_limit, out_limit; uint8_t msp_slot;
                       float msp_scale[3]; };
 constexpr LoopDefaults kLoopDefaults[kLoopCount] = {
-  {400.0f, 250.0f, 25.0f, 60.0f, 250.0f, 0, {2.0f, 1.0f, 0.1f}},  // roll
-  {400.0f, 250.0f, 25.0f, 60.0f, 250.0f, 1, {2.0f, 1.0f, 0.1f}},  // pitch
+  {900.0f, 400.0f, 110.0f, 60.0f, 250.0f, 0, {5.0f, 2.0f, 0.5f}},  // roll
+  {900.0f, 400.0f, 110.0f, 60.0f, 250.0f, 1, {5.0f, 2.0f, 0.5f}},  // pitch
   {270.0f, 10.0f, 110.0f, 60.0f, 200.0f, 2, {4.0f, 1.0f, 1.0f}},  // yaw
   {200.0f, 4.0f, 110.0f, 150.0f, 400.0f, 3, {1.0f, 0.5f, 1.0f}},  // alt
   {0.18f, 0.004f, 0.13f, 0.05f, 0.35f, 4, {0.002f, 0.001f, 0.002f}},  // pos_x

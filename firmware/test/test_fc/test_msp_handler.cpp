@@ -337,9 +337,9 @@ TEST_CASE("ATTITUDE in 0.1 deg and deg; ALTITUDE in cm with altitude = -z") {
 TEST_CASE("PID: the u8 view with each loop's slot and scale; PIDNAMES and BOXNAMES text") {
   Bench b;
   const PidOut p = as<PidOut>(b.send(kMspPid));
-  CHECK(+p.pid[0] == 200);  // roll kp 400 / 2
-  CHECK(+p.pid[1] == 250);  // ki 250 / 1
-  CHECK(+p.pid[2] == 250);  // kd 25 / 0.1
+  CHECK(+p.pid[0] == 180);  // roll kp 900 / 5
+  CHECK(+p.pid[1] == 200);  // ki 400 / 2
+  CHECK(+p.pid[2] == 220);  // kd 110 / 0.5
   CHECK(+p.pid[6] == 68);   // yaw kp 270 / 4, rounded
   const LoopDefaults& pos = kLoopDefaults[kLoopPosX];
   CHECK(+p.pid[12] == static_cast<int>(pos.kp / pos.msp_scale[0] + 0.5f));  // rounded
@@ -355,11 +355,11 @@ TEST_CASE("SET_PID: changed slots retune, unchanged ones keep full precision") {
   const QhSetGainsIn yaw = set_gains(kLoopYaw, 271.3f, 10.0f, 110.0f, 60.0f, 200.0f);
   CHECK(acked(b.send_struct(kMspQhSetGains, yaw), kMspQhSetGains));
   PidOut p = as<PidOut>(b.send(kMspPid));
-  p.pid[0] = 100;  // roll kp -> 200
+  p.pid[0] = 100;  // roll kp -> 500
   p.pid[12] = 50;  // pos kp -> 0.1, both pos_x and pos_y
   CHECK(acked(b.send_struct(kMspSetPid, p), kMspSetPid));
   const fc::Config& c = b.fc.config();
-  CHECK(c.gains[kLoopRoll].kp == doctest::Approx(200.0f));
+  CHECK(c.gains[kLoopRoll].kp == doctest::Approx(500.0f));
   CHECK(c.gains[kLoopRoll].kd == doctest::Approx(kLoopDefaults[kLoopRoll].kd));  // via its byte
   CHECK(c.gains[kLoopRoll].i_limit == 60.0f);
   CHECK(c.gains[kLoopYaw].kp == 271.3f);

@@ -146,8 +146,8 @@ def step_command(t, sp) -> tuple[float, int]:
 
 # A step run still oscillates when, over its last OSCILLATION_S, it swings (peak-to-peak about
 # its trend) by more than OSCILLATION_FRACTION of the step: 0.3 deg of the 15 deg pitch step.
-# The factory steps end within 0.04-1.2 % of theirs, the pitch step with kp halved and kd 10 at
-# 6.1 % (a 1 Hz swing inside the 1 deg band).
+# The factory steps end within 0.01-0.3 % of theirs, the pitch step with kp 200, ki 250, kd 10
+# at 6.1 % (a 1 Hz swing inside the 1 deg band).
 OSCILLATION_S = 1.0
 OSCILLATION_FRACTION = 0.02
 

@@ -81,7 +81,22 @@ def step_lines(s: dict) -> list[str]:
             f"rise 10-90 %:   {show('rise_time_s')}",
             f"rmse to step:   {show(f'rmse_{u}')}",
             f"last {OSCILLATION_S:g} s swing: {show(f'oscillation_{u}')}"
-            + (" (still oscillating)" if s["oscillating"] else "")]
+            + (" (still oscillating)" if s["oscillating"] else ""),
+            f"paper's bound:  {paper_bound(s)}"]
+
+
+def paper_bound(s: dict) -> str:
+    """The step record against axes.PAPER_OVERSHOOT_PCT: overshoot, settled within the paper's
+    window, no swing left; "met" or which part is not."""
+    name = s["axis"]
+    limit, window = axes.PAPER_OVERSHOOT_PCT[name], axes.get(name).window_s
+    broken = [what for what, bad in (
+        ("overshoot", s["overshoot_pct"] > limit),
+        ("settling", s["settling_time_s"] is None or s["settling_time_s"] > window),
+        ("swing", s["oscillating"])) if bad]
+    verdict = "met" if not broken else f"NOT MET ({', '.join(broken)})"
+    return (f"overshoot <= {limit:.2f} % ({axes.PAPER_SOURCE[name]}), settled within "
+            f"{window:g} s, not oscillating: {verdict}")
 
 
 def format_summary(s: dict) -> str:

@@ -277,9 +277,14 @@ def _start(defaults, base_gains, overrides) -> dict:
 
 
 def parse_bounds(items: dict[str, tuple[float, float]] | None, loops, keys) -> dict:
-    """(loop, gain) -> (low, high) factors of the default: TUNE_BOUNDS, then {"kd": ...} for
-    every tuned loop, then {"pitch.kd": ...} for one."""
-    b = {(lp, k): TUNE_BOUNDS[k] for lp in loops for k in keys}
+    """(loop, gain) -> (low, high) factors of the default: TUNE_BOUNDS (its high end at most
+    the firmware's limit), then {"kd": ...} for every tuned loop, then {"pitch.kd": ...} for
+    one."""
+    defaults = default_gains()
+    # the default range stops at the firmware's limit (pitch kp 900 x 4 would pass its 3000)
+    b = {(lp, k): (TUNE_BOUNDS[k][0],
+                   min(TUNE_BOUNDS[k][1], gain_file.limits(lp)[k][1] / defaults[lp][k]))
+         for lp in loops for k in keys}
     named = sorted(_names(items), key=lambda x: x[0] is not None)
     for lp, k, (lo, hi) in named:
         where = f"{lp}.{k}" if lp else k
@@ -291,7 +296,6 @@ def parse_bounds(items: dict[str, tuple[float, float]] | None, loops, keys) -> d
                                   "(factors of the default gain)")
         for one in ([lp] if lp else loops):
             b[(one, k)] = (lo, hi)
-    defaults = default_gains()
     for (lp, k), (_, hi) in b.items():
         top, high = gain_file.limits(lp)[k][1], defaults[lp][k] * hi
         if high > top:
