@@ -77,3 +77,22 @@ def test_tune_judges_the_margins_of_its_result(tmp_path, capsys):
         assert line.endswith(", met" if c["met"] else ", NOT MET"), line
     assert not rows["gain_margin_db"]["met"] and "result: NOT MET" in out
     assert (tmp_path / "t" / "freq-pitch-tuned" / "bode.png").exists()
+
+
+def test_a_margin_limit_steers_the_search(tmp_path, capsys):
+    """Tightening the factory pitch step to 12 % overshoot, budget 12: alone, the search buys it
+    with kp (~1500) and leaves a phase margin under 30 deg; with --min-phase-margin 30 every
+    candidate flies the probe too, and the result keeps the margin."""
+    argv = ["tune", "--axis", "pitch", "--factory", "--no-write", "--budget", "12", "-q",
+            "--max-overshoot", "12"]
+    assert main([*argv, "--out", str(tmp_path / "free")]) == 0
+    capsys.readouterr()
+    free = freq(capsys, tmp_path / "free-freq", "--gains", str(tmp_path / "free" / "gains.json"),
+                "--no-plot")
+    assert free["phase_margin_deg"] < 30
+    assert main([*argv, "--min-phase-margin", "30", "--out", str(tmp_path / "kept")]) == 0
+    out = capsys.readouterr().out
+    assert "(12 candidates, 24 runs)" in out and "result: every constraint met" in out
+    rows = {c["figure"]: c for c in json.loads((tmp_path / "kept" / "tune.json").read_text())[
+        "constraints"]}
+    assert rows["phase_margin_deg"]["tuned"] >= 30 and rows["overshoot_pct"]["tuned"] <= 12

@@ -52,10 +52,10 @@ peak), each per step size; with --reference, the RMSE (rad or m) to the recorded
 paper's preprocessing (each onset-aligned, windowed, resampled to 100 Hz) and nothing else.
 --max-overshoot, --max-settling and --max-final-error constrain the --axis step: a candidate
 that breaks one costs 1 more plus 10x its excess over the limit (as a share of it).
---min-phase-margin and --min-gain-margin are measured on the start and the tuned gains of each
-tuned loop once the search is done (`quadhil freq`'s probe run; judged, not searched). When the
-tuned gains still break a constraint, tune says NOT MET, writes nothing to the target and exits
-1. Every
+--min-phase-margin and --min-gain-margin: every candidate also flies a 40 s probe of each tuned
+loop (`quadhil freq`'s measurement chirp, 0.5-31 Hz) and costs the same way below a margin; the
+start and the tuned gains are then measured with the full 120 s chirp. When the tuned gains
+still break a constraint, tune says NOT MET, writes nothing to the target and exits 1. Every
 figure of the before/after table that got worse is named in a warning and in the result line.
 
 The runs always fly the emulated board; the result is written to --target (default: the emulated

@@ -22,8 +22,8 @@ def add_options(t) -> None:
                    metavar="E", help="largest |final error|: deg for an angle, m for a position")
     c.add_argument("--min-phase-margin", type=Number("--min-phase-margin", 0, 180, lo_open=True,
                                                      unit="deg"), metavar="DEG",
-                   help="least phase margin of each tuned loop (measured on the result, as "
-                        "`quadhil freq` does)")
+                   help="least phase margin of each tuned loop (every candidate flies a probe "
+                        "of it, as `quadhil freq` does)")
     c.add_argument("--min-gain-margin", type=Number("--min-gain-margin", 0, 100, lo_open=True,
                                                     unit="dB"), metavar="DB",
                    help="least gain margin of each tuned loop, likewise")

@@ -14,7 +14,7 @@ import numpy as np
 
 from quadhil import axes, protocol
 from quadhil.analysis.freq import LOOP_PHASE_LOW
-from quadhil.analysis.traces import load_trace
+from quadhil.analysis.traces import column_trace, load_trace
 from quadhil.experiments.errors import ExperimentError
 from quadhil.scenario import Probe, Scenario, Setpoint, TAIL_S
 
@@ -98,10 +98,11 @@ def _window(t, p: Plan):
 
 
 def analyse(p: Plan, setpoint_log: Path | None, probe_log: Path, hz: float):
-    """(Figures, {name: Response}) of the two runs (setpoint_log None: no bandwidth)."""
+    """(Figures, {name: Response}) of the two runs (setpoint_log None: no bandwidth); the probe
+    run's log may be the RunTraces of its axis column a worker read."""
     from quadhil.analysis import freq
     a = axes.get(p.axis)
-    t, y = load_trace(probe_log, value_col=a.column)
+    t, y = column_trace(probe_log, a.column)
     # A row holds the state after its step; the board was sent the previous row's state with
     # the probe at that row's time: row i's state went out at t[i] with probe.value(t[i]).
     n, _ = probe_scenario(p).probe.value(t)

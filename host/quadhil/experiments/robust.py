@@ -58,6 +58,7 @@ class Flight:
     scenario: Scenario
     plant: dict
     about: str = "nominal"
+    judge: object = None            # its own judge (a margin probe's), else the stage's
 
     @property
     def file_name(self) -> str:

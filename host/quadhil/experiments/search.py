@@ -167,7 +167,7 @@ class _Tuner:
                 errors.append(where + out.error)
                 continue
             try:
-                per[flight.name] = p.judge(out.log_or_traces(), flight.axis)
+                per[flight.name] = (flight.judge or p.judge)(out.log_or_traces(), flight.axis)
             except ValueError as e:
                 errors.append(f"{where}metrics: {e}")
         worst = max(per, key=lambda name: per[name]["cost"])
@@ -175,6 +175,8 @@ class _Tuner:
         if many:
             rec.update({f"cost_{name}": c["cost"] for name, c in per.items()}, worst=worst)
         rec.update({c: per[worst].get(c) for c in columns})
+        rec.update({c: per[f.name].get(c) for f in p.flights if f.judge
+                    for c in f.judge.columns(f.axis)})
         rec["error"] = "; ".join(errors) or None
         rec["logs"] = {f.name: t.log_path for f, t in zip(p.flights, tasks)}
         return rec

@@ -23,8 +23,9 @@ from quadhil.experiments.executors import open_batch, run_tasks
 from quadhil.experiments.params import parse_param_overrides
 from quadhil.experiments.search import TunePlan, f32, fly_search
 from quadhil.experiments.tasks import STEP_PERIOD_S, RunTask, task_elf
-from quadhil.experiments.tune_limits import check_constraints, check_margins, margin_rows
-from quadhil.experiments.tune_report import TuneResult, StageResult
+from quadhil.experiments.tune_limits import (check_constraints, check_margins, margin_probes,
+                                             margin_rows)
+from quadhil.experiments.tune_report import StageResult, TuneResult, final_gains
 
 # Default bounds as factors of the protocol.toml default gain, searched in log2 space.
 TUNE_BOUNDS = {"kp": (0.25, 4.0), "ki": (0.125, 4.0), "kd": (0.25, 4.0),
@@ -45,6 +46,7 @@ class _Stage:
     flights: tuple
     kind: str = "nominal"           # or "robust"
     shown: bool = True              # its flights get before/after rows
+    probes: tuple = ()              # margin probes every candidate flies too (no table rows)
 
 
 @dataclass
@@ -80,7 +82,8 @@ class _Setup:
 
     @property
     def total_runs(self) -> int:
-        return self.budget * sum(len(st.flights) for st in self.stages) + self.report_runs
+        return self.budget * sum(len(st.flights) + len(st.probes) for st in self.stages) \
+            + self.report_runs
 
 
 def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = None,
@@ -106,9 +109,10 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
     the largest value the tuned gains may fly on every flight (tune_limits.CONSTRAINED:
     overshoot_pct, settling_time_s, final_error by magnitude, SI); a candidate that breaks one
     costs more (costs.Constraints), and the result says which ones the tuned gains still break.
-    margins: tune_limits.MARGINS figure -> the least each tuned loop must keep, measured on the
-    firmware (the frequency response at the loop's measurement, experiments.freqresp) for the
-    start and the tuned gains once the search is done: reported and judged, not searched.
+    margins: tune_limits.MARGINS figure -> the least each tuned loop must keep, on the
+    firmware (the frequency response at the loop's measurement, experiments.freqresp): every
+    candidate also flies a short probe of the loop, costed by tune_limits.MarginJudge, and the
+    start and the tuned gains are measured with the full chirp once the search is done.
     method "nelder-mead" (default): bounded Nelder-Mead from the start, its initial simplex
     one parallel batch - the better use of a small budget; "de": differential_evolution
     (seeded, every generation one parallel batch) - the better use of many workers. At most
@@ -120,7 +124,8 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
                            (check_axis(axis).loop,), runner)
     s = _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, method,
               objective, overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
-              keep_evals, disturbances, board, robust, reference, ref_column, constraints)
+              keep_evals, disturbances, board, robust, reference, ref_column, constraints,
+              wanted)
     try:
         with open_batch(executor, s.total_runs, "tune", progress, report,
                         _header(s)) as (ex, bar):
@@ -173,7 +178,7 @@ def check_inputs(axis: str, loop=None, loops=None, strategy=None, start=None, ke
 def _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, method,
           objective, overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
           keep_evals, disturbances, board, robust, reference, ref_column,
-          constraints) -> _Setup:
+          constraints, wanted) -> _Setup:
     """Every input checked before anything flies or is written."""
     c = check_inputs(axis, loop, loops, strategy, start, keys, bounds, budget, method,
                      objective, overshoot_weight, robust, reference, ref_column, constraints)
@@ -189,9 +194,12 @@ def _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, 
         own = a == axis                     # --size and --window are the --axis step's
         sc = step_scenario(a, size if own else None, window if own else None, seed,
                            disturbances=disturbances)
-        stages.append(_Stage(lps, a, rb.flights(a, sc, fixed, False), shown=not robust))
+        probes = margin_probes(lps, wanted, fixed)
+        stages.append(_Stage(lps, a, rb.flights(a, sc, fixed, False), shown=not robust,
+                             probes=probes))
         if robust:
-            stages.append(_Stage(lps, a, rb.flights(a, sc, fixed, True), "robust"))
+            stages.append(_Stage(lps, a, rb.flights(a, sc, fixed, True), "robust",
+                                 probes=probes))
     out_dir = Path(out_dir or Path("runs") / f"tune-{'-'.join(tuned)}")
     out_dir.mkdir(parents=True, exist_ok=True)
     work = (out_dir / "evals").resolve() if keep_evals \
@@ -203,15 +211,11 @@ def _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, 
 
 def _margin_rows(s: _Setup, stages, wanted: dict) -> list[dict]:
     """The tuned loops' margins, start and tuned (their probe runs in OUT/freq-LOOP-WHICH)."""
-    final = {n: dict(g) for n, g in s.start.items()}
-    for st in stages:
-        final.update(st.best)
-
     def fly(lp: str, which: str, gains: dict):
         return freqresp.fly(freqresp.plan(lp), s.elf, s.board, s.out_dir / f"freq-{lp}-{which}",
                             gains=travelling(gains, s.defaults, s.loops), setpoint=False,
                             plot=which == "tuned").figures
-    return margin_rows(s.loops, s.start, final, wanted, fly)
+    return margin_rows(s.loops, s.start, final_gains(s.start, stages), wanted, fly)
 
 
 def _judge(objective, overshoot_weight, robust, reference):
@@ -352,7 +356,8 @@ def _fly_stages(s: _Setup, ex, runner, bar, report) -> list[StageResult]:
         plan = TunePlan(i, lps, tuple((lp, k) for lp in lps for k in s.keys), s.method,
                         s.budget, s.seed, s.defaults, {lp: dict(current[lp]) for lp in lps},
                         {p: v for p, v in s.rel_bounds.items() if p[0] in lps},
-                        travelling(others, s.defaults), flights, s.judge, s.elf, s.dt,
+                        travelling(others, s.defaults), flights + st.probes, s.judge, s.elf,
+                        s.dt,
                         s.work_dir / f"stage-{i}" if many else s.work_dir, s.board,
                         f"{'+'.join(lps)}{' robust' if st.kind == 'robust' else ''}: "
                         if many else "")
@@ -366,9 +371,7 @@ def _fly_stages(s: _Setup, ex, runner, bar, report) -> list[StageResult]:
 def _fly_checks(s: _Setup, stages: list[StageResult], ex, runner, bar) -> list[dict]:
     """Per shown stage, {flight: (start log, tuned log)}: the start of the first stage and the
     result of the last are runs of their searches; the rest fly now, as one batch."""
-    final = {n: dict(g) for n, g in s.start.items()}
-    for st in stages:
-        final.update(st.best)
+    final = final_gains(s.start, stages)
     tasks, checks = [], []
     for i, (planned, st) in enumerate(zip(s.stages, stages)):
         if not planned.shown:

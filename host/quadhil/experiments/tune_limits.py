@@ -1,15 +1,18 @@
 """What a tuning is held to and says of itself: the constraints on the --axis step and the
-margins of the tuned loops (checked, then judged start -> tuned), the figures that got worse,
-and the one result line."""
+margins of the tuned loops (checked, searched on, then measured start -> tuned), the figures
+that got worse, and the one result line."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
+from quadhil import protocol
 from quadhil.analysis.metrics import change, judged, settling_shown, shown, si_unit
 from quadhil.experiments import freqresp
-from quadhil.experiments.costs import Constraints
+from quadhil.experiments.costs import CONSTRAINT_SLOPE, CONSTRAINT_STEP, Constraints
 from quadhil.experiments.errors import ExperimentError
+from quadhil.experiments.robust import Flight
 
 # The figures a tuning may be constrained on, and the option that sets each
 CONSTRAINED = {"overshoot_pct": "--max-overshoot", "settling_time_s": "--max-settling",
@@ -50,6 +53,55 @@ def check_margins(margins: dict | None, loops, runner) -> dict:
             raise ExperimentError(f"{', '.join(MARGINS[k] for k in wanted)}: no step axis "
                                   f"measures the loop {', '.join(bad)}")
     return wanted
+
+
+# Every candidate of a tuning with margin limits also flies its loop's probe, shorter than
+# `quadhil freq`'s: 40 s from 0.5 Hz reads the factory pitch loop's phase margin within 0.1 deg
+# and its gain margin within 0.4 dB of the 120 s chirp, in 0.8 s instead of 2.9 s.
+SEARCH_PROBE = {"duration": 40.0, "f0": 0.5}
+
+
+@dataclass(frozen=True)
+class MarginJudge:
+    """A margin probe's cost: 0 while every limit is met, else CONSTRAINT_STEP plus
+    CONSTRAINT_SLOPE times each shortfall as a share of its limit (a margin not measured in
+    the trusted band counts as a whole limit short), so that the worst-of-flights cost a
+    candidate takes is its step's when the margins hold."""
+    plan: freqresp.Plan
+    limits: tuple[tuple[str, float], ...]
+
+    label = "margins"
+
+    def columns(self, axis: str) -> tuple[str, ...]:
+        return tuple(k for k, _ in self.limits)
+
+    def __call__(self, log, axis: str) -> dict:
+        figs, _ = freqresp.analyse(self.plan, None, log, 1.0 / protocol.load().step_period_s)
+        out = {k: getattr(figs, k) for k, _ in self.limits}
+        cost = 0.0
+        for k, limit in self.limits:
+            v = out[k]
+            if v is None or v < limit:
+                short = 1.0 if v is None else (limit - v) / limit
+                cost += CONSTRAINT_STEP + CONSTRAINT_SLOPE * short
+        out["cost"] = cost
+        return out
+
+
+def margin_probes(loops, wanted: dict, fixed: dict) -> tuple:
+    """The probe flights (robust.Flight with a MarginJudge) of the tuned loops that have a step
+    axis, when margins are wanted."""
+    if not wanted:
+        return ()
+    out = []
+    for lp in loops:
+        if lp not in freqresp.LOOP_AXIS:
+            continue
+        plan = freqresp.plan(lp, **SEARCH_PROBE)
+        out.append(Flight(f"{plan.axis}:margins", plan.axis, freqresp.probe_scenario(plan),
+                          dict(fixed), f"the {lp} loop's margins (a {plan.duration:g} s probe)",
+                          MarginJudge(plan, tuple(wanted.items()))))
+    return tuple(out)
 
 
 def margin_rows(loops, start: dict, final: dict, wanted: dict, fly) -> list[dict]:

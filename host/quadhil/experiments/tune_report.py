@@ -101,6 +101,14 @@ class TuneResult:
         return None if path is None else Path(path).relative_to(self.out_dir).as_posix()
 
 
+def final_gains(start: dict, stages) -> dict:
+    """Every loop's gains after the stages: the start, each stage's best on top."""
+    final = {n: dict(g) for n, g in start.items()}
+    for st in stages:
+        final.update(st.best)
+    return final
+
+
 def stage_result(plan, history: list[dict], kind: str, shown: bool) -> StageResult:
     first = history[0]
     best = min(history, key=lambda r: (r["cost"], r["eval"]))
@@ -160,9 +168,7 @@ def finish(s, stages: list[StageResult], checks: list[dict], described: str,
            wall_s: float, margins: list[dict] | None = None) -> TuneResult:
     """The before/after rows from the check logs, the logs and plots kept, the files written;
     margins: the measured margin constraint rows (tune._margin_rows)."""
-    final = {n: dict(g) for n, g in s.start.items()}
-    for st in stages:
-        final.update(st.best)
+    final = final_gains(s.start, stages)
     shown = [(planned, st) for planned, st in zip(s.stages, stages) if planned.shown]
     single = sum(len(planned.flights) for planned, _ in shown) == 1
     rows, plots = [], {}
