@@ -1,14 +1,13 @@
 """Step-response metrics: the one record of a step run's figures (step_metrics) that every output
 prints or stores, and the paper's comparison (section II.C): truncate each trace to its motion
 onset, window it per axis, resample to 100 Hz, then RMSE, Pearson R, percent overshoot O and
-median power frequency f_med; plus the drag-sweep table (the paper's Tables 2-5).
+median power frequency f_med.
 
 Traces are (t, y) numpy arrays in the run log's SI units (rad, m, z down)."""
 
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -147,8 +146,8 @@ def step_command(t, sp) -> tuple[float, int]:
 
 # A step run still oscillates when, over its last OSCILLATION_S, it swings (peak-to-peak about
 # its trend) by more than OSCILLATION_FRACTION of the step: 0.3 deg of the 15 deg pitch step.
-# The factory steps end within 0.04-1.2 % of theirs, the pitch step with kp halved and kd 10 at
-# 6.1 % (a 1 Hz swing inside the 1 deg band).
+# The factory steps end within 0.01-0.3 % of theirs, the pitch step with kp 200, ki 250, kd 10
+# at 6.1 % (a 1 Hz swing inside the 1 deg band).
 OSCILLATION_S = 1.0
 OSCILLATION_FRACTION = 0.02
 
@@ -225,8 +224,11 @@ def step_metrics(log, axis: str) -> dict:
 
 def shown(axis: str, key: str, value) -> str:
     """A step record's value as every text output shows it: angles in deg to 0.001, positions in
-    m to 0.1 mm, times to the ms, overshoot to 0.01 %; None is "never" ("not settled")."""
+    m to 0.1 mm, times to the ms, overshoot to 0.01 %, margins to 0.1 deg or dB; None is "never"
+    ("not settled")."""
     if value is None:
+        if key.endswith("_deg") or key.endswith("_db"):
+            return "none in the trusted band"
         return "not settled" if key == "settling_time_s" else "never"
     if key == "oscillating":
         return "still oscillating" if value else "no"
@@ -234,10 +236,36 @@ def shown(axis: str, key: str, value) -> str:
         return f"{value:.2f} %"
     if key.endswith("_s"):
         return f"{value:.3f} s"
+    if key.endswith("_deg") or key.endswith("_db"):     # margins (analysis.freq)
+        return f"{value:.1f} {'deg' if key.endswith('_deg') else 'dB'}"
     ax = axes.get(axis)
     sign = "+" if key.startswith("final_error") else ""
     pp = " p-p" if key.startswith("oscillation") else ""
     return f"{ax.display(value):{sign}.{3 if ax.is_angle else 4}f} {ax.unit}{pp}"
+
+
+# The record's figures that have a better direction: all lower-better, the final error by its
+# magnitude; None (never settled, never rose) is the worst value.
+LOWER_BETTER = ("overshoot_pct", "settling_time_s", "rise_time_s", "final_error", "rmse",
+                "oscillation")
+
+
+def judged(key: str, value: float | None) -> float:
+    """A figure as its direction judges it: lower is better, |final error|, None worst."""
+    if value is None:
+        return math.inf
+    return abs(value) if key.startswith("final_error") else value
+
+
+def change(key: str, before: float | None, after: float | None, tolerance: float = 0.0) -> str:
+    """"improved", "regressed" or "ok": whether `after` is better or worse than `before` by
+    more than `tolerance`, in the figure's direction (judged)."""
+    if before is None and after is None:
+        return "ok"
+    a, b = judged(key, before), judged(key, after)
+    if math.isinf(a) or math.isinf(b):
+        return "improved" if math.isinf(a) else "regressed"
+    return "regressed" if b - a > tolerance else "improved" if a - b > tolerance else "ok"
 
 
 def settling_shown(axis: str, record: dict) -> str:
@@ -338,39 +366,3 @@ def start_value(t, y, commanded_at: float | None = None) -> float:
         raise ValueError(f"the trace ends at {t[-1]:g} s, before the step command at "
                          f"{commanded_at:g} s")
     return float(y[after[0]])
-
-
-def sweep_table(rows, markdown: bool = False, reference_label: str = "Experimental") -> str:
-    """The paper's table: one line per (trial, coefficient, Comparison) in rows, then a line for
-    the shared trace B (its O and f_med only). Angles are shown in degrees, values to 2
-    decimals. The row with the lowest RMSE is marked: " *" in text, bold in Markdown."""
-    rows = list(rows)
-    if not rows:
-        raise ValueError("sweep_table needs at least one row")
-    axes = {c.axis for _, _, c in rows}
-    if len(axes) != 1:
-        raise ValueError(f"sweep_table rows mix axes: {', '.join(sorted(axes))}")
-    scale, unit = (180.0 / math.pi, "deg") if rows[0][2].axis in ANGLE_AXES else (1.0, "m")
-    best = min(range(len(rows)), key=lambda i: rows[i][2].rmse)
-
-    def num(v, spec=".2f"):
-        return "-" if v is None else format(v, spec) if isinstance(v, numbers.Real) else str(v)
-
-    header = ["Trial", "Coefficient", f"RMSE ({unit})", "R", "O (%)", "f_med (Hz)"]
-    body = [[str(trial), num(coef, "g"), num(c.rmse * scale), num(c.r), num(c.overshoot_a_pct),
-             num(c.fmed_a_hz)] for trial, coef, c in rows]
-    ref = rows[0][2]
-    body.append([reference_label, "-", "-", "-", num(ref.overshoot_b_pct), num(ref.fmed_b_hz)])
-    if markdown:
-        body[best] = [f"**{c}**" for c in body[best]]
-        lines = [header, ["---"] * len(header)] + body
-        return "\n".join("| " + " | ".join(r) + " |" for r in lines) + "\n\nBold: lowest RMSE.\n"
-    body[best][0] += " *"
-    widths = [max(len(r[i]) for r in [header] + body) for i in range(len(header))]
-
-    def line(r):
-        # Trial names left-aligned, numbers right-aligned so the decimal points line up.
-        return "  ".join(c.ljust(w) if i == 0 else c.rjust(w)
-                         for i, (c, w) in enumerate(zip(r, widths)))
-    lines = [header, ["-" * w for w in widths]] + body
-    return "\n".join(line(r) for r in lines) + "\n* lowest RMSE\n"

@@ -12,11 +12,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from quadhil.cli import (analysis, baseline, board, emu, experiments, firmware, hil, identify,
-                         profile, run, view)
+from quadhil.cli import (analysis, baseline, board, emu, experiments, firmware, freq, hil,
+                         identify, profile, run, view)
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError
 
-GROUPS = (firmware, run, profile, emu, hil, board, analysis, experiments, baseline, identify, view)
+GROUPS = (firmware, run, profile, emu, hil, board, analysis, experiments, freq, baseline, identify,
+          view)
 # The first match wins: StateOutOfRange is a ValueError, but a state the run flew out of range.
 # The project's errors are named by module: one whose module the command never loaded cannot
 # have been raised, and naming it here must not load it.

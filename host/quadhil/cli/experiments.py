@@ -10,7 +10,7 @@ from pathlib import Path
 from quadhil import axes
 from quadhil.board.gains import GAIN_KEYS, LOOPS, default_gains, read_gains, write_gains
 from quadhil.board.msp import MspError
-from quadhil.cli import options as opt
+from quadhil.cli import options as opt, tune_limits
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError
 from quadhil.cli.output import print_gains, say
 from quadhil.cli.values import DaskAddress, InputFile, Number
@@ -48,8 +48,20 @@ examples:
 Each cost evaluation is one closed-loop step run on the emulator (the paper's step for the axis);
 the target's current gains (or --gains FILE's) are the start and the gains of the other loops.
 The cost is the normalized ITAE (or RMSE) of the response against the ideal step, plus
-overshoot-weight * O/100; with --reference, the RMSE (rad or m) to the recorded trace after the
+overshoot-weight * O/100, plus the final error and the swing left in the last second (peak-to-
+peak), each per step size; with --reference, the RMSE (rad or m) to the recorded trace after the
 paper's preprocessing (each onset-aligned, windowed, resampled to 100 Hz) and nothing else.
+--max-overshoot, --max-settling and --max-final-error constrain the --axis step: a candidate
+that breaks one costs 1 more plus 10x its excess over the limit (as a share of it).
+--min-phase-margin and --min-gain-margin: every candidate also flies a 40 s probe of each tuned
+loop (`quadhil freq`'s measurement chirp, 0.5-31 Hz) and costs the same way below a margin; the
+start and the tuned gains are then measured with the full 120 s chirp. When the tuned gains
+still break a constraint, tune says NOT MET, writes nothing to the target and exits 1. Every
+figure of the before/after table that got worse is named in a warning and in the result line.
+
+The runs always fly the emulated board; the result is written to --target (default: the emulated
+board, whose EEPROM --save persists). Writing to a real board asks on the terminal first, or
+needs --yes (without a terminal, --yes or --no-write).
 
 Several loops (--loops): in sequence (the default) inner loops first, each on its own axis's
 step, then the outer ones on top of them, --axis being the last one's step; or all at once on
@@ -135,6 +147,9 @@ def register(sub) -> None:
                              "SI, e.g. pitch_rad): find the gains whose run matches it",
                           "the axis's state column", checked=False)
     t.add_argument("--save", action="store_true", help="persist the result (EEPROM_WRITE)")
+    t.add_argument("--yes", action="store_true",
+                   help="write the result to a real --target without asking")
+    tune_limits.add_options(t)
     t.add_argument("--no-write", action="store_true",
                    help="tune only: do not write the result to the target")
     t.add_argument("--budget", type=Number("--budget", lo=1, integer=True), default=40,
@@ -285,6 +300,7 @@ def start_gains(text: str | None) -> dict[str, float]:
 
 def cmd_tune(args) -> int:
     from quadhil.experiments.tune import check_inputs, tune_gains
+    from quadhil.experiments.tune_limits import check_margins
     from quadhil.experiments.tune_report import summary_lines
     keys = gain_names([k.strip() for k in args.tune_keys.split(",") if k.strip()], "--tune")
     start = start_gains(args.start)
@@ -298,9 +314,12 @@ def cmd_tune(args) -> int:
     tune_kw = dict(loops=loops, strategy=args.strategy, start=start, keys=keys, bounds=bounds,
                    budget=args.budget, method=args.method, objective=args.objective,
                    overshoot_weight=args.overshoot_weight, robust=args.robust,
-                   reference=args.reference, ref_column=args.ref_column)
+                   reference=args.reference, ref_column=args.ref_column,
+                   constraints=tune_limits.constraints(args))
     # Every check that needs no board, before the target is asked or anything flies.
     loops = check_inputs(args.axis, **tune_kw)["loops"]
+    margins = tune_limits.margins(args)
+    check_margins(margins, loops, inputs["runner"])
 
     # The runs fly the board image; the start is its gains (a gain file's, the factory's, or
     # the target's). Reading the target first makes an unreachable one fail now, not after.
@@ -315,11 +334,13 @@ def cmd_tune(args) -> int:
                 base = read_gains(c)
             except MspError as e:
                 raise CliError(f"reading gains from {args.target}: {e}", EXIT_TARGET) from None
+    confirm = None if args.no_write else tune_limits.write_confirmation(args)
     res = tune_gains(args.axis, base_gains=base, keep_evals=args.keep_evals, board=board,
-                     **tune_kw, **inputs)
+                     margins=margins, **tune_kw, **inputs)
 
     written = saved = False
-    if not args.no_write:
+    if not args.no_write and not res.unmet:
+        confirm(res.gain_file)
         with opt.open_client(args, args.elf) as c:
             try:
                 for loop in loops:          # QH_SET_GAINS, then verified via QH_GAINS
@@ -333,7 +354,7 @@ def cmd_tune(args) -> int:
     if args.json:
         print(json.dumps({**res.to_dict(), "target": None if args.no_write else args.target,
                           "written": written, "saved": saved}, indent=2, default=str))
-        return 0
+        return EXIT_FAIL if res.unmet else 0
     print("\n".join(summary_lines(res)))
     stages = f" over {len(res.stages)} stages" if len(res.stages) > 1 else ""
     print(f"{res.runs} closed-loop runs{stages} in {res.wall_s:.1f} s")
@@ -342,11 +363,13 @@ def cmd_tune(args) -> int:
     if written:
         print(f"written to {args.target} and verified" + ("; saved to EEPROM" if saved
                                                           else " (not saved: add --save)"))
+    elif res.unmet and not args.no_write:
+        print(f"not written to {args.target}: the tuned gains break the constraints")
     plots = "" if not res.plots else ", tune.png" if len(res.scenarios) == 1 else \
         f", SCENARIO/tune.png for {len(res.plots)} scenarios"
     print(f"results: {res.out_dir}/tune.json, history.csv{plots}")
     print(f"gains:   {res.gain_file} (fly them with --gains {res.gain_file})")
-    return 0
+    return EXIT_FAIL if res.unmet else 0
 
 
 # --- report --------------------------------------------------------------------------------------

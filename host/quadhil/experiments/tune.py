@@ -15,21 +15,24 @@ from pathlib import Path
 
 from quadhil.board import gain_file
 from quadhil.board.gains import GAIN_KEYS, default_gains
-from quadhil.experiments import cascade, robust as rb, tune_report
-from quadhil.experiments.costs import (StepJudge, check_axis, check_objective, load_reference,
-                                       step_scenario)
+from quadhil.experiments import cascade, freqresp, robust as rb, tune_report
+from quadhil.experiments.costs import (ConstrainedJudge, StepJudge, check_axis, check_objective,
+                                       load_reference, step_scenario)
 from quadhil.experiments.errors import ExperimentError
 from quadhil.experiments.executors import open_batch, run_tasks
 from quadhil.experiments.params import parse_param_overrides
 from quadhil.experiments.search import TunePlan, f32, fly_search
 from quadhil.experiments.tasks import STEP_PERIOD_S, RunTask, task_elf
-from quadhil.experiments.tune_report import TuneResult, StageResult
+from quadhil.experiments.tune_limits import (check_constraints, check_margins, margin_probes,
+                                             margin_rows)
+from quadhil.experiments.tune_report import StageResult, TuneResult, final_gains
 
 # Default bounds as factors of the protocol.toml default gain, searched in log2 space.
 TUNE_BOUNDS = {"kp": (0.25, 4.0), "ki": (0.125, 4.0), "kd": (0.25, 4.0),
                "i_limit": (0.5, 2.0), "out_limit": (0.5, 2.0)}
 TUNE_KEYS = ("kp", "ki", "kd")
 METHODS = ("nelder-mead", "de")
+
 
 
 @dataclass(frozen=True)
@@ -43,6 +46,7 @@ class _Stage:
     flights: tuple
     kind: str = "nominal"           # or "robust"
     shown: bool = True              # its flights get before/after rows
+    probes: tuple = ()              # margin probes every candidate flies too (no table rows)
 
 
 @dataclass
@@ -78,7 +82,8 @@ class _Setup:
 
     @property
     def total_runs(self) -> int:
-        return self.budget * sum(len(st.flights) for st in self.stages) + self.report_runs
+        return self.budget * sum(len(st.flights) + len(st.probes) for st in self.stages) \
+            + self.report_runs
 
 
 def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = None,
@@ -89,7 +94,8 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
                executor=None, runner=None, out_dir=None, progress: bool = True, report=print,
                dt: float = STEP_PERIOD_S, keep_evals: bool = False, disturbances=None,
                board=None, loops=None, strategy: str | None = None, robust: bool = False,
-               reference=None, ref_column: str | None = None) -> TuneResult:
+               reference=None, ref_column: str | None = None,
+               constraints: dict | None = None, margins: dict | None = None) -> TuneResult:
     """Tune `keys` of `loops` (or the one `loop`; default: the axis's loop) on the paper's step.
 
     base_gains: every loop's gains as on the target (default protocol.toml); start: overrides
@@ -99,7 +105,14 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
     its own axis's step, --axis the last one's) or "joint" (all on the `axis` step).
     robust: each loop's nominal optimum first, then from there every candidate flies
     robust.VARIATIONS and costs its worst case. reference: a recorded trace of the `axis`
-    step; the cost is the RMSE to it (metrics.compare).
+    step; the cost is the RMSE to it (metrics.compare). constraints: step record figure ->
+    the largest value the tuned gains may fly on every flight (tune_limits.CONSTRAINED:
+    overshoot_pct, settling_time_s, final_error by magnitude, SI); a candidate that breaks one
+    costs more (costs.Constraints), and the result says which ones the tuned gains still break.
+    margins: tune_limits.MARGINS figure -> the least each tuned loop must keep, on the
+    firmware (the frequency response at the loop's measurement, experiments.freqresp): every
+    candidate also flies a short probe of the loop, costed by tune_limits.MarginJudge, and the
+    start and the tuned gains are measured with the full chirp once the search is done.
     method "nelder-mead" (default): bounded Nelder-Mead from the start, its initial simplex
     one parallel batch - the better use of a small budget; "de": differential_evolution
     (seeded, every generation one parallel batch) - the better use of many workers. At most
@@ -107,16 +120,21 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
     it began. board: the emulated board every run flies (default: factory); the gains are
     written over it."""
     t_start = time.perf_counter()
+    wanted = check_margins(margins, loops if loops is not None else (loop,) if loop else
+                           (check_axis(axis).loop,), runner)
     s = _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, method,
               objective, overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
-              keep_evals, disturbances, board, robust, reference, ref_column)
+              keep_evals, disturbances, board, robust, reference, ref_column, constraints,
+              wanted)
     try:
         with open_batch(executor, s.total_runs, "tune", progress, report,
                         _header(s)) as (ex, bar):
             stages = _fly_stages(s, ex, runner, bar, report)
             checks = _fly_checks(s, stages, ex, runner, bar)
             described = ex.describe()
-        return tune_report.finish(s, stages, checks, described, time.perf_counter() - t_start)
+        measured = _margin_rows(s, stages, wanted) if wanted else []
+        return tune_report.finish(s, stages, checks, described, time.perf_counter() - t_start,
+                                  measured)
     finally:
         if not keep_evals:
             shutil.rmtree(s.work_dir, ignore_errors=True)
@@ -127,7 +145,7 @@ def tune_gains(axis: str, loop: str | None = None, base_gains: dict | None = Non
 def check_inputs(axis: str, loop=None, loops=None, strategy=None, start=None, keys=TUNE_KEYS,
                  bounds=None, budget: int = 40, method: str = "nelder-mead", objective=None,
                  overshoot_weight=None, robust: bool = False, reference=None,
-                 ref_column=None) -> dict:
+                 ref_column=None, constraints: dict | None = None) -> dict:
     """Every check that needs neither the target's gains nor a run, so that a caller can make
     them before it asks the target: the loops and their stages, the gains, the budget, the
     --start values against the firmware's range, the bounds, the recorded trace."""
@@ -150,16 +168,20 @@ def check_inputs(axis: str, loop=None, loops=None, strategy=None, start=None, ke
         _check_start(lp, given, given, rel, defaults[lp])
     if reference is not None:
         judge = load_reference(reference, axis, ref_column)
+    limits = check_constraints(constraints, ax.name)
+    if limits:
+        judge = ConstrainedJudge(judge, limits)
     return {"loops": tuned, "strategy": strategy, "stage_axes": stage_axes, "keys": keys,
             "overrides": overrides, "rel": rel, "judge": judge}
 
 
 def _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, method,
           objective, overshoot_weight, window, size, seed, fixed, elf, runner, out_dir, dt,
-          keep_evals, disturbances, board, robust, reference, ref_column) -> _Setup:
+          keep_evals, disturbances, board, robust, reference, ref_column,
+          constraints, wanted) -> _Setup:
     """Every input checked before anything flies or is written."""
     c = check_inputs(axis, loop, loops, strategy, start, keys, bounds, budget, method,
-                     objective, overshoot_weight, robust, reference, ref_column)
+                     objective, overshoot_weight, robust, reference, ref_column, constraints)
     tuned, keys, rel = c["loops"], c["keys"], c["rel"]
     defaults = default_gains()
     start_g = _start(defaults, base_gains, c["overrides"])
@@ -172,9 +194,12 @@ def _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, 
         own = a == axis                     # --size and --window are the --axis step's
         sc = step_scenario(a, size if own else None, window if own else None, seed,
                            disturbances=disturbances)
-        stages.append(_Stage(lps, a, rb.flights(a, sc, fixed, False), shown=not robust))
+        probes = margin_probes(lps, wanted, fixed)
+        stages.append(_Stage(lps, a, rb.flights(a, sc, fixed, False), shown=not robust,
+                             probes=probes))
         if robust:
-            stages.append(_Stage(lps, a, rb.flights(a, sc, fixed, True), "robust"))
+            stages.append(_Stage(lps, a, rb.flights(a, sc, fixed, True), "robust",
+                                 probes=probes))
     out_dir = Path(out_dir or Path("runs") / f"tune-{'-'.join(tuned)}")
     out_dir.mkdir(parents=True, exist_ok=True)
     work = (out_dir / "evals").resolve() if keep_evals \
@@ -182,6 +207,15 @@ def _plan(axis, loop, loops, strategy, base_gains, start, keys, bounds, budget, 
     return _Setup(axis, tuned, c["strategy"], stages, keys, rel, defaults, start_g, c["judge"],
                   None if reference is None else str(reference), robust, method, budget, seed,
                   elf, dt, board, out_dir, work)
+
+
+def _margin_rows(s: _Setup, stages, wanted: dict) -> list[dict]:
+    """The tuned loops' margins, start and tuned (their probe runs in OUT/freq-LOOP-WHICH)."""
+    def fly(lp: str, which: str, gains: dict):
+        return freqresp.fly(freqresp.plan(lp), s.elf, s.board, s.out_dir / f"freq-{lp}-{which}",
+                            gains=travelling(gains, s.defaults, s.loops), setpoint=False,
+                            plot=which == "tuned").figures
+    return margin_rows(s.loops, s.start, final_gains(s.start, stages), wanted, fly)
 
 
 def _judge(objective, overshoot_weight, robust, reference):
@@ -247,9 +281,14 @@ def _start(defaults, base_gains, overrides) -> dict:
 
 
 def parse_bounds(items: dict[str, tuple[float, float]] | None, loops, keys) -> dict:
-    """(loop, gain) -> (low, high) factors of the default: TUNE_BOUNDS, then {"kd": ...} for
-    every tuned loop, then {"pitch.kd": ...} for one."""
-    b = {(lp, k): TUNE_BOUNDS[k] for lp in loops for k in keys}
+    """(loop, gain) -> (low, high) factors of the default: TUNE_BOUNDS (its high end at most
+    the firmware's limit), then {"kd": ...} for every tuned loop, then {"pitch.kd": ...} for
+    one."""
+    defaults = default_gains()
+    # the default range stops at the firmware's limit (pitch kp 900 x 4 would pass its 3000)
+    b = {(lp, k): (TUNE_BOUNDS[k][0],
+                   min(TUNE_BOUNDS[k][1], gain_file.limits(lp)[k][1] / defaults[lp][k]))
+         for lp in loops for k in keys}
     named = sorted(_names(items), key=lambda x: x[0] is not None)
     for lp, k, (lo, hi) in named:
         where = f"{lp}.{k}" if lp else k
@@ -261,7 +300,6 @@ def parse_bounds(items: dict[str, tuple[float, float]] | None, loops, keys) -> d
                                   "(factors of the default gain)")
         for one in ([lp] if lp else loops):
             b[(one, k)] = (lo, hi)
-    defaults = default_gains()
     for (lp, k), (_, hi) in b.items():
         top, high = gain_file.limits(lp)[k][1], defaults[lp][k] * hi
         if high > top:
@@ -318,7 +356,8 @@ def _fly_stages(s: _Setup, ex, runner, bar, report) -> list[StageResult]:
         plan = TunePlan(i, lps, tuple((lp, k) for lp in lps for k in s.keys), s.method,
                         s.budget, s.seed, s.defaults, {lp: dict(current[lp]) for lp in lps},
                         {p: v for p, v in s.rel_bounds.items() if p[0] in lps},
-                        travelling(others, s.defaults), flights, s.judge, s.elf, s.dt,
+                        travelling(others, s.defaults), flights + st.probes, s.judge, s.elf,
+                        s.dt,
                         s.work_dir / f"stage-{i}" if many else s.work_dir, s.board,
                         f"{'+'.join(lps)}{' robust' if st.kind == 'robust' else ''}: "
                         if many else "")
@@ -332,9 +371,7 @@ def _fly_stages(s: _Setup, ex, runner, bar, report) -> list[StageResult]:
 def _fly_checks(s: _Setup, stages: list[StageResult], ex, runner, bar) -> list[dict]:
     """Per shown stage, {flight: (start log, tuned log)}: the start of the first stage and the
     result of the last are runs of their searches; the rest fly now, as one batch."""
-    final = {n: dict(g) for n, g in s.start.items()}
-    for st in stages:
-        final.update(st.best)
+    final = final_gains(s.start, stages)
     tasks, checks = [], []
     for i, (planned, st) in enumerate(zip(s.stages, stages)):
         if not planned.shown:

@@ -15,6 +15,8 @@ from quadhil.board import gain_file
 from quadhil.experiments import robust as rb
 from quadhil.analysis.metrics import settling_shown, shown, si_unit, step_metrics
 from quadhil.experiments.costs import FAIL_COST
+from quadhil.experiments.tune_limits import (constraint_lines, constraint_rows, figure_warnings,
+                                             result_line)
 
 EDGE = 0.05                 # a tuned gain this close to a bound, as a share of the log2 range
 
@@ -71,10 +73,16 @@ class TuneResult:
     plots: dict                     # scenario -> overlay PNG
     wall_s: float
     executor: str
+    constraints: list[dict] = field(default_factory=list)   # a limit per scenario, SI
 
     @property
     def improved(self) -> bool:
         return self.best_cost < self.start_cost
+
+    @property
+    def unmet(self) -> list[dict]:
+        """The constraints the tuned gains break."""
+        return [c for c in self.constraints if not c["met"]]
 
     def to_dict(self) -> dict:
         """As tune.json holds it: the files named relative to out_dir."""
@@ -90,6 +98,14 @@ class TuneResult:
 
     def _rel(self, path) -> str | None:
         return None if path is None else Path(path).relative_to(self.out_dir).as_posix()
+
+
+def final_gains(start: dict, stages) -> dict:
+    """Every loop's gains after the stages: the start, each stage's best on top."""
+    final = {n: dict(g) for n, g in start.items()}
+    for st in stages:
+        final.update(st.best)
+    return final
 
 
 def stage_result(plan, history: list[dict], kind: str, shown: bool) -> StageResult:
@@ -116,9 +132,24 @@ def bound_warnings(plan, best: dict) -> list[str]:
         lo, hi = plan.abs_bounds[f"{lp}.{k}"]
         side, bound = ("lower", lo) if share <= EDGE else ("upper", hi)
         out.append(f"warning: {lp}.{k} = {v:.4g} ended within 5 % of its {side} bound "
-                   f"{bound:.4g} (5 % of the log-space search range {lo:.4g}..{hi:.4g}); "
-                   f"widen it with --bounds {lp}.{k}=LO:HI")
+                   f"{bound:.4g} (5 % of the log-space search range {lo:.4g}..{hi:.4g}): the "
+                   f"best gain may lie beyond it; {_widen(plan, lp, k, side)}")
     return out
+
+
+def _widen(plan, lp: str, k: str, side: str) -> str:
+    """What to do about a gain at its bound: the --bounds that doubles the range on that side,
+    within the firmware's limit; at the limit, what else can move."""
+    d = plan.defaults[lp][k]
+    lo, hi = (b / d for b in plan.abs_bounds[f"{lp}.{k}"])
+    top = gain_file.limits(lp)[k][1] / d
+    if side == "lower":
+        return f"widen it, e.g. --bounds {lp}.{k}={lo / 2:.4g}:{hi:.4g} (factors of {d:g})"
+    if hi * (1 + 1e-9) >= top:
+        return (f"it is at the firmware's limit {top * d:g} {gain_file.units(lp)[k]}, so no "
+                f"bound can widen it: tune other gains (--tune) or another loop (--loops)")
+    return (f"widen it, e.g. --bounds {lp}.{k}={lo:.4g}:{min(2 * hi, top):.4g} (factors of "
+            f"{d:g})")
 
 
 def regression_warnings(rows: list[dict]) -> list[str]:
@@ -133,11 +164,10 @@ def regression_warnings(rows: list[dict]) -> list[str]:
 # --- the whole tuning ------------------------------------------------------------------------
 
 def finish(s, stages: list[StageResult], checks: list[dict], described: str,
-           wall_s: float) -> TuneResult:
-    """The before/after rows from the check logs, the logs and plots kept, the files written."""
-    final = {n: dict(g) for n, g in s.start.items()}
-    for st in stages:
-        final.update(st.best)
+           wall_s: float, margins: list[dict] | None = None) -> TuneResult:
+    """The before/after rows from the check logs, the logs and plots kept, the files written;
+    margins: the measured margin constraint rows (tune._margin_rows)."""
+    final = final_gains(s.start, stages)
     shown = [(planned, st) for planned, st in zip(s.stages, stages) if planned.shown]
     single = sum(len(planned.flights) for planned, _ in shown) == 1
     rows, plots = [], {}
@@ -166,8 +196,10 @@ def finish(s, stages: list[StageResult], checks: list[dict], described: str,
                      sum(st.runs for st in stages) + s.report_runs, rows,
                      # a loop tuned again later (robust after nominal) warns from there
                      [w for st in stages if st.shown for w in st.warnings]
-                     + regression_warnings(rows), s.out_dir, path,
-                     plots, wall_s, described)
+                     + regression_warnings(rows) + figure_warnings(rows), s.out_dir, path,
+                     plots, wall_s, described,
+                     constraint_rows(getattr(s.judge, "constraints", None), rows)
+                     + (margins or []))
     _write(res)
     return res
 
@@ -313,4 +345,5 @@ def summary_lines(res: TuneResult) -> list[str]:
                      f"{_cost(res.axis, res.start_cost, ref)} -> "
                      f"{_cost(res.axis, res.best_cost, ref)}")
     lines += ["", *table_lines(res.scenarios, res.objective), TABLE_NOTE, *res.warnings]
-    return lines
+    lines += constraint_lines(res.constraints)
+    return lines + [result_line(res)]
