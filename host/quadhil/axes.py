@@ -13,6 +13,7 @@ from dataclasses import dataclass
 @dataclass(frozen=True)
 class Axis:
     name: str
+    label: str              # what a person reads: "altitude" for z (up positive: -z), else name
     unit: str               # display unit: "deg" for angles, "m" for positions
     scale: float            # SI (rad, m) -> display unit
     column: str             # the state column of the run log
@@ -29,25 +30,48 @@ class Axis:
         return self.unit == "deg"
 
     def display(self, si: float) -> float:
-        """An SI value (rad or m) in the display unit (deg or m)."""
+        """A size or a magnitude in SI (rad or m: a step, a band, an RMSE) in the display unit
+        (deg or m)."""
         return si * self.scale
 
     def from_display(self, value: float) -> float:
-        """A value typed in the display unit (deg or m) -> SI."""
+        """A size typed in the display unit (deg or m) -> SI; a z step is a climb either way."""
         return math.radians(value) if self.is_angle else value
+
+    def display_value(self, si):
+        """A value of the axis's log column (rad; m, z down) as a person reads it: deg, or m with
+        z as altitude (up positive), as summaries and plots show it."""
+        return -si if self.name == "z" else si * self.scale
+
+    def from_display_value(self, value: float) -> float:
+        """The inverse of display_value: what a person typed -> the log column's SI value."""
+        return -value if self.name == "z" else self.from_display(value)
+
+    def si(self, value: float, unit: str | None, option: str, value_of_column: bool) -> float:
+        """A typed value with its unit (None: the display unit) -> SI: a size, or, with
+        value_of_column, a value of the log column (z as altitude). A unit of the wrong kind for
+        the axis is refused naming the option."""
+        kinds = ("deg", "rad") if self.is_angle else ("m",)
+        if unit is not None and unit not in kinds:
+            raise ValueError(f"{option} {value:g}{unit}: {self.name} is "
+                             f"{'an angle' if self.is_angle else 'a position'}: give "
+                             f"{' or '.join(kinds)}")
+        if unit == "rad":
+            return value
+        return (self.from_display_value if value_of_column else self.from_display)(value)
 
 
 _DEG = 180.0 / math.pi
 
 
 def _angle(name: str, loop: str, band_deg: float, step_deg: float, rig: str) -> Axis:
-    return Axis(name, "deg", _DEG, f"{name}_rad", f"sp_{name}_rad", loop, math.radians(band_deg),
+    return Axis(name, name, "deg", _DEG, f"{name}_rad", f"sp_{name}_rad", loop, math.radians(band_deg),
                 math.radians(step_deg), 5.0, "attitude", rig)
 
 
 def _position(name: str, loop: str, window: float, rig: str) -> Axis:
     size = 1.25 if name == "z" else 0.75
-    return Axis(name, "m", 1.0, f"{name}_m", f"sp_{name}_m", loop, 0.05, size, window,
+    return Axis(name, "altitude" if name == "z" else name, "m", 1.0, f"{name}_m", f"sp_{name}_m", loop, 0.05, size, window,
                 "position", rig)
 
 

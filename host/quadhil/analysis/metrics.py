@@ -239,9 +239,10 @@ def shown(axis: str, key: str, value) -> str:
     if key.endswith("_deg") or key.endswith("_db"):     # margins (analysis.freq)
         return f"{value:.1f} {'deg' if key.endswith('_deg') else 'dB'}"
     ax = axes.get(axis)
-    sign = "+" if key.startswith("final_error") else ""
+    signed = key.startswith("final_error")         # a value of the axis (z: altitude); the rest
+    shown_value = ax.display_value(value) if signed else ax.display(value)   # are magnitudes
     pp = " p-p" if key.startswith("oscillation") else ""
-    return f"{ax.display(value):{sign}.{3 if ax.is_angle else 4}f} {ax.unit}{pp}"
+    return f"{shown_value:{'+' if signed else ''}.{3 if ax.is_angle else 4}f} {ax.unit}{pp}"
 
 
 # The record's figures that have a better direction: all lower-better, the final error by its

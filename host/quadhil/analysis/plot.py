@@ -11,19 +11,20 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from quadhil.analysis.metrics import ANGLE_AXES, check_axis, load_trace, motion_onset
+from quadhil import axes
+from quadhil.analysis.metrics import check_axis, load_trace, motion_onset
 from quadhil.loop.runlog import AXIS_COLUMNS
 
 
 def display(axis: str, y) -> np.ndarray:
-    """Values as plotted: angles in degrees, z as altitude = -z, x and y unchanged (m)."""
-    y = np.asarray(y, dtype=float)
-    return np.degrees(y) if axis in ANGLE_AXES else -y if axis == "z" else y
+    """Values as plotted, as every text output shows them (axes.Axis.display_value): angles in
+    degrees, z as altitude = -z, x and y unchanged (m)."""
+    return axes.get(axis).display_value(np.asarray(y, dtype=float))
 
 
 def axis_label(axis: str) -> str:
-    return f"{axis} (deg)" if axis in ANGLE_AXES else "altitude (m)" if axis == "z" \
-        else f"{axis} (m)"
+    a = axes.get(axis)
+    return f"{a.label} ({a.unit})"
 
 
 def onset(source, t, y) -> float:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from quadhil import axes
 from quadhil.loop.runlog import AXIS_COLUMNS
 
 TIME_NAMES = ("t_s", "t", "time")
@@ -137,3 +138,21 @@ def column_trace(log, name: str) -> tuple[np.ndarray, np.ndarray]:
     if isinstance(log, RunTraces):
         return log.column(name)
     return load_trace(log, value_col=name)
+
+
+SCALE_LIMIT = 5.0   # a reference moving more than this many steps is in another unit
+
+
+def check_scale(path, y, axis: str, step: float, named_unit: bool = False) -> None:
+    """A reference trace of a step on `axis` whose excursion is more than SCALE_LIMIT times the
+    step's size (SI) is refused, naming the likely unit mix-up: a trace in degrees read as
+    radians moves 57 times too far."""
+    a = axes.get(check_axis(axis))
+    swing = float(np.max(np.abs(np.asarray(y, dtype=float) - y[0])))
+    if not step or swing <= SCALE_LIMIT * abs(step):
+        return
+    unit = "rad" if a.is_angle else "m"
+    hint = ("is it in degrees? give --reference-unit deg" if a.is_angle and not named_unit
+            else f"check the unit of its {a.column} column")
+    raise ValueError(f"{path}: it moves {swing:.4g} {unit}, {swing / abs(step):.0f} times the "
+                     f"{abs(step):.4g} {unit} step: {hint}")

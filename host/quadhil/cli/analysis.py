@@ -12,7 +12,7 @@ from quadhil import scenario as sc
 from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
 from quadhil.cli.output import comparison_lines
-from quadhil.cli.values import InputFile, Number
+from quadhil.cli.values import InputFile, Quantity
 
 
 def register(sub) -> None:
@@ -32,9 +32,9 @@ def register(sub) -> None:
     c.add_argument("--axis", required=True, choices=axes.NAMES)
     c.add_argument("--column", help="value column (default: the axis's state column)")
     c.add_argument("--column-b", help="value column in B if it differs")
-    c.add_argument("--setpoint", type=Number("--setpoint"),
-                   help="the step's final setpoint for overshoot, in the traces' units (rad, m) "
-                        "(default: A's last setpoint)")
+    c.add_argument("--setpoint", type=Quantity("--setpoint"),
+                   help="the step's final setpoint for overshoot: deg for angles, m for positions "
+                        "(z as altitude), or with a unit (0.26rad) (default: A's last setpoint)")
     opt.add_json_option(c)
     c.set_defaults(func=cmd_compare)
 
@@ -54,13 +54,19 @@ def cmd_compare(args) -> int:
     import numpy as np
 
     from quadhil.analysis import metrics
-    limit = sc.wire_limit(args.axis)
-    if args.setpoint is not None and abs(args.setpoint) > limit:
-        raise CliError(f"--setpoint must be within +-{limit:.4g} (the {args.axis} setpoint's "
-                       f"wire range), got {args.setpoint:g}")
+    limit, axis = sc.wire_limit(args.axis), axes.get(args.axis)
+    setpoint = None
+    if args.setpoint is not None:
+        try:
+            setpoint = axis.si(*args.setpoint, "--setpoint", value_of_column=True)
+        except ValueError as e:
+            raise CliError(str(e)) from None
+        if abs(setpoint) > limit:
+            raise CliError(f"--setpoint must be within +-{axis.display(limit):.4g} {axis.unit} "
+                           f"(the {args.axis} setpoint's wire range), got "
+                           f"{args.setpoint[0]:g}{args.setpoint[1] or ''}")
     ta = metrics.load_trace(args.a, value_col=args.column, axis=args.axis)
     tb = metrics.load_trace(args.b, value_col=args.column_b or args.column, axis=args.axis)
-    setpoint = args.setpoint
     if setpoint is None:
         try:
             setpoint = metrics.load_trace(args.a,

@@ -31,8 +31,7 @@ def register(sub) -> None:
                                               unit="s"),
                    help="s flown after arming, the step's lead included (default: a 10 s hover, "
                         "or the step's lead and window); instead of --window")
-    h.add_argument("--reference", metavar="CSV", type=InputFile("--reference"),
-                   help="measured or reference trace of the step: overlaid and compared")
+    opt.add_reference_option(h)
     h.add_argument("--yes", action="store_true",
                    help="arm without asking (scripts); otherwise a terminal must confirm")
     h.add_argument("--name", help="run name (default: from the scenario)")

@@ -22,6 +22,7 @@ from quadhil.board import gain_file, image
 from quadhil.board.image import DEFAULT_EEPROM_HELP, BoardImage, default_eeprom_path
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, CliError
 from quadhil.cli.values import (EepromImage, Firmware, InputFile, Number, OutputDir, OutputFile,
+                                Quantity,
                                 Target, Vector)
 from quadhil.loop.live import LiveChannel
 from quadhil.pio import firmware_elf
@@ -80,12 +81,25 @@ def add_json_option(p: argparse.ArgumentParser) -> None:
 # --- the step and the scenario ---------------------------------------------------------------
 
 def add_step_options(p: argparse.ArgumentParser, window: bool = True) -> None:
-    p.add_argument("--size", type=Number("--size"),
-                   help=f"step size: {UNITS} (default: the paper's)")
+    p.add_argument("--size", type=Quantity("--size"),
+                   help=f"step size: {UNITS}, or with a unit (15deg, 0.26rad); z: a climb "
+                        f"(default: the paper's)")
     if window:
         p.add_argument("--window", type=Number("--window", 0, lo_open=True, unit="s"),
                        help=f"s flown after the step, at most {MAX_FLIGHT_S:g} (default: the "
                             f"paper's, {WINDOWS})")
+
+
+REFERENCE_UNITS = ("rad", "deg", "m")
+
+
+def add_reference_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--reference", metavar="CSV", type=InputFile("--reference"),
+                   help="measured or reference trace of the step: overlaid and compared")
+    p.add_argument("--reference-unit", choices=REFERENCE_UNITS,
+                   help="the unit of the reference's values (default: the run log's, rad or m; "
+                        "a trace that moves more than 5x the step is refused as a likely unit "
+                        "mix-up)")
 
 
 def add_dof_option(p: argparse.ArgumentParser) -> None:
@@ -93,21 +107,26 @@ def add_dof_option(p: argparse.ArgumentParser) -> None:
                                  f"{DOF_LETTERS} (default: the paper's rig for the axis)")
 
 
-def step_size(axis: str, size: float | None) -> float | None:
-    """--size, typed in the axis's display unit, in SI; None: the paper's step. Its setpoint must
-    fit the wire format."""
+def step_size(axis: str, size: tuple[float, str | None] | None) -> float | None:
+    """--size (a Quantity: the axis's display unit, or the unit typed with it) in SI; None: the
+    paper's step. Its setpoint must fit the wire format."""
     if size is None:
         return None
     if axis == HOVER:
         raise CliError("--size: a hover has no step; give a step --axis")
     a = axes.get(axis)
-    limit = a.display(sc.wire_limit(axis))
-    if size == 0:
+    value, unit = size
+    try:
+        si = a.si(value, unit, "--size", value_of_column=False)
+    except ValueError as e:
+        raise CliError(str(e)) from None
+    limit = sc.wire_limit(axis)
+    if si == 0:
         raise CliError("--size must be a non-zero number, got 0")
-    if abs(size) > limit:
-        raise CliError(f"--size must be within +-{limit:g} {a.unit} for {axis} (the "
-                       f"setpoint's wire range), got {size:g}")
-    return a.from_display(size)
+    if abs(si) > limit:
+        raise CliError(f"--size must be within +-{a.display(limit):g} {a.unit} for {axis} (the "
+                       f"setpoint's wire range), got {value:g}{unit or ''}")
+    return si
 
 
 def check_window(window: float | None) -> float | None:

@@ -74,7 +74,7 @@ def step_lines(s: dict) -> list[str]:
 
     def show(key: str) -> str:
         return shown(name, key, s[key])
-    return [f"step:           {name} to {axis.display(s['target']):.3f} {axis.unit}",
+    return [f"step:           {axis.label} to {axis.display_value(s['target']):.3f} {axis.unit}",
             f"final error:    {show(f'final_error_{u}')}",
             f"overshoot:      {show('overshoot_pct')}",
             f"settling time:  {settling_shown(name, s)} (band +-{show(f'settling_band_{u}')})",

@@ -37,8 +37,7 @@ def register(sub) -> None:
 
 def add_lockstep_options(p) -> None:
     opt.add_step_options(p)
-    p.add_argument("--reference", metavar="CSV", type=InputFile("--reference"),
-                   help="measured or reference trace of the step: overlaid and compared")
+    opt.add_reference_option(p)
     p.add_argument("--source", help="state source set on the board before arming: "
                                     f"{', '.join(SOURCES)} (default: the board's config); a "
                                     "comma list, e.g. hil,mocap, flies the run in each and "
@@ -134,8 +133,22 @@ def load_reference(args, scenario):
         return None
     if not scenario.step_axis:
         raise CliError("--reference compares step responses: give a step axis")
-    from quadhil.analysis import metrics
-    return metrics.load_trace(args.reference, axis=scenario.step_axis)
+    import numpy as np
+
+    from quadhil.analysis import metrics, traces
+    axis = axes.get(scenario.step_axis)
+    if args.reference_unit and (args.reference_unit == "m") == axis.is_angle:
+        raise CliError(f"--reference-unit {args.reference_unit}: {axis.name} is "
+                       f"{'an angle (rad, deg)' if axis.is_angle else 'a position (m)'}")
+    t, y = metrics.load_trace(args.reference, axis=scenario.step_axis)
+    if args.reference_unit == "deg":
+        y = np.radians(y)
+    try:
+        traces.check_scale(args.reference, y, scenario.step_axis, scenario.step_size,
+                           named_unit=args.reference_unit is not None)
+    except ValueError as e:
+        raise CliError(f"--reference {e}") from None
+    return t, y
 
 
 def finish(args, summary: dict, log: Path, scenario, reference) -> None:

@@ -24,6 +24,30 @@ def _fmt(v: float) -> str:
     return str(v) if isinstance(v, int) else f"{v:g}"
 
 
+class Quantity:
+    """A finite number in the axis's display unit (deg for angles, m for positions), or with an
+    explicit unit: 15deg, 0.26rad, 1.25m. -> (value, unit or None); the axis converts it
+    (axes.Axis.si), since which units fit depends on it."""
+    kind = "quantity"
+    UNITS = ("deg", "rad", "m")
+
+    def __init__(self, option: str) -> None:
+        self.option = option
+
+    def __call__(self, text: str) -> tuple[float, str | None]:
+        t = text.strip()
+        unit = next((u for u in self.UNITS if t.endswith(u)), None)
+        number = t[:-len(unit)].strip() if unit else t
+        try:
+            v = float(number)
+        except ValueError:
+            v = math.nan
+        if not math.isfinite(v):
+            raise CliError(f"{self.option} must be a finite number, got {text[:40]} (optionally "
+                           f"with a unit, {', '.join(self.UNITS)}: 15deg, 0.26rad, 1.25m)")
+        return v, unit
+
+
 class Number:
     """A finite number (a whole one with integer=True) in [lo, hi]; either end may be open
     (excluded) or absent."""
