@@ -7,6 +7,7 @@ from __future__ import annotations
 import functools
 import multiprocessing
 import os
+import signal
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
@@ -71,6 +72,14 @@ def _mp_context():
     return multiprocessing.get_context("spawn")
 
 
+def _worker_signals() -> None:
+    """In a pool worker: SIGTERM interrupts the run as Ctrl-C would (its log records it as
+    interrupted by SIGTERM); the worker then takes the pool's next item, if any is left."""
+    def stop(signum, frame):
+        raise KeyboardInterrupt(signal.Signals(signum).name)
+    signal.signal(signal.SIGTERM, stop)
+
+
 class PoolExecutor(Executor):
     """A local process pool. Created on the first map with min(jobs, tasks) workers and kept
     for later maps (tuning iterations)."""
@@ -86,15 +95,26 @@ class PoolExecutor(Executor):
             return []
         if self._pool is None:
             self.workers = min(self.jobs, len(items))
-            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=_mp_context())
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=_mp_context(),
+                                             initializer=_worker_signals)
         futures = {self._pool.submit(fn, item): i for i, item in enumerate(items)}
         try:
             return _in_order(((futures[f], self._result(f)) for f in as_completed(futures)),
                              len(items), on_done)
         except BaseException:
-            for f in futures:
+            for f in futures:           # nothing more is dispatched
                 f.cancel()
+            self._stop_workers()
             raise
+
+    def _stop_workers(self) -> None:
+        """The runs in flight stop too: each worker's SIGTERM ends its run as interrupted
+        (_worker_signals), its log and sidecar closed, instead of the pool waiting for it."""
+        for pid in list(getattr(self._pool, "_processes", None) or {}):
+            try:
+                os.kill(pid, signal.SIGTERM)
+            except ProcessLookupError:
+                pass
 
     @staticmethod
     def _result(future):

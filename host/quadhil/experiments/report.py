@@ -115,6 +115,9 @@ def num(v, spec=".2f") -> str:
 
 def sweep_section(doc: Doc, d: Path, assets: _Assets) -> None:
     m = _read_json(d / "sweep.json")
+    if m.get("status") == "interrupted":
+        raise ExperimentError(f"report: the sweep in {d} was interrupted ({m.get('reason')}); "
+                              "run it again to report it")
     axis = m["axis"]
     ax = axes.get(axis)
     doc.h(1, f"{axis} step: {m['parameter']} sweep ({d})")

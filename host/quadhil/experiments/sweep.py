@@ -10,7 +10,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from quadhil import axes
+from quadhil import axes, files
 from quadhil.analysis import metrics
 from quadhil.board import gain_file
 from quadhil.experiments.costs import (axis_trace, check_axis, setpoint_trace, step_columns,
@@ -112,7 +112,11 @@ def run_sweep(spec: SweepSpec, axis: str | None = None, out_dir=None, reference=
     t_start = time.perf_counter()
     plan = _plan_sweep(spec, axis, out_dir, reference, ref_column, fixed, size, window, seed,
                        elf, runner, dt, disturbances, board)
-    outcomes, described = _fly_sweep(plan, executor, runner, progress, report)
+    try:
+        outcomes, described = _fly_sweep(plan, executor, runner, progress, report)
+    except KeyboardInterrupt as e:
+        _write_interrupted(plan, e)
+        raise
     result = _evaluate_sweep(plan, outcomes, described, plot, t_start)
     _write_sweep_files(result, plan)
     return result
@@ -382,6 +386,22 @@ def _write_sweep_manifest(res: SweepResult, scenario: Scenario, fixed: dict) -> 
         "runs": res.runs,
     }
     res.manifest_path.write_text(json.dumps(manifest, indent=2, default=str) + "\n")
+
+
+def _write_interrupted(plan: SweepPlan, stopped: KeyboardInterrupt) -> None:
+    """sweep.json of a sweep a signal stopped: interrupted, and each run as its own record says
+    (completed, interrupted in flight, or never started)."""
+    runs = []
+    for t in plan.tasks:
+        meta = _sidecar(t.log_path)
+        runs.append({"name": t.name, "log": Path(t.log_path).name,
+                     "status": meta.get("status", "not started")})
+    manifest = {"kind": "sweep", "status": "interrupted", "reason": str(stopped) or "SIGINT",
+                "parameter": plan.spec.label, "values": list(plan.spec.values),
+                "axis": plan.axis, "runs": runs}
+    plan.out_dir.mkdir(parents=True, exist_ok=True)
+    files.write_atomic(plan.out_dir / "sweep.json",
+                       (json.dumps(manifest, indent=2, default=str) + "\n").encode())
 
 
 def _relative(path, folder: Path):
