@@ -27,7 +27,7 @@ struct FuzzBoard : fc::Board {
     fc::Config back;
     check(fc::config_deserialize(image, back) == proto::ConfigStatus::loaded);
   }
-  void save_lock(bool) override {}
+  void save_lock(bool, uint32_t) override {}
   static void check(bool ok) {
     if (!ok) __builtin_trap();
   }

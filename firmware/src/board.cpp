@@ -10,11 +10,12 @@
 namespace {
 
 constexpr uint8_t kPaint = 0xC5;
-// The lock byte sits at the EEPROM's last cell, outside the config image: an erased cell (0xFF)
-// or any value but kLocked reads as unlocked.
+// The lock byte sits at the EEPROM's last cell, its key in the four below, outside the config
+// slots: an erased cell (0xFF) or any value but kLocked reads as unlocked.
 constexpr int kLockAddress = E2END;
+constexpr int kKeyAddress = E2END - 4;
 constexpr uint8_t kLocked = 0x4C;
-static_assert(fc::kConfigEepromSize <= E2END, "both config slots fit the EEPROM below the lock byte");
+static_assert(fc::kConfigEepromSize <= kKeyAddress, "both config slots fit below the lock");
 
 fc::ImageSlot image_slot;  // the slot the running config came from, which a save leaves alone
 
@@ -103,9 +104,17 @@ void AvrBoard::save_config(const fc::Config& c) {
       image_slot);
 }
 
-void AvrBoard::save_lock(bool locked) { EEPROM.update(kLockAddress, locked ? kLocked : 0xFF); }
+// The key first: a lock byte written after it never stands for a half-written key.
+void AvrBoard::save_lock(bool locked, uint32_t key) {
+  for (uint8_t i = 0; i < 4; ++i) EEPROM.update(kKeyAddress + i, static_cast<uint8_t>(key >> 8 * i));
+  EEPROM.update(kLockAddress, locked ? kLocked : 0xFF);
+}
 
-bool AvrBoard::load_lock() { return EEPROM.read(kLockAddress) == kLocked; }
+bool AvrBoard::load_lock(uint32_t& key) {
+  key = 0;
+  for (uint8_t i = 0; i < 4; ++i) key |= static_cast<uint32_t>(EEPROM.read(kKeyAddress + i)) << 8 * i;
+  return EEPROM.read(kLockAddress) == kLocked;
+}
 
 proto::ConfigStatus AvrBoard::load_config(fc::Config& c) {
   return fc::config_load(c, [](uint16_t i) { return EEPROM.read(i); }, image_slot);

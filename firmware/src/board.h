@@ -20,11 +20,11 @@ class AvrBoard : public fc::Board {
   uint32_t build_hash() override;  // build_hash.cpp
   uint8_t vbat() override;         // battery.h
   void save_config(const fc::Config& c) override;
-  void save_lock(bool locked) override;
+  void save_lock(bool locked, uint32_t key) override;
   void baro(proto::QhBaroOut& out) override;
 
   static proto::ConfigStatus load_config(fc::Config& c);
-  static bool load_lock();
+  static bool load_lock(uint32_t& key);
 
  private:
   const Mpu6050& imu_;

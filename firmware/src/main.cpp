@@ -204,7 +204,9 @@ void setup() {
   if (imu.present()) baro.begin();
   stabilizer.begin(config, status, imu.present());
   stabilizer.set_baro_present(baro.present());
-  msp.set_locked(AvrBoard::load_lock());
+  uint32_t lock_key;
+  const bool locked = AvrBoard::load_lock(lock_key);
+  msp.set_lock(locked, lock_key);
   open_radio(config.sys.telemetry_uart);
   scheduler_begin();
   rc_capture::begin();

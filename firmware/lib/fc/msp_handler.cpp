@@ -80,18 +80,38 @@ bool writes_config(uint8_t cmd, const uint8_t* payload) {
 
 }  // namespace
 
-uint8_t MspHandler::lock(uint8_t cmd, const QhLockIn& in, uint8_t* out) {
+// Unlocked, `on` sets the key it brings; locked, both modes need the board's key.
+bool MspHandler::key_fits(const QhLockIn& in) {
+  if (locked_) return in.key == key_;
+  if (in.lock == static_cast<uint8_t>(Lock::on)) key_ = in.key;
+  return true;
+}
+
+uint8_t MspHandler::lock(uint8_t cmd, const QhLockIn& in, uint32_t now_ms, uint8_t* out) {
   constexpr uint8_t kStatus = static_cast<uint8_t>(Lock::status);
   static_assert(static_cast<uint8_t>(Lock::off) < kStatus &&
                     static_cast<uint8_t>(Lock::on) < kStatus,
                 "the modes that change the lock come before status");
   if (in.lock > kStatus) return bad_value(cmd, out);
+  // the wait after a wrong key; wrapping-safe, and over once the clock passes it
+  if (waiting_ && static_cast<int32_t>(now_ms - retry_at_ms_) >= 0) waiting_ = false;
   if (in.lock < kStatus) {
-    if (in.key != kLockKey || fc_.armed()) return refuse(out, cmd);
+    if (in.key == 0 || in.key == 0xFFFFFFFFUL) return bad_value(cmd, out);  // no key
+    if (fc_.armed() || waiting_) return refuse(out, cmd);
+    if (!key_fits(in)) {
+      if (bad_keys_ < 0xFFFF) ++bad_keys_;
+      if (bad_streak_ < 16) ++bad_streak_;
+      const uint32_t wait = static_cast<uint32_t>(kLockDelayMs) << (bad_streak_ - 1);
+      retry_at_ms_ = now_ms + (wait < kLockDelayMaxMs ? wait : kLockDelayMaxMs);
+      waiting_ = true;
+      return refuse(out, cmd);
+    }
+    bad_streak_ = 0;
     locked_ = in.lock == static_cast<uint8_t>(Lock::on);
-    board_.save_lock(locked_);
+    board_.save_lock(locked_, key_);
   }
-  const QhLockOut r = {locked_, fc_.counters.lock_refused};
+  const uint16_t wait_ms = waiting_ ? static_cast<uint16_t>(retry_at_ms_ - now_ms) : 0;
+  const QhLockOut r = {locked_, fc_.counters.lock_refused, bad_keys_, wait_ms};
   return reply(out, cmd, r);
 }
 
@@ -285,7 +305,7 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       }
       return traj_status(cmd, now_ms, out);
     case kMspQhLock:
-      return lock(cmd, decode<QhLockIn>(payload), out);
+      return lock(cmd, decode<QhLockIn>(payload), now_ms, out);
     case kMspQhBoardInfo: {
       const QhBoardInfoOut r = {board_.reset_cause(), static_cast<uint8_t>(fc_.config_status()),
                                 kConfigVersion, board_.stack_free(), kTickHz,

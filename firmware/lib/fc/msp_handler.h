@@ -20,7 +20,7 @@ class Board {
   virtual uint32_t build_hash() = 0;                // the digest of the running flash image
   virtual uint8_t vbat() = 0;                       // battery voltage, 0.1 V (0: not read yet)
   virtual void save_config(const Config& c) = 0;    // EEPROM_WRITE, QH_TRAJ_CMD save
-  virtual void save_lock(bool locked) = 0;          // QH_LOCK, kept beside the config
+  virtual void save_lock(bool locked, uint32_t key) = 0;  // QH_LOCK, kept beside the config
   // QH_BARO: the barometer's latest reading; a board without one reports all zeros.
   virtual void baro(proto::QhBaroOut& out);
 
@@ -32,7 +32,10 @@ class MspHandler {
  public:
   MspHandler(Stabilizer& fc, Board& board) : fc_(fc), board_(board) {}
 
-  void set_locked(bool locked) { locked_ = locked; }  // the lock as stored, at boot
+  void set_lock(bool locked, uint32_t key) {  // the lock as stored, at boot
+    locked_ = locked;
+    key_ = key;
+  }
   bool locked() const { return locked_; }
 
   // Passes one received byte through a port's parser and handles a request it completes.
@@ -49,11 +52,17 @@ class MspHandler {
   uint8_t traj_status(uint8_t cmd, uint32_t now_ms, uint8_t* out);
   uint8_t baro(uint8_t cmd, uint8_t* out);
 
-  uint8_t lock(uint8_t cmd, const proto::QhLockIn& in, uint8_t* out);
+  uint8_t lock(uint8_t cmd, const proto::QhLockIn& in, uint32_t now_ms, uint8_t* out);
+  bool key_fits(const proto::QhLockIn& in);
 
   Stabilizer& fc_;
   Board& board_;
   bool locked_ = false;
+  uint32_t key_ = 0;          // the board's key, set by the lock that locked it
+  uint16_t bad_keys_ = 0;     // wrong keys since boot
+  uint8_t bad_streak_ = 0;    // wrong keys in a row: the wait doubles with each
+  uint32_t retry_at_ms_ = 0;  // QH_LOCK refuses every key until then
+  bool waiting_ = false;
 };
 
 }  // namespace fc

@@ -31,7 +31,8 @@ constexpr uint32_t kTelemetryUart = 1UL;
 constexpr uint32_t kMultitype = 2UL;
 constexpr uint32_t kMspReadyMs = 100UL;
 constexpr uint32_t kBootMs = 300UL;
-constexpr uint32_t kLockKey = 19531UL;
+constexpr uint32_t kLockDelayMs = 250UL;
+constexpr uint32_t kLockDelayMaxMs = 30000UL;
 constexpr uint32_t kVbatAdc = 0UL;
 constexpr uint32_t kVbatRTopOhm = 33000UL;
 constexpr uint32_t kVbatRBottomOhm = 10000UL;
@@ -435,15 +436,17 @@ static_assert(sizeof(QhTrajCmdOut) == 5, "QhTrajCmdOut layout");
 
 struct __attribute__((packed)) QhLockIn {
   uint8_t lock;
-  uint16_t key;
+  uint32_t key;
 };
-static_assert(sizeof(QhLockIn) == 3, "QhLockIn layout");
+static_assert(sizeof(QhLockIn) == 5, "QhLockIn layout");
 
 struct __attribute__((packed)) QhLockOut {
   uint8_t locked;
   uint16_t refused;
+  uint16_t bad_keys;
+  uint16_t wait_ms;
 };
-static_assert(sizeof(QhLockOut) == 3, "QhLockOut layout");
+static_assert(sizeof(QhLockOut) == 7, "QhLockOut layout");
 
 struct __attribute__((packed)) QhBaroOut {
   uint8_t present;

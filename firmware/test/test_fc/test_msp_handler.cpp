@@ -36,9 +36,11 @@ struct FakeBoard : fc::Board {
   }
   int lock_saves = 0;
   bool lock_saved = false;
-  void save_lock(bool locked) override {
+  uint32_t key_saved = 0;
+  void save_lock(bool locked, uint32_t key) override {
     ++lock_saves;
     lock_saved = locked;
+    key_saved = key;
   }
 };
 
@@ -528,13 +530,16 @@ TEST_CASE("every reply fits one frame buffer and the MultiWii TX budget") {
   }
 }
 
+constexpr uint32_t kKey = 0x5EC2E7ULL;  // the user's, set by the lock that locks the board
+
 TEST_CASE("the config lock refuses and counts every write, keeps reads, and needs its key") {
   Bench b;
-  CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{1, kLockKey + 1}), kMspQhLock));  // no key
+  CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{1, 0}), kMspQhLock));  // no key
   CHECK(b.board.lock_saves == 0);
-  CHECK(as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{1, kLockKey})).locked == 1);
+  CHECK(as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{1, kKey})).locked == 1);
   CHECK(b.board.lock_saves == 1);
   CHECK(b.board.lock_saved);
+  CHECK(b.board.key_saved == kKey);
   CHECK(refused(b.send_struct(kMspQhSetGains, set_gains(kLoopRoll, 111.0f, 1, 1, 1, 1)),
                 kMspQhSetGains));
   CHECK(refused(b.send(kMspEepromWrite), kMspEepromWrite));
@@ -554,7 +559,7 @@ TEST_CASE("the config lock refuses and counts every write, keeps reads, and need
   CHECK(r.locked == 1);
   CHECK(r.refused == 5);
   CHECK(b.fc.counters.lock_refused == 5);
-  CHECK(as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{0, kLockKey})).locked == 0);
+  CHECK(as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{0, kKey})).locked == 0);
   CHECK_FALSE(b.board.lock_saved);
   CHECK(acked(b.send_struct(kMspQhSetGains, set_gains(kLoopRoll, 111.0f, 1, 1, 1, 1)),
               kMspQhSetGains));
@@ -564,7 +569,38 @@ TEST_CASE("the lock cannot be changed while armed, nor with a bad mode") {
   Bench b;
   b.hil();
   b.arm(1);
-  CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{1, kLockKey}), kMspQhLock));
+  CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{1, kKey}), kMspQhLock));
   CHECK(b.board.lock_saves == 0);
-  CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{3, kLockKey}), kMspQhLock));
+  CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{3, kKey}), kMspQhLock));
+}
+
+TEST_CASE("wrong keys are counted and each makes the next wait twice as long, up to a cap") {
+  Bench b;
+  b.msp.set_lock(true, kKey);  // as stored: locked with the user's key
+  uint32_t expect = proto::kLockDelayMs;
+  for (int n = 1; n <= 20; ++n) {
+    CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{0, kKey + n}), kMspQhLock));
+    const QhLockOut r = as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{2, 0}));
+    CHECK(r.bad_keys == n);
+    CHECK(r.wait_ms == expect);
+    // during the wait even the right key is refused, and not counted
+    CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{0, kKey}), kMspQhLock));
+    b.now += r.wait_ms;
+    expect = expect * 2 < proto::kLockDelayMaxMs ? expect * 2 : proto::kLockDelayMaxMs;
+  }
+  CHECK(as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{2, 0})).bad_keys == 20);
+  CHECK(b.board.lock_saves == 0);
+  // after the wait the right key unlocks, and the next wrong key waits the shortest again
+  CHECK(as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{0, kKey})).locked == 0);
+  CHECK(as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{1, kKey + 7})).locked == 1);
+  CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{0, kKey}), kMspQhLock));  // now key + 7
+  CHECK(as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{2, 0})).wait_ms == proto::kLockDelayMs);
+}
+
+TEST_CASE("a locked board keeps its key: locking it again needs that key") {
+  Bench b;
+  CHECK(as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{1, kKey})).locked == 1);
+  CHECK(refused(b.send_struct(kMspQhLock, QhLockIn{1, kKey + 1}), kMspQhLock));
+  CHECK(b.board.key_saved == kKey);
+  CHECK(as<QhLockOut>(b.send_struct(kMspQhLock, QhLockIn{2, 0})).bad_keys == 1);
 }

@@ -32,7 +32,7 @@ struct NoBoard : fc::Board {
   uint32_t build_hash() override { return 0; }
   uint8_t vbat() override { return 0; }
   void save_config(const fc::Config&) override {}
-  void save_lock(bool) override {}
+  void save_lock(bool, uint32_t) override {}
 };
 
 }  // namespace

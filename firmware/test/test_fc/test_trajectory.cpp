@@ -50,7 +50,7 @@ struct FakeBoard : fc::Board {
     ++saves;
     fc::config_save(c, [this](uint16_t i, uint8_t b) { eeprom[i] = b; }, slot);
   }
-  void save_lock(bool) override {}
+  void save_lock(bool, uint32_t) override {}
 };
 
 struct Bench {

@@ -8,10 +8,11 @@ import contextlib
 import csv
 import json
 import struct
+from pathlib import Path
 
 from quadhil import axes, protocol
 from quadhil import scenario as sc
-from quadhil.board import config, gain_file
+from quadhil.board import config, gain_file, lock
 from quadhil.board import trajectory as tr
 from quadhil.board.gains import GAIN_KEYS, LOOPS, read_gains, write_gains
 from quadhil.board.msp import ErrorFrame, MspError
@@ -55,6 +56,10 @@ def register(sub) -> None:
     lk = sub.add_parser("lock", help="the board's config lock: while on, every write of gains, "
                                      "config, trajectory or EEPROM is refused (and counted)")
     lk.add_argument("action", choices=["on", "off", "status"])
+    lk.add_argument("--key", metavar="N",
+                    help=f"on/off: the board's key, 1 .. {lock.KEY_MAX} (default ${lock.KEY_ENV}, "
+                         "which keeps it out of the process list); `on` on an unlocked board "
+                         "sets it")
     lk.set_defaults(func=cmd_lock)
 
     tj = sub.add_parser("traj", help="the board's preprogrammed trajectory table")
@@ -68,21 +73,38 @@ def register(sub) -> None:
         opt.add_json_option(p)
 
 
-LOCK_MODES = protocol.load().enum("lock")
-
-
 def cmd_lock(args) -> int:
-    with opt.open_client(args) as c:
-        r = c.request("QH_LOCK", {"lock": LOCK_MODES[args.action],
-                                  "key": protocol.load().board["lock_key"]})
-    emit({"locked": bool(r["locked"]), "refused_writes": r["refused"]}, args.json, width=16)
+    try:
+        key = 0 if args.action == "status" else lock.key_from(args.key)
+    except ValueError as e:
+        raise CliError(f"lock {args.action}: {e}") from None
+    with board_client(args) as c:
+        try:
+            r = c.request("QH_LOCK", {"lock": lock.MODES[args.action], "key": key})
+        except ErrorFrame as e:
+            s = lock.status(c)
+            if s["wait_ms"]:
+                raise MspError(f"{e}: a wrong key ({s['bad_keys']} since boot); the board "
+                               f"takes no key for {s['wait_ms']} ms") from None
+            raise MspError(f"{e}: the board is armed") from None
+        if args.action != "status":
+            lock.remember(target_name(args), bool(r["locked"]))
+    emit({"locked": bool(r["locked"]), "refused_writes": r["refused"],
+          "bad_keys": r["bad_keys"], "wait_ms": r["wait_ms"]}, args.json, width=16)
     return 0
+
+
+def target_name(args) -> str:
+    """The board as the lock record names it: its device, or the emulated board's image."""
+    if args.target == "emu":
+        return f"emu:{opt.emu_eeprom(args.eeprom).resolve()}"
+    return str(Path(args.target).resolve()) if Path(args.target).exists() else args.target
 
 
 def refused_by_lock(client, e: ErrorFrame) -> MspError:
     """A refused write explained: the config lock, if it is on."""
     try:
-        locked = client.request("QH_LOCK", {"lock": LOCK_MODES["status"], "key": 0})["locked"]
+        locked = lock.status(client)["locked"]
     except MspError:
         return e
     if locked:
@@ -96,6 +118,11 @@ def board_client(args):
     with opt.open_client(args) as c:
         if message := config.not_loaded_warning(c):
             warn(message)
+        try:
+            if message := lock.cleared_warning(target_name(args), bool(lock.status(c)["locked"])):
+                warn(message)
+        except ErrorFrame:
+            pass                        # not this firmware: no lock to check
         try:
             yield c
         except ErrorFrame as e:
