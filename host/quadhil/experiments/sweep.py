@@ -10,9 +10,10 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-from quadhil import axes, files
+from quadhil import axes
 from quadhil.analysis import metrics
 from quadhil.board import gain_file
+from quadhil.experiments import interrupted
 from quadhil.experiments.costs import (axis_trace, check_axis, setpoint_trace, step_columns,
                                       step_scenario)
 from quadhil.experiments.errors import ExperimentError
@@ -115,7 +116,9 @@ def run_sweep(spec: SweepSpec, axis: str | None = None, out_dir=None, reference=
     try:
         outcomes, described = _fly_sweep(plan, executor, runner, progress, report)
     except KeyboardInterrupt as e:
-        _write_interrupted(plan, e)
+        interrupted.write(plan.out_dir / "sweep.json", e, plan.tasks, kind="sweep",
+                          parameter=plan.spec.label, values=list(plan.spec.values),
+                          axis=plan.axis)
         raise
     result = _evaluate_sweep(plan, outcomes, described, plot, t_start)
     _write_sweep_files(result, plan)
@@ -386,22 +389,6 @@ def _write_sweep_manifest(res: SweepResult, scenario: Scenario, fixed: dict) -> 
         "runs": res.runs,
     }
     res.manifest_path.write_text(json.dumps(manifest, indent=2, default=str) + "\n")
-
-
-def _write_interrupted(plan: SweepPlan, stopped: KeyboardInterrupt) -> None:
-    """sweep.json of a sweep a signal stopped: interrupted, and each run as its own record says
-    (completed, interrupted in flight, or never started)."""
-    runs = []
-    for t in plan.tasks:
-        meta = _sidecar(t.log_path)
-        runs.append({"name": t.name, "log": Path(t.log_path).name,
-                     "status": meta.get("status", "not started")})
-    manifest = {"kind": "sweep", "status": "interrupted", "reason": str(stopped) or "SIGINT",
-                "parameter": plan.spec.label, "values": list(plan.spec.values),
-                "axis": plan.axis, "runs": runs}
-    plan.out_dir.mkdir(parents=True, exist_ok=True)
-    files.write_atomic(plan.out_dir / "sweep.json",
-                       (json.dumps(manifest, indent=2, default=str) + "\n").encode())
 
 
 def _relative(path, folder: Path):
