@@ -106,3 +106,35 @@ def test_a_lock_cleared_outside_quadhil_is_reported_at_the_next_connect(tmp_path
     assert "the config lock this host set is off: it was cleared outside quadhil" in err
     assert main(["pid", "get", "--eeprom", str(ee)]) == 0          # said once
     assert "cleared outside" not in capsys.readouterr().err
+
+
+def test_every_refusal_on_a_locked_board_names_the_lock(tmp_path, capsys):
+    ee = tmp_path / "ee.bin"
+    lock(ee, "on", capsys)
+    traj = tmp_path / "traj.csv"
+    traj.write_text("0,0,0,-1,0\n2,1,0,-1,0\n")
+    assert main(["traj", "upload", str(traj), "--eeprom", str(ee)]) == 3
+    assert "config lock is on" in capsys.readouterr().err
+    gains = tmp_path / "gains.json"
+    assert main(["pid", "save", str(gains), "--eeprom", str(ee)]) == 0
+    assert main(["step", "pitch", "--no-plot", "--eeprom", str(ee), "--gains", str(gains),
+                 "--out", str(tmp_path / "run")]) == 1
+    err = capsys.readouterr().err
+    assert "refused QH_SET_GAINS during set-up: the board's config lock is on" in err
+
+
+def test_a_refused_tcp_client_is_told_why(tmp_path, capsys):
+    import socket
+    import threading
+    server = socket.create_server(("127.0.0.1", 0))
+    port = server.getsockname()[1]
+
+    def refuse():                   # as the bridge does with a second client
+        for _ in range(3):
+            conn, _ = server.accept()
+            conn.close()
+    threading.Thread(target=refuse, daemon=True).start()
+    assert main(["pid", "get", "--target", f"socket://127.0.0.1:{port}"]) == 3
+    err = capsys.readouterr().err
+    assert "link lost" in err and "serves one client at a time" in err
+    server.close()

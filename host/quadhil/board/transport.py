@@ -36,12 +36,15 @@ class SerialTransport:
         except (serial.SerialException, ValueError, OSError) as e:
             raise NoSuchPort(f"cannot open {url}: {e}") from None
         self._errors = (serial.SerialException, OSError)
+        # the emulator's bridge closes a second TCP client at once, and a silent one later
+        self._why = (" (the emulator's TCP port serves one client at a time, and drops a "
+                     "silent one)") if url.startswith("socket://") else ""
 
     def write(self, data: bytes) -> None:
         try:
             self.port.write(data)
         except self._errors as e:
-            raise LinkLost(f"{self.name}: link lost: {e}") from None
+            raise LinkLost(f"{self.name}: link lost: {e}{self._why}") from None
 
     def read(self, timeout: float) -> bytes:
         try:
@@ -49,14 +52,14 @@ class SerialTransport:
             first = self.port.read(1)
             return first + self.port.read(self.port.in_waiting) if first else b""
         except self._errors as e:
-            raise LinkLost(f"{self.name}: link lost: {e}") from None
+            raise LinkLost(f"{self.name}: link lost: {e}{self._why}") from None
 
     def read_nowait(self) -> bytes:
         try:
             n = self.port.in_waiting
             return self.port.read(n) if n else b""
         except self._errors as e:
-            raise LinkLost(f"{self.name}: link lost: {e}") from None
+            raise LinkLost(f"{self.name}: link lost: {e}{self._why}") from None
 
     def now(self) -> float:
         return time.monotonic()

@@ -101,8 +101,9 @@ def target_name(args) -> str:
     return str(Path(args.target).resolve()) if Path(args.target).exists() else args.target
 
 
-def refused_by_lock(client, e: ErrorFrame) -> MspError:
-    """A refused write explained: the config lock, if it is on."""
+def refused_by_lock(client, e: Exception) -> Exception:
+    """A refused write (an ErrorFrame, or a trajectory command the board refused) explained:
+    the config lock, if it is on; else e itself."""
     try:
         locked = lock.status(client)["locked"]
     except MspError:
@@ -125,7 +126,7 @@ def board_client(args):
             pass                        # not this firmware: no lock to check
         try:
             yield c
-        except ErrorFrame as e:
+        except (ErrorFrame, tr.TrajectoryError) as e:
             raise refused_by_lock(c, e) from None
 
 

@@ -64,7 +64,14 @@ class SetupSession:
         for r in expected + read:
             self.link.matcher.cancel(r)
             if r.failure == "refused":
-                raise RunError(f"the firmware refused {r.name} during set-up")
+                try:
+                    locked = self.ask("QH_LOCK", {"lock": self.proto.enum("lock")["status"],
+                                                  "key": 0})["locked"]
+                except RunError:        # a firmware without the lock
+                    locked = False
+                raise RunError(f"the firmware refused {r.name} during set-up" + (
+                    ": the board's config lock is on (`quadhil lock off` to allow it)"
+                    if locked else ""))
         flown = [r.value for r in read if r.ok]
         if len(flown) != len(loops):
             raise RunError(f"the firmware answered {len(flown)} of {len(loops)} gain requests "
