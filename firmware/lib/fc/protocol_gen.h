@@ -32,7 +32,8 @@ constexpr uint32_t kTelemetryUart = 1UL;
 constexpr uint32_t kMultitype = 2UL;
 constexpr uint32_t kMspReadyMs = 100UL;
 constexpr uint32_t kBootMs = 300UL;
-constexpr uint32_t kLockKey = 19531UL;
+constexpr uint32_t kLockDelayMs = 250UL;
+constexpr uint32_t kLockDelayMaxMs = 30000UL;
 constexpr uint32_t kVbatAdc = 0UL;
 constexpr uint32_t kVbatRTopOhm = 33000UL;
 constexpr uint32_t kVbatRBottomOhm = 10000UL;
@@ -535,15 +536,17 @@ static_assert(sizeof(QhTrajCmdOut) == 5, "QhTrajCmdOut layout");
 
 struct __attribute__((packed)) QhLockIn {
   uint8_t lock;
-  uint16_t key;
+  uint32_t key;
 };
-static_assert(sizeof(QhLockIn) == 3, "QhLockIn layout");
+static_assert(sizeof(QhLockIn) == 5, "QhLockIn layout");
 
 struct __attribute__((packed)) QhLockOut {
   uint8_t locked;
   uint16_t refused;
+  uint16_t bad_keys;
+  uint16_t wait_ms;
 };
-static_assert(sizeof(QhLockOut) == 3, "QhLockOut layout");
+static_assert(sizeof(QhLockOut) == 7, "QhLockOut layout");
 
 struct __attribute__((packed)) QhBaroOut {
   uint8_t present;
@@ -771,7 +774,9 @@ inline uint8_t pack(const QhTrajCmdOut& v, uint8_t* p) {
 inline uint8_t pack(const QhLockOut& v, uint8_t* p) {
   memcpy(p + 0, &v.locked, 1);
   memcpy(p + 1, &v.refused, 2);
-  return 3;
+  memcpy(p + 3, &v.bad_keys, 2);
+  memcpy(p + 5, &v.wait_ms, 2);
+  return 7;
 }
 
 inline uint8_t pack(const QhBaroOut& v, uint8_t* p) {

@@ -75,6 +75,8 @@ class SocketTransport:
     close, which a one-request command such as `pid get` would spend waiting). Wall time."""
 
     CONNECT_S = 5.0
+    # the emulator's bridge closes a second TCP client at once, and a silent one later
+    WHY = " (the emulator's TCP port serves one client at a time, and drops a silent one)"
 
     def __init__(self, url: str) -> None:
         self.name = url
@@ -92,7 +94,7 @@ class SocketTransport:
         try:
             self.sock.sendall(data)
         except OSError as e:
-            raise LinkLost(f"{self.name}: link lost: {e}") from None
+            raise LinkLost(f"{self.name}: link lost: {e}{self.WHY}") from None
 
     def read(self, timeout: float) -> bytes:
         try:
@@ -100,9 +102,9 @@ class SocketTransport:
                 return b""
             data = self.sock.recv(65536)
         except OSError as e:
-            raise LinkLost(f"{self.name}: link lost: {e}") from None
+            raise LinkLost(f"{self.name}: link lost: {e}{self.WHY}") from None
         if not data:
-            raise LinkLost(f"{self.name}: link lost: the other end closed the connection")
+            raise LinkLost(f"{self.name}: link lost: the other end closed the connection{self.WHY}")
         return data
 
     def read_nowait(self) -> bytes:

@@ -14,6 +14,7 @@ from quadhil import axes
 from quadhil.analysis import metrics
 from quadhil.analysis.sweep_table import sweep_table
 from quadhil.board import gain_file
+from quadhil.experiments import interrupted
 from quadhil.experiments.costs import (axis_trace, check_axis, setpoint_trace, step_columns,
                                       step_scenario)
 from quadhil.experiments.errors import ExperimentError
@@ -113,7 +114,13 @@ def run_sweep(spec: SweepSpec, axis: str | None = None, out_dir=None, reference=
     t_start = time.perf_counter()
     plan = _plan_sweep(spec, axis, out_dir, reference, ref_column, fixed, size, window, seed,
                        elf, runner, dt, disturbances, board)
-    outcomes, described = _fly_sweep(plan, executor, runner, progress, report)
+    try:
+        outcomes, described = _fly_sweep(plan, executor, runner, progress, report)
+    except KeyboardInterrupt as e:
+        interrupted.write(plan.out_dir / "sweep.json", e, plan.tasks, kind="sweep",
+                          parameter=plan.spec.label, values=list(plan.spec.values),
+                          axis=plan.axis)
+        raise
     result = _evaluate_sweep(plan, outcomes, described, plot, t_start)
     _write_sweep_files(result, plan)
     return result
