@@ -11,6 +11,8 @@ import urllib.request
 import numpy as np
 import pytest
 
+from quadhil.board.gains import default_gains
+
 pytestmark = pytest.mark.realtime  # paced by the wall clock: runs alone (tests/conftest.py)
 
 
@@ -35,6 +37,14 @@ def test_realtime_hil_hover_against_free_running_emulator(emulated_rig, tmp_path
     assert abs(np.median(fz) + 1.2 * 9.80665) < 0.5
     assert np.max(np.abs(z)) < 0.10
     assert any(row["fw_hil_frames"] for row in rows), "no firmware telemetry came back"
+    # The run's record: the board's own gains and firmware, the load cell and its tare.
+    record = json.loads((tmp_path / "hil-hover.json").read_text())
+    assert {loop: pytest.approx(g, rel=1e-6) for loop, g in default_gains().items()} == \
+        record["gains"] and record["gains_source"]["kind"] == "board"     # float32 on the board
+    assert record["board"]["build_hash"] and record["quadhil_version"] and record["started_at"]
+    assert record["loadcell"]["spec"] == loadcell
+    tare = record["loadcell"]["tare"]
+    assert len(tare["offset_N_Nm"]) == 6 and tare["samples"] == 100
 
 
 def test_hil_step_prints_metrics_compares_with_a_reference_and_plots(emulated_rig, tmp_path):

@@ -26,6 +26,23 @@ def test_identify_json_gives_estimates_intervals_and_the_closed_loop_table(sim_l
     for f in ("identify.json", "identify.md", "residuals.png", "confirm-start.csv",
               "confirm-identified.csv"):
         assert (tmp_path / f).is_file(), f
+    sidecar = json.loads(sim_log.with_suffix(".json").read_text())
+    assert out["closed_loop_gains"].startswith(f"the log's gains ({sidecar['gains_source']['kind']}")
+    assert "holds no gains" not in r.stderr
+
+
+def test_identify_says_when_the_log_records_no_gains(sim_log, tmp_path):
+    log = tmp_path / "bare.csv"
+    log.write_bytes(sim_log.read_bytes())
+    meta = json.loads(sim_log.with_suffix(".json").read_text())
+    meta.pop("gains")
+    log.with_suffix(".json").write_text(json.dumps(meta))
+    r = quadhil("identify", log, "--params", "kx", "--axis", "x", "--out", tmp_path / "out")
+    assert r.returncode == 0, r.stderr
+    assert "the log's record holds no gains: the closed-loop check flies the firmware's factory" \
+        in r.stderr
+    assert "closed loop flew: the firmware's factory gains (the log's record holds none)" \
+        in r.stdout
 
 
 def test_verify_writes_the_tables_layout_from_a_reference_trace(elf, tmp_path):

@@ -78,6 +78,17 @@ def open_loadcell(spec: str, calibration: str | None):
         raise CliError(f"--loadcell {spec}: {e}", EXIT_TARGET) from None
 
 
+def loadcell_record(args) -> dict:
+    """The load cell as the run's record names it: its spec and, when given, the calibration
+    file's path and digest."""
+    from quadhil.board.image import sha256
+    out: dict = {"spec": args.loadcell}
+    if args.calibration:
+        out["calibration"] = {"path": str(args.calibration),
+                              "sha256": sha256(Path(args.calibration).read_bytes())}
+    return out
+
+
 def scenario_of(args):
     """The run's scenario: --duration sets how long it flies after arming."""
     if args.duration is not None and args.window is not None:
@@ -129,7 +140,8 @@ def cmd_hil(args) -> int:
         with opt.open_target(args.target, args.timeout) as client:
             run = RealtimeRun(client, source, scenario, Path(args.out) / f"hil-{scenario.name}.csv",
                               tare_max_std=args.tare_max_std, confirm=confirmation(args),
-                              progress=progress_printer(scenario.name), live=channel)
+                              progress=progress_printer(scenario.name), live=channel,
+                              record={"loadcell": loadcell_record(args)})
             view = opt.attach_view(args, channel)
             result = run.run()
     except (HilError, TimeoutError) as e:

@@ -10,6 +10,7 @@ from pathlib import Path
 from quadhil import axes
 from quadhil.cli import options as opt
 from quadhil.cli.errors import CliError
+from quadhil.cli.output import warn
 from quadhil.cli.values import InputFile, Number
 from quadhil.identify import INPUTS, SEGMENT_S
 from quadhil.vehicle.params import PARAMS, ROTOR_PARAMS
@@ -134,6 +135,18 @@ def load_log(path: str, names: list[str], wanted: str | None):
     return log, kind
 
 
+def closed_loop_gains(meta: dict) -> str:
+    """Which gains the closed-loop check flies (confirm flies the record's), in a line; a log
+    whose record holds none is warned about."""
+    if isinstance(meta.get("gains"), dict):
+        source = meta.get("gains_source") or {}
+        where = source.get("path") or source.get("kind") or "the log's record"
+        return f"the log's gains ({source.get('kind', 'recorded')}: {where})"
+    warn("the log's record holds no gains: the closed-loop check flies the firmware's factory "
+         "gains, which need not be the ones the log flew")
+    return "the firmware's factory gains (the log's record holds none)"
+
+
 def cmd_identify(args) -> int:
     from quadhil.identify import confirm, fit, replay, report
     names = parse_params(args.params, "--params")
@@ -161,10 +174,12 @@ def cmd_identify(args) -> int:
         confirmation = confirm.confirm(log.path, log.meta, scenario, axis,
                                        {"start": start, "identified": {**start, **result.values}},
                                        out, elf)
+    gains_note = closed_loop_gains(log.meta) if confirmation else None
     files = {"residuals": str(png), "json": str(out / "identify.json"),
              "markdown": str(out / "identify.md")}
     summary = report.as_json(result, confirmation, files)
     summary["closed_loop_note"] = skipped
+    summary["closed_loop_gains"] = gains_note
     (out / "identify.json").write_text(json.dumps(summary, indent=2) + "\n")
     (out / "identify.md").write_text(
         report.document(result, log.path, [(png, "replay residuals")], confirmation).markdown(out))
@@ -174,6 +189,8 @@ def cmd_identify(args) -> int:
         print(report.text(result, confirmation))
         if skipped:
             print(f"closed loop: {skipped}")
+        else:
+            print(f"closed loop flew: {gains_note}")
         print(f"report:   {out / 'identify.md'}")
     return 0
 

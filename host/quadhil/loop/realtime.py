@@ -16,6 +16,7 @@ import numpy as np
 
 from quadhil import protocol
 from quadhil.board.client import MspClient
+from quadhil.board.gains import read_gains
 from quadhil.board.msp import ErrorFrame, request_frame
 from quadhil.loop import runlog
 from quadhil.loop.clocks import WallClock
@@ -50,7 +51,9 @@ class RealtimeRun:
                  scenario: Scenario, log_path: str | Path, rate_hz: float | None = None,
                  tare_samples: int = 100, tare_max_std: float = 0.2,
                  telemetry_hz: float = 10.0, progress=None, live=None,
-                 confirm=None) -> None:
+                 confirm=None, record: dict | None = None) -> None:
+        """record: what the caller knows of the rig for the run's sidecar (the load cell's
+        spec, units and calibration); the run adds the board, its gains and the tare."""
         self.proto = protocol.load()
         self.c = client
         self.source = source
@@ -65,6 +68,7 @@ class RealtimeRun:
         self.live = live
         self.log_path = Path(log_path)
         self.confirm = confirm      # confirm(target name) before arming; raises to refuse
+        self.record = dict(record or {})
 
     def _check_target(self) -> dict:
         ident = self.c.request("IDENT")
@@ -80,6 +84,9 @@ class RealtimeRun:
 
     def _tare(self) -> loadcell.TaredSource:
         t = loadcell.tare(self.source, n=self.tare_samples, timeout=5.0)
+        self.record.setdefault("loadcell", {})["tare"] = {
+            "offset_N_Nm": np.round(t.offset, 6).tolist(), "std_N_Nm": np.round(t.std, 6).tolist(),
+            "samples": t.n}
         if np.max(t.std) > self.tare_max_std:
             raise HilError(f"load cell not at rest (std {np.round(t.std, 3).tolist()} > "
                            f"{self.tare_max_std}): will not arm")
@@ -87,6 +94,7 @@ class RealtimeRun:
 
     def run(self) -> RealtimeResult:
         info = self._check_target()
+        gains = read_gains(self.c)                 # what the board flies, for the record
         rig = LoadCellRig(self._tare(), self.sc.free_dof,
                           check_stale=not isinstance(self.source, loadcell.ReplaySource))
         if self.confirm:
@@ -99,7 +107,11 @@ class RealtimeRun:
                 self.log = log = runlog.RunLog(self.log_path, {
                     "kind": "realtime", "target": self.c.t.name, "scenario": self.sc.name,
                     "board": info, "step_axis": self.sc.step_axis, "free_dof": self.sc.free_dof,
-                    "period_s": self.period})
+                    "period_s": self.period, "gains": gains,
+                    "gains_source": {"kind": "board", "path": self.c.t.name, "sha256": None},
+                    "schedule": [[t, vars(sp)] for t, sp in self.sc.schedule],
+                    "duration_s": self.sc.duration, "step_size": self.sc.step_size,
+                    **self.record})
             viewer = ViewerLink(self.live, self.link.matcher, log, self.encoder,
                                 self.sc.setpoint_at(0.0)) if self.live is not None else None
             loop = ClosedLoop(link=self.link, vehicle=rig, clock=clock, scenario=self.sc,

@@ -12,9 +12,10 @@ import threading
 import time
 import weakref
 from contextlib import contextmanager
+from datetime import datetime, timezone
 from pathlib import Path
 
-from quadhil import axes, files, state
+from quadhil import __version__, axes, files, state
 
 STATE_COLUMNS = state.COLUMNS
 SETPOINT_COLUMNS = ["sp_mode", "sp_x_m", "sp_y_m", "sp_z_m", "sp_roll_rad", "sp_pitch_rad",
@@ -96,7 +97,8 @@ class RunLog:
     def __init__(self, path: str | Path, meta: dict) -> None:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.meta = {**meta, "status": "running"}
+        self.meta = {"started_at": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                     "quadhil_version": __version__, **meta, "status": "running"}
         # Rows collect here and go to the file in one write per flush, so the file only ever
         # grows by whole rows (a full file buffer would write a row's first half).
         self.pending = io.StringIO()
