@@ -22,7 +22,7 @@ add_library(quademu SHARED
 )
 set_target_properties(quademu PROPERTIES C_STANDARD 11 C_STANDARD_REQUIRED ON)
 target_include_directories(quademu PUBLIC include)
-target_compile_options(quademu PRIVATE -Wall -Wextra)
+target_compile_options(quademu PRIVATE -Wall -Wextra -Werror)
 target_link_libraries(quademu PRIVATE PkgConfig::SIMAVR PkgConfig::LIBELF m)
 
 install(TARGETS quademu LIBRARY DESTINATION ${QUADHIL_PKG_DIR})

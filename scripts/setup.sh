@@ -18,11 +18,12 @@ die() { printf '\033[1;31m[setup] error:\033[0m %s\n' "$*" >&2; exit 1; }
 
 # Debian packages, and why: AVR toolchain + Arduino core build the firmware; avrdude flashes it;
 # simavr runs it in CI (gdb-avr debugs it); doctest runs the firmware's host tests; clang's
-# libFuzzer fuzzes the MSP parser; cmake/g++/python3-dev build the native host parts; chromium +
+# libFuzzer fuzzes the MSP parser; clang-format holds the C/C++ sources' format (.clang-format);
+# cmake/g++/python3-dev build the native host parts; chromium +
 # its driver run the live view's browser test; npm bundles the view's front-end libraries.
 APT_PACKAGES=(gcc-avr binutils-avr avr-libc arduino-core-avr avrdude simavr libsimavr-dev
               libelf-dev doctest-dev cmake g++ make pkg-config python3 python3-venv python3-dev
-              clang libclang-rt-14-dev gdb-avr socat chromium chromium-driver)
+              clang libclang-rt-14-dev clang-format gdb-avr socat chromium chromium-driver)
 command -v npm >/dev/null || APT_PACKAGES+=(nodejs npm)
 
 install_apt() {

@@ -25,91 +25,91 @@ typedef struct qe qe_t;
 
 /* Return value of the calls that run the firmware. */
 enum {
-	QE_OK = 0,
-	QE_FAULT = 1,		/* supervision tripped: read it with qe_get_fault() */
-	QE_STOPPED = 2,		/* bridge only: qe_bridge_stop() was called */
-	QE_ERROR = -1,		/* bad argument or system error: qe_last_error() */
+  QE_OK = 0,
+  QE_FAULT = 1,   /* supervision tripped: read it with qe_get_fault() */
+  QE_STOPPED = 2, /* bridge only: qe_bridge_stop() was called */
+  QE_ERROR = -1,  /* bad argument or system error: qe_last_error() */
 };
 
 enum qe_fault_kind {
-	QE_FAULT_NONE = 0,
-	QE_FAULT_CRASH,		/* simavr stopped the core: bad memory access, stack overflow */
-	QE_FAULT_DONE,		/* sleep with interrupts disabled: the firmware can never wake */
-	QE_FAULT_OPCODE,	/* invalid instruction executed */
-	QE_FAULT_HANG,		/* heartbeat counter stopped advancing */
-	QE_FAULT_RESET,		/* a reset, reported only when raise_on_reset is set */
+  QE_FAULT_NONE = 0,
+  QE_FAULT_CRASH,  /* simavr stopped the core: bad memory access, stack overflow */
+  QE_FAULT_DONE,   /* sleep with interrupts disabled: the firmware can never wake */
+  QE_FAULT_OPCODE, /* invalid instruction executed */
+  QE_FAULT_HANG,   /* heartbeat counter stopped advancing */
+  QE_FAULT_RESET,  /* a reset, reported only when raise_on_reset is set */
 };
 
 typedef struct qe_config {
-	const char *elf_path;
-	const char *eeprom_path;	/* NULL: EEPROM is not persisted */
-	const char *motor_outputs;	/* motor 1..4 timer outputs, e.g. "3C,3A,4A,3B" */
-	const char *vcd_path;		/* NULL: no trace */
-	const char *vcd_signals;	/* comma list: motor1..4, uartN_tx, uartN_rx, P<port><bit> */
-	int gdb_port;			/* 0: no GDB server; else start halted, waiting for avr-gdb */
-	/* the firmware's uint32_t tick counter in RAM (protocol.toml board.heartbeat_symbol) */
-	const char *heartbeat_symbol;	/* NULL: no heartbeat */
-	double heartbeat_ms;		/* emulated window for the counter to advance; 0 disables */
-	double boot_ms;			/* longer window for the first advance after start or reset */
-	int raise_on_reset;		/* report every reset as a QE_FAULT_RESET fault */
-	int log_level;			/* simavr messages at or below this level go to stderr */
-	/* RC receiver signal (protocol.toml [rc]; quadhil.emulator passes that file's values) */
-	const char *ppm_pin;		/* port letter and bit, e.g. "L1" (ICP5) */
-	uint32_t ppm_frame_us;		/* frame period, first falling edge to the next frame's */
-	uint32_t ppm_mark_us;		/* low mark that starts every channel */
-	uint32_t ppm_sync_min_us;	/* a gap longer than this between falling edges ends a frame */
-	/* Intel hex of a bootloader: loaded into the boot section, which becomes the reset vector
-	 * (BOOTRST); elf_path may then be NULL, an erased application (flash 0xFF) */
-	const char *bootloader_hex;
-	int reset_on_open;		/* bridge: opening the pty resets the board, as DTR does */
+  const char *elf_path;
+  const char *eeprom_path;   /* NULL: EEPROM is not persisted */
+  const char *motor_outputs; /* motor 1..4 timer outputs, e.g. "3C,3A,4A,3B" */
+  const char *vcd_path;      /* NULL: no trace */
+  const char *vcd_signals;   /* comma list: motor1..4, uartN_tx, uartN_rx, P<port><bit> */
+  int gdb_port;              /* 0: no GDB server; else start halted, waiting for avr-gdb */
+  /* the firmware's uint32_t tick counter in RAM (protocol.toml board.heartbeat_symbol) */
+  const char *heartbeat_symbol; /* NULL: no heartbeat */
+  double heartbeat_ms;          /* emulated window for the counter to advance; 0 disables */
+  double boot_ms;               /* longer window for the first advance after start or reset */
+  int raise_on_reset;           /* report every reset as a QE_FAULT_RESET fault */
+  int log_level;                /* simavr messages at or below this level go to stderr */
+  /* RC receiver signal (protocol.toml [rc]; quadhil.emulator passes that file's values) */
+  const char *ppm_pin;      /* port letter and bit, e.g. "L1" (ICP5) */
+  uint32_t ppm_frame_us;    /* frame period, first falling edge to the next frame's */
+  uint32_t ppm_mark_us;     /* low mark that starts every channel */
+  uint32_t ppm_sync_min_us; /* a gap longer than this between falling edges ends a frame */
+  /* Intel hex of a bootloader: loaded into the boot section, which becomes the reset vector
+   * (BOOTRST); elf_path may then be NULL, an erased application (flash 0xFF) */
+  const char *bootloader_hex;
+  int reset_on_open; /* bridge: opening the pty resets the board, as DTR does */
 } qe_config_t;
 
 typedef struct qe_uart_stats {
-	uint64_t in;		/* bytes injected into the AVR */
-	uint64_t out;		/* bytes the AVR transmitted */
-	uint64_t queued;	/* bytes waiting in the host->AVR FIFO */
-	uint64_t dropped;	/* bytes simavr discarded (RX overrun): 0 unless something is wrong */
-	uint64_t xoff;		/* times simavr's RX buffer filled and paused the pump */
+  uint64_t in;      /* bytes injected into the AVR */
+  uint64_t out;     /* bytes the AVR transmitted */
+  uint64_t queued;  /* bytes waiting in the host->AVR FIFO */
+  uint64_t dropped; /* bytes simavr discarded (RX overrun): 0 unless something is wrong */
+  uint64_t xoff;    /* times simavr's RX buffer filled and paused the pump */
 } qe_uart_stats_t;
 
 typedef struct qe_stats {
-	uint64_t cycles;
-	uint64_t sleep_cycles;		/* cycles fast-forwarded while the core slept */
-	uint64_t resets;
-	double wall_s;			/* wall time spent running the core */
-	int32_t heartbeat_addr;		/* data address of the heartbeat, -1 if the ELF lacks it */
-	uint32_t heartbeat;		/* its current value */
-	qe_uart_stats_t uart[QE_UARTS];
-	uint64_t mpu6050_reads;		/* SLA+R transactions the MPU-6050 answered */
-	uint64_t ppm_frames;		/* complete PPM frames driven onto the pin */
-	uint32_t ppm_late_max;		/* the most cycles a PPM edge lagged its exact cycle */
-	uint64_t ms5611_conversions;	/* conversions the MS5611 completed */
+  uint64_t cycles;
+  uint64_t sleep_cycles; /* cycles fast-forwarded while the core slept */
+  uint64_t resets;
+  double wall_s;          /* wall time spent running the core */
+  int32_t heartbeat_addr; /* data address of the heartbeat, -1 if the ELF lacks it */
+  uint32_t heartbeat;     /* its current value */
+  qe_uart_stats_t uart[QE_UARTS];
+  uint64_t mpu6050_reads;      /* SLA+R transactions the MPU-6050 answered */
+  uint64_t ppm_frames;         /* complete PPM frames driven onto the pin */
+  uint32_t ppm_late_max;       /* the most cycles a PPM edge lagged its exact cycle */
+  uint64_t ms5611_conversions; /* conversions the MS5611 completed */
 } qe_stats_t;
 
 typedef struct qe_fault {
-	int kind;			/* enum qe_fault_kind */
-	uint32_t pc;			/* byte address */
-	uint64_t cycle;
-	char message[QE_MSG_LEN];
+  int kind;    /* enum qe_fault_kind */
+  uint32_t pc; /* byte address */
+  uint64_t cycle;
+  char message[QE_MSG_LEN];
 } qe_fault_t;
 
 typedef struct qe_endpoints {
-	char pty[128];			/* slave path, empty if no pty */
-	int tcp_port;			/* bound port, 0 if no TCP server */
+  char pty[128]; /* slave path, empty if no pty */
+  int tcp_port;  /* bound port, 0 if no TCP server */
 } qe_endpoints_t;
 
 typedef struct qe_profile_fn {
-	char name[QE_PROFILE_NAME];	/* the ELF's symbol (C++ names mangled), or "(unattributed)" */
-	uint32_t addr;			/* byte address of its first instruction */
-	uint32_t size;			/* bytes of code charged to it, vector slots included */
-	int32_t vector;			/* the interrupt vector it handles; -1 none, -2 several */
+  char name[QE_PROFILE_NAME]; /* the ELF's symbol (C++ names mangled), or "(unattributed)" */
+  uint32_t addr;              /* byte address of its first instruction */
+  uint32_t size;              /* bytes of code charged to it, vector slots included */
+  int32_t vector;             /* the interrupt vector it handles; -1 none, -2 several */
 } qe_profile_fn_t;
 
 typedef struct qe_profile_count {
-	uint64_t cycles;		/* executing its code; a handler's include the interrupt entry */
-	uint64_t isr_cycles;		/* of those, inside an interrupt */
-	uint64_t calls;			/* entries at its first instruction from other code */
-	uint64_t interrupts;		/* times the core entered it as an interrupt handler */
+  uint64_t cycles;     /* executing its code; a handler's include the interrupt entry */
+  uint64_t isr_cycles; /* of those, inside an interrupt */
+  uint64_t calls;      /* entries at its first instruction from other code */
+  uint64_t interrupts; /* times the core entered it as an interrupt handler */
 } qe_profile_count_t;
 
 /* Defaults for everything but elf_path. */
@@ -133,7 +133,7 @@ int qe_run_to(qe_t *e, uint64_t cycle);
 int qe_step(qe_t *e, uint64_t cycles);
 /* The closed loop's whole step in one call: queue data on a UART, step, read the motors. */
 int qe_step_io(qe_t *e, uint64_t cycles, int port, const uint8_t *data, size_t len,
-		double motors_us[QE_MOTORS]);
+               double motors_us[QE_MOTORS]);
 
 /* Host->AVR bytes are queued without limit and fed to the AVR only while it signals XON. */
 int qe_uart_write(qe_t *e, int port, const uint8_t *data, size_t len);
@@ -161,12 +161,12 @@ int qe_eeprom_flush(qe_t *e);
 size_t qe_flash(const qe_t *e, uint8_t *buf, size_t cap);
 
 /* MPU-6050 on TWI 0 at a 7-bit address (0x68; 0x69 with AD0 high), lying flat and still (+1 g on
- * its z axis, 25 deg C) until qe_mpu6050_set. Without one the bus is empty: transfers are NACKed. */
+ * its z axis, 25 deg C) until qe_mpu6050_set. Without one the bus is empty: transfers are NACKed.
+ */
 int qe_mpu6050_attach(qe_t *e, int addr);
 /* Its next sample, in the sensor frame: rad/s, m/s^2 (specific force), deg C. The chip scales
  * them by its configured ranges when the firmware starts a read, saturating at int16. */
-int qe_mpu6050_set(qe_t *e, const double gyro_radps[3], const double accel_mps2[3],
-		double temp_c);
+int qe_mpu6050_set(qe_t *e, const double gyro_radps[3], const double accel_mps2[3], double temp_c);
 
 /* MS5611 barometer on TWI 0 beside the MPU-6050, at 0x77 (CSB low; 0x76 with CSB high), in
  * the standard atmosphere at sea level (101325 Pa, 25 deg C) until qe_ms5611_set. */

@@ -9,7 +9,7 @@ namespace {
 constexpr uint8_t kAddress = 0x77;
 constexpr uint8_t kReset = 0x1E, kConvertD1 = 0x48, kConvertD2 = 0x58, kAdcRead = 0x00,
                   kPromRead = 0xA0;  // conversions at OSR 4096 (0.012 mbar RMS)
-constexpr uint8_t kResetMs = 3;        // PROM reload after a reset: 2.8 ms
+constexpr uint8_t kResetMs = 3;      // PROM reload after a reset: 2.8 ms
 // Temperature moves slowly: one conversion of it per this many of pressure keeps the
 // pressure samples ~8 in 9 of the conversion slots.
 constexpr uint8_t kPressuresPerTemperature = 8;
@@ -45,7 +45,7 @@ bool Ms5611::begin() {
 
 bool Ms5611::poll(uint32_t now_ms) {
   if (!twi::idle()) return false;  // an IMU read still in flight: next tick, never abort it
-  if (!started_) {  // the first conversion: the temperature
+  if (!started_) {                 // the first conversion: the temperature
     started_ = true;
     if (!command(kConvertD2)) ++errors_;
     started_ms_ = last_sample_ms_ = now_ms;
@@ -72,8 +72,9 @@ bool Ms5611::poll(uint32_t now_ms) {
   }
   // The next conversion: temperature after a failure and every kPressuresPerTemperature.
   // A failed start shows as a zero result next time.
-  converting_pressure_ = have_temperature_ && ok && !(converting_pressure_ &&
-                                                      ++since_temperature_ >= kPressuresPerTemperature);
+  converting_pressure_ =
+      have_temperature_ && ok &&
+      !(converting_pressure_ && ++since_temperature_ >= kPressuresPerTemperature);
   if (!converting_pressure_) since_temperature_ = 0;
   if (!command(converting_pressure_ ? kConvertD1 : kConvertD2)) ++errors_;
   started_ms_ = now_ms;

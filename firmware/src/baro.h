@@ -23,7 +23,7 @@ class Ms5611 {
     return started_ && now_ms - started_ms_ < kConversionMs;
   }
   bool present() const { return present_; }
-  int32_t pressure_x16() const { return pressure_x16_; }  // Pa / 16
+  int32_t pressure_x16() const { return pressure_x16_; }   // Pa / 16
   int32_t temp_cdeg() const { return comp_.temp_cdeg(); }  // 0.01 deg C
   uint16_t samples() const { return samples_; }            // pressure samples, wrapping
   uint16_t errors() const { return errors_; }              // failed transfers, zero results

@@ -106,16 +106,19 @@ void AvrBoard::save_config(const fc::Config& c) {
 
 // The key first: a lock byte written after it never stands for a half-written key.
 void AvrBoard::save_lock(bool locked, uint32_t key) {
-  for (uint8_t i = 0; i < 4; ++i) EEPROM.update(kKeyAddress + i, static_cast<uint8_t>(key >> 8 * i));
+  for (uint8_t i = 0; i < 4; ++i)
+    EEPROM.update(kKeyAddress + i, static_cast<uint8_t>(key >> 8 * i));
   EEPROM.update(kLockAddress, locked ? kLocked : 0xFF);
 }
 
 bool AvrBoard::load_lock(uint32_t& key) {
   key = 0;
-  for (uint8_t i = 0; i < 4; ++i) key |= static_cast<uint32_t>(EEPROM.read(kKeyAddress + i)) << 8 * i;
+  for (uint8_t i = 0; i < 4; ++i)
+    key |= static_cast<uint32_t>(EEPROM.read(kKeyAddress + i)) << 8 * i;
   return EEPROM.read(kLockAddress) == kLocked;
 }
 
 proto::ConfigStatus AvrBoard::load_config(fc::Config& c) {
-  return fc::config_load(c, [](uint16_t i) { return EEPROM.read(i); }, image_slot);
+  return fc::config_load(
+      c, [](uint16_t i) { return EEPROM.read(i); }, image_slot);
 }

@@ -15,7 +15,7 @@ class AvrBoard : public fc::Board {
   void raw_imu(proto::RawImuOut& out) override;
   uint16_t i2c_errors() override { return imu_.errors(); }
   uint16_t stack_free() override;  // as of the last completed watch_stack() sweep
-  void watch_stack();               // once per tick
+  void watch_stack();              // once per tick
   uint8_t reset_cause() override;
   uint32_t build_hash() override;  // build_hash.cpp
   uint8_t vbat() override;         // battery.h

@@ -6,7 +6,7 @@
 
 extern "C" {
 // used: nothing in C++ reads it directly, only through pgm_read_dword below
-extern const uint32_t qh_build_hash PROGMEM __attribute__((used));
+extern const uint32_t qh_build_hash PROGMEM;
 const uint32_t qh_build_hash PROGMEM __attribute__((used)) = 0;
 }
 

@@ -35,7 +35,7 @@ void EscOutput::begin(uint16_t min_us) {
     *ocr_[i] = ticks(min_us);
     us_[i] = min_us;
     (t3 ? com3 : com4) |= static_cast<uint8_t>(_BV(COM3A1) >> (2 * ch));  // non-inverting
-    (t3 ? DDRE : DDRH) |= static_cast<uint8_t>(_BV(PE3) << ch);         // OCnA..C = Pn3..5
+    (t3 ? DDRE : DDRH) |= static_cast<uint8_t>(_BV(PE3) << ch);           // OCnA..C = Pn3..5
   }
   TCCR3A = static_cast<uint8_t>(com3 | _BV(WGM31));  // mode 14: WGM3:0 = 1110, still stopped
   TCCR3B = _BV(WGM33) | _BV(WGM32);

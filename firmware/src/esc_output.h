@@ -10,7 +10,8 @@
 class EscOutput {
  public:
   void begin(uint16_t min_us);  // the first pulse on every output is already min_us
-  __attribute__((noinline)) void write(const fc::Motors& m);  // an unchanged output's OCR is not rewritten
+  __attribute__((noinline)) void write(
+      const fc::Motors& m);  // an unchanged output's OCR is not rewritten
 
  private:
   volatile uint16_t* ocr_[4] = {};

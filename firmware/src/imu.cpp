@@ -21,11 +21,10 @@ bool Mpu6050::begin() {
   twi::begin(kI2cClockHz);
   uint8_t who = 0;
   present_ = twi::transfer(kAddress, &kWhoAmI, 1, &who, 1) == twi::Result::done &&
-             who == kAddress &&
-             write_reg(kPwrMgmt1, 0x01) &&    // clock from the X gyro's PLL
-             write_reg(kConfig, 0x03) &&      // 42 Hz low-pass
-             write_reg(kGyroConfig, 0x18) &&  // +-2000 deg/s
-             write_reg(kAccelConfig, 0x10);   // +-8 g
+             who == kAddress && write_reg(kPwrMgmt1, 0x01) &&  // clock from the X gyro's PLL
+             write_reg(kConfig, 0x03) &&                       // 42 Hz low-pass
+             write_reg(kGyroConfig, 0x18) &&                   // +-2000 deg/s
+             write_reg(kAccelConfig, 0x10);                    // +-8 g
   return present_;
 }
 
@@ -54,7 +53,9 @@ bool Mpu6050::finish_read() {
 }
 
 void Mpu6050::body_counts(int16_t gyro[3], int16_t acc[3]) const {
-  const auto negate = [](int16_t v) { return static_cast<int16_t>(v == INT16_MIN ? INT16_MAX : -v); };
+  const auto negate = [](int16_t v) {
+    return static_cast<int16_t>(v == INT16_MIN ? INT16_MAX : -v);
+  };
   gyro[0] = gyro_[0];
   acc[0] = acc_[0];
   for (uint8_t i = 1; i < 3; ++i) {

@@ -3,8 +3,8 @@
 // Each tick drains the received bytes through the ports' MSP parsers and the PPM captures
 // through the RC decoder, checks the failsafes, samples the IMU and polls the barometer when
 // the state is onboard, and runs the control law if a new state has arrived: a HIL frame
-// reaches the OCRs within one tick plus the compute time. Working once per tick instead of once per byte keeps a wake-up to
-// a few instructions, which is what lets the emulator fast-forward.
+// reaches the OCRs within one tick plus the compute time. Working once per tick instead of once per
+// byte keeps a wake-up to a few instructions, which is what lets the emulator fast-forward.
 #include <Arduino.h>
 #include <avr/interrupt.h>
 #include <avr/sleep.h>
@@ -110,8 +110,7 @@ __attribute__((noinline)) void expire(fc::MspParser& parser, uint32_t now) {
 }
 
 // Every tick, twice: the common case (nothing received, no frame pending) is a few compares.
-__attribute__((always_inline)) inline void drain(Uart& port, fc::MspParser& parser,
-                                                 uint32_t now) {
+__attribute__((always_inline)) inline void drain(Uart& port, fc::MspParser& parser, uint32_t now) {
   if (port.available() || parser.replaying()) {
     drain_bytes(port, parser, now);
   } else if (parser.busy()) {
@@ -179,8 +178,8 @@ void on_tick(uint32_t tick) {
   // tick is collected first (whatever the source is now), then the barometer has the idle bus
   // for its poll, then the next read starts.
   if (imu.reading()) sample_imu(now);
-  const bool imu_sampled = imu.present() &&
-      (stabilizer.source() != proto::Source::hil || !stabilizer.hil_streaming(now));
+  const bool imu_sampled = imu.present() && (stabilizer.source() != proto::Source::hil ||
+                                             !stabilizer.hil_streaming(now));
   if (imu_sampled && baro.present() && !baro.converting(now)) poll_baro(now);
   if (imu_sampled && tick - last_imu_tick >= kImuEveryTicks) {
     last_imu_tick = tick;

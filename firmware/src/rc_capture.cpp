@@ -14,8 +14,8 @@ volatile uint16_t queue[kQueue];
 void begin() {
   DDRL &= static_cast<uint8_t>(~_BV(PL1));  // ICP5 input, pulled up
   PORTL |= _BV(PL1);
-  TCCR5A = 0;                               // normal mode: counts 0..0xFFFF, wraps
-  TCCR5B = _BV(ICNC5) | _BV(CS51);          // noise canceler, falling edge (ICES5 = 0), clk/8
+  TCCR5A = 0;                       // normal mode: counts 0..0xFFFF, wraps
+  TCCR5B = _BV(ICNC5) | _BV(CS51);  // noise canceler, falling edge (ICES5 = 0), clk/8
   TIFR5 = _BV(ICF5);
   TIMSK5 = _BV(ICIE5);
 }

@@ -35,7 +35,8 @@ ISR(TIMER2_COMPA_vect, ISR_NAKED) {
       "1:\tpop r24\n\t"
       "out __SREG__, r24\n\t"
       "pop r24\n\t"
-      "reti\n\t" ::: "memory");
+      "reti\n\t" ::
+          : "memory");
 }
 
 void scheduler_begin() {
@@ -51,5 +52,5 @@ void scheduler_begin() {
   TCCR2A = _BV(WGM21);  // CTC, top OCR2A
   TIFR2 = _BV(OCF2A);
   TIMSK2 = _BV(OCIE2A);
-  TCCR2B = _BV(CS22);   // clk/64 (Timer2's own prescaler table)
+  TCCR2B = _BV(CS22);  // clk/64 (Timer2's own prescaler table)
 }

@@ -54,30 +54,28 @@ void Uart::write(const uint8_t* p, uint8_t n) {
 // lost, and its frame's checksum will say so). By hand, with four scratch registers: the
 // compiler's version also saves r0, r1 and RAMPZ (68 cycles a byte with entry and exit, this
 // about 50).
-#define QH_RX_ISR(n, port)                                                              \
-  ISR(USART##n##_RX_vect, ISR_NAKED) {                                                 \
-    asm volatile(                                                                      \
-        QH_ISR_SAVE                                                                    \
-        "lds r25, %[udr]\n\t"                                                           \
-        "lds r30, %[head]\n\t"                                                          \
-        "mov r24, r30\n\t"                                                              \
-        "inc r24\n\t"                                                                   \
-        "andi r24, %[mask]\n\t"                                                         \
-        "lds r31, %[tail]\n\t"                                                          \
-        "cp r24, r31\n\t"                                                               \
-        "breq 1f\n\t"                                                                   \
-        "ldi r31, 0\n\t"                                                                \
-        "subi r30, lo8(-(%[rx]))\n\t"                                                   \
-        "sbci r31, hi8(-(%[rx]))\n\t"                                                   \
-        "st Z, r25\n\t"                                                                 \
-        "sts %[head], r24\n"                                                            \
-        "1:\t" QH_ISR_RESTORE                                                           \
-        ::[udr] "i"(&UDR##n),                                                          \
-        [head] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kHead),             \
-        [tail] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTail),             \
-        [rx] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kRx),                 \
-        [mask] "M"(int{UartLayout::kRxMask})                                            \
-        : "memory");                                                                   \
+#define QH_RX_ISR(n, port)                                                          \
+  ISR(USART##n##_RX_vect, ISR_NAKED) {                                              \
+    asm volatile(QH_ISR_SAVE                                                        \
+                 "lds r25, %[udr]\n\t"                                              \
+                 "lds r30, %[head]\n\t"                                             \
+                 "mov r24, r30\n\t"                                                 \
+                 "inc r24\n\t"                                                      \
+                 "andi r24, %[mask]\n\t"                                            \
+                 "lds r31, %[tail]\n\t"                                             \
+                 "cp r24, r31\n\t"                                                  \
+                 "breq 1f\n\t"                                                      \
+                 "ldi r31, 0\n\t"                                                   \
+                 "subi r30, lo8(-(%[rx]))\n\t"                                      \
+                 "sbci r31, hi8(-(%[rx]))\n\t"                                      \
+                 "st Z, r25\n\t"                                                    \
+                 "sts %[head], r24\n"                                               \
+                 "1:\t" QH_ISR_RESTORE ::[udr] "i"(&UDR##n),                        \
+                 [head] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kHead), \
+                 [tail] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTail), \
+                 [rx] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kRx),     \
+                 [mask] "M"(int{UartLayout::kRxMask})                               \
+                 : "memory");                                                       \
   }
 
 QH_RX_ISR(0, usb)
@@ -88,35 +86,34 @@ QH_RX_ISR(3, radio)
 // One interrupt per byte sent, by hand for the same reason (the compiler's, ~70 cycles a byte
 // with entry and exit, this ~51): the next byte from the ring, and the interrupt disabled once
 // the ring is empty (also when write() re-enabled it as the last byte left).
-#define QH_UDRE_ISR(n, port)                                                            \
-  ISR(USART##n##_UDRE_vect, ISR_NAKED) {                                               \
-    asm volatile(                                                                      \
-        QH_ISR_SAVE                                                                    \
-        "lds r24, %[tail]\n\t"                                                          \
-        "lds r25, %[head]\n\t"                                                          \
-        "cp r24, r25\n\t"                                                               \
-        "breq 1f\n\t"                                                                   \
-        "mov r30, r24\n\t"                                                              \
-        "ldi r31, 0\n\t"                                                                \
-        "subi r30, lo8(-(%[tx]))\n\t"                                                   \
-        "sbci r31, hi8(-(%[tx]))\n\t"                                                   \
-        "ld r30, Z\n\t"                                                                 \
-        "sts %[udr], r30\n\t"                                                           \
-        "inc r24\n\t"                                                                   \
-        "andi r24, %[mask]\n\t"                                                         \
-        "sts %[tail], r24\n\t"                                                          \
-        "cp r24, r25\n\t"                                                               \
-        "brne 2f\n"                                                                      \
-        "1:\tlds r24, %[ucsrb]\n\t"                                                     \
-        "cbr r24, %[udrie]\n\t"                                                         \
-        "sts %[ucsrb], r24\n"                                                            \
-        "2:\t" QH_ISR_RESTORE                                                           \
-        ::[udr] "i"(&UDR##n), [ucsrb] "i"(&UCSR##n##B),                                \
-        [head] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTxHead),           \
-        [tail] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTxTail),           \
-        [tx] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTx),                 \
-        [mask] "M"(UartLayout::kTxMask), [udrie] "M"(_BV(UDRIE0))                    \
-        : "memory");                                                                   \
+#define QH_UDRE_ISR(n, port)                                                          \
+  ISR(USART##n##_UDRE_vect, ISR_NAKED) {                                              \
+    asm volatile(QH_ISR_SAVE                                                          \
+                 "lds r24, %[tail]\n\t"                                               \
+                 "lds r25, %[head]\n\t"                                               \
+                 "cp r24, r25\n\t"                                                    \
+                 "breq 1f\n\t"                                                        \
+                 "mov r30, r24\n\t"                                                   \
+                 "ldi r31, 0\n\t"                                                     \
+                 "subi r30, lo8(-(%[tx]))\n\t"                                        \
+                 "sbci r31, hi8(-(%[tx]))\n\t"                                        \
+                 "ld r30, Z\n\t"                                                      \
+                 "sts %[udr], r30\n\t"                                                \
+                 "inc r24\n\t"                                                        \
+                 "andi r24, %[mask]\n\t"                                              \
+                 "sts %[tail], r24\n\t"                                               \
+                 "cp r24, r25\n\t"                                                    \
+                 "brne 2f\n"                                                          \
+                 "1:\tlds r24, %[ucsrb]\n\t"                                          \
+                 "cbr r24, %[udrie]\n\t"                                              \
+                 "sts %[ucsrb], r24\n"                                                \
+                 "2:\t" QH_ISR_RESTORE ::[udr] "i"(&UDR##n),                          \
+                 [ucsrb] "i"(&UCSR##n##B),                                            \
+                 [head] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTxHead), \
+                 [tail] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTxTail), \
+                 [tx] "i"(reinterpret_cast<uint8_t*>(&port) + UartLayout::kTx),       \
+                 [mask] "M"(UartLayout::kTxMask), [udrie] "M"(_BV(UDRIE0))            \
+                 : "memory");                                                         \
   }
 
 QH_UDRE_ISR(0, usb)

@@ -27,7 +27,7 @@ def sensors_acc_at_rest():
 def isa(z):
     return sensors.isa_pressure_pa(sensors.FIELD_ELEVATION_M - z)
 
-WALL_KEYS = {"wall_s", "realtime_factor"}
+WALL_KEYS = {"wall_s", "realtime_factor", "started_at"}   # the wall clock's, not the flight's
 
 
 def without_wall(meta):

@@ -12,18 +12,17 @@ constexpr float kOmega = 1.0f;  // rad/s, the error poles: 1.5 doubles the climb
 // Gains per millisecond since the previous pressure sample, Q16.
 constexpr int32_t kK1 = static_cast<int32_t>(3.0f * kOmega * 1e-3f * 65536.0f + 0.5f);
 constexpr int32_t kK2 = static_cast<int32_t>(3.0f * kOmega * kOmega * 1e-3f * 65536.0f + 0.5f);
-constexpr int32_t kK3 =
-    static_cast<int32_t>(kOmega * kOmega * kOmega * 1e-3f * 65536.0f + 0.5f);
+constexpr int32_t kK3 = static_cast<int32_t>(kOmega * kOmega * kOmega * 1e-3f * 65536.0f + 0.5f);
 // One sample's noise (1.2 Pa RMS, 10 cm) would offset the origin; 32 of them, 1.8 cm.
 constexpr uint8_t kReferenceSamples = 32;
-constexpr uint8_t kElapsedMax = 32;         // a longer gap counts as this (the products fit)
+constexpr uint8_t kElapsedMax = 32;  // a longer gap counts as this (the products fit)
 constexpr int32_t kInnovationMax = INT32_C(2) << 16;  // 2 m: a larger one is a glitch
 constexpr int32_t kPressureSpan = INT32_C(1) << 18;   // Pa / 16 off the reference: ~1.3 km
 // One IMU period as a 16-bit factor, >> 15: 131 / 32768 is 1 / 250 less 0.05 %.
 constexpr int32_t kDtQ15 = 131;
 static_assert(proto::kOnboardRateHz == 250, "kDtQ15 is one IMU period");
-constexpr int32_t kOneGCounts = 4096;       // +-8 g range
-constexpr int32_t kCountsToQ16 = 10042;     // 9.80665 / 4096 m/s^2 per count x 2^16, >> 6
+constexpr int32_t kOneGCounts = 4096;    // +-8 g range
+constexpr int32_t kCountsToQ16 = 10042;  // 9.80665 / 4096 m/s^2 per count x 2^16, >> 6
 
 int32_t clamp(int32_t v, int32_t lim) { return v > lim ? lim : v < -lim ? -lim : v; }
 
@@ -41,8 +40,8 @@ void AltitudeEstimator::baro(int32_t pressure_x16, uint8_t elapsed_ms) {
     p_ref_ += pressure_x16;
     if (++averaged_ < kReferenceSamples) return;
     p_ref_ /= kReferenceSamples;
-    const float slope = 44330.77f * 0.190263f / 101325.0f *
-                        powf(p_ref_ / (16.0f * 101325.0f), 0.190263f - 1.0f);
+    const float slope =
+        44330.77f * 0.190263f / 101325.0f * powf(p_ref_ / (16.0f * 101325.0f), 0.190263f - 1.0f);
     slope_ = static_cast<int16_t>(slope / 16.0f * 1048576.0f + 0.5f);
     ready_ = true;
     return;

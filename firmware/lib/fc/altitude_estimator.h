@@ -12,8 +12,9 @@
 // accelerometer's bias would cause.
 //
 // The barometer's altitude is relative to the mean of the first 32 pressure samples (until
-// then the estimate is not ready and stays 0), on the standard atmosphere's slope there (linear: 6 mm off at 10 m). zero() makes the current estimate the
-// origin (on arming, as MultiWii does, so the weather's drift before a flight does not count).
+// then the estimate is not ready and stays 0), on the standard atmosphere's slope there (linear: 6
+// mm off at 10 m). zero() makes the current estimate the origin (on arming, as MultiWii does, so
+// the weather's drift before a flight does not count).
 #pragma once
 #include <stdint.h>
 
@@ -35,10 +36,10 @@ class AltitudeEstimator {
   int32_t accel_bias() const { return b_; }  // m/s^2, Q16
 
  private:
-  int32_t p_ref_ = 0;    // Pa / 16 at the origin (while not ready: the sum so far)
-  int16_t slope_ = 0;    // m per (Pa / 16) there, Q20
+  int32_t p_ref_ = 0;              // Pa / 16 at the origin (while not ready: the sum so far)
+  int16_t slope_ = 0;              // m per (Pa / 16) there, Q20
   int32_t h_ = 0, v_ = 0, b_ = 0;  // altitude up (m), climb rate (m/s), bias (m/s^2), Q16
-  int32_t zero_ = 0;     // h_ at the origin
+  int32_t zero_ = 0;               // h_ at the origin
   uint8_t averaged_ = 0;
   bool ready_ = false;
 };

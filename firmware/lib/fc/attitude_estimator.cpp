@@ -7,27 +7,27 @@ namespace {
 
 // Gains of the filter: kKp pulls the estimate towards the accelerometer (a time constant of
 // 1/kKp), kKi integrates the gyro's bias (critically damped near kKi = kKp^2 / 4).
-constexpr float kKp = 0.4f;            // rad/s per rad
-constexpr float kKi = 0.04f;           // rad/s^2 per rad
-constexpr float kAccGate = 0.3f;       // |a|^2 off 1 g^2 by this: the accelerometer not trusted
+constexpr float kKp = 0.4f;       // rad/s per rad
+constexpr float kKi = 0.04f;      // rad/s^2 per rad
+constexpr float kAccGate = 0.3f;  // |a|^2 off 1 g^2 by this: the accelerometer not trusted
 constexpr float kGyroPerRadS = 16.4f * 180.0f / kPi;  // counts per rad/s (+-2000 deg/s)
 constexpr float kAccPerG = 4096.0f;                   // counts per g (+-8 g)
 constexpr float kDt = 1.0f / proto::kOnboardRateHz;
 constexpr int32_t kOneQ28 = INT32_C(1) << 28;
-constexpr int32_t kBiasMax = INT32_C(100) << 24;      // counts Q24: 6 deg/s, beyond any MPU-6050
+constexpr int32_t kBiasMax = INT32_C(100) << 24;  // counts Q24: 6 deg/s, beyond any MPU-6050
 
 constexpr int16_t q(float v) { return static_cast<int16_t>(v + 0.5f); }
 
 // The fixed-point scalings: each a 16-bit factor whose product is shifted by 16 (or 8) bits,
 // whole-byte shifts being the cheap ones on the AVR.
-constexpr int16_t kAngleStep = q(kDt / kGyroPerRadS * 4294967296.0f);   // rate Q8 -> turn Q32, >> 8
-constexpr int16_t kPull = q(kKp * kGyroPerRadS / 2.0f);                 // e Q25 -> rate Q8
-constexpr int16_t kBiasStep = q(kKi * kGyroPerRadS * kDt * 32768.0f);   // e Q25 -> bias Q24
-constexpr int16_t kYawStep = q(0.5f / proto::kLsbAngle);                // turn Q32 -> yaw Q15
+constexpr int16_t kAngleStep = q(kDt / kGyroPerRadS * 4294967296.0f);  // rate Q8 -> turn Q32, >> 8
+constexpr int16_t kPull = q(kKp * kGyroPerRadS / 2.0f);                // e Q25 -> rate Q8
+constexpr int16_t kBiasStep = q(kKi * kGyroPerRadS * kDt * 32768.0f);  // e Q25 -> bias Q24
+constexpr int16_t kYawStep = q(0.5f / proto::kLsbAngle);               // turn Q32 -> yaw Q15
 constexpr int16_t kRateOut = q((1.0f / (kGyroPerRadS * proto::kLsbRate) - 1.0f) * 65536.0f);
 constexpr uint32_t kOneG2 = static_cast<uint32_t>(kAccPerG * kAccPerG);
 constexpr uint32_t kGate = static_cast<uint32_t>(kAccGate * kOneG2);
-constexpr int16_t kWeightSlope = q(32767.0f * 65536.0f / kGate);        // per (dev >> 8), >> 8
+constexpr int16_t kWeightSlope = q(32767.0f * 65536.0f / kGate);  // per (dev >> 8), >> 8
 constexpr int32_t kPiQ15 = kPiLsb << 15;
 static_assert(kPull > 100 && kBiasStep > 1000 && kRateOut > 1000, "factors keep 3 digits");
 
@@ -105,7 +105,8 @@ int16_t atan2_lsb(int32_t y, int32_t x) {
     ay >>= 1;
   }
   const uint16_t x16 = static_cast<uint16_t>(ax), y16 = static_cast<uint16_t>(ay);
-  int32_t a = ay <= ax ? atan_unit(ratio_q15(y16, x16)) : kHalfPiLsb - atan_unit(ratio_q15(x16, y16));
+  int32_t a =
+      ay <= ax ? atan_unit(ratio_q15(y16, x16)) : kHalfPiLsb - atan_unit(ratio_q15(x16, y16));
   if (x < 0) a = kPiLsb - a;
   return static_cast<int16_t>(y < 0 ? -a : a);
 }
@@ -125,8 +126,10 @@ void AttitudeEstimator::update(const int16_t gyro[3], const int16_t acc[3]) {
   }
   // The accelerometer's weight, Q15: 1 at 1 g, 0 beyond the gate.
   const uint32_t dev = a2 > kOneG2 ? a2 - kOneG2 : kOneG2 - a2;
-  const int16_t w = dev >= kGate ? 0
-                                 : static_cast<int16_t>(32767 - (mul16(static_cast<int16_t>(dev >> 8), kWeightSlope) >> 8));
+  const int16_t w = dev >= kGate
+                        ? 0
+                        : static_cast<int16_t>(
+                              32767 - (mul16(static_cast<int16_t>(dev >> 8), kWeightSlope) >> 8));
   int32_t e[3] = {0, 0, 0};  // a x g, Q25 rad (|a| ~ 1 g where it counts), weighted
   if (w) {
     const int16_t ax = static_cast<int16_t>(a[0]), ay = static_cast<int16_t>(a[1]),
@@ -140,7 +143,8 @@ void AttitudeEstimator::update(const int16_t gyro[3], const int16_t acc[3]) {
     bias_[i] -= mul<16>(e[i], kBiasStep);
     if (bias_[i] > kBiasMax) bias_[i] = kBiasMax;
     if (bias_[i] < -kBiasMax) bias_[i] = -kBiasMax;
-    rate_[i] = static_cast<int32_t>(gyro[i]) * 256 - ((bias_[i] + 32768) >> 16) + mul<16>(e[i], kPull);
+    rate_[i] =
+        static_cast<int32_t>(gyro[i]) * 256 - ((bias_[i] + 32768) >> 16) + mul<16>(e[i], kPull);
     step[i] = mul<8>(rate_[i], kAngleStep);
   }
   // g' = g x w, then one Newton step back to unit length.
@@ -150,7 +154,7 @@ void AttitudeEstimator::update(const int16_t gyro[3], const int16_t acc[3]) {
   const int32_t gz = g_[2] + mul<16>(step[1], hx) - mul<16>(step[0], hy);
   const int16_t sx = q14(gx), sy = q14(gy), sz = q14(gz);
   const int32_t norm2 = mul16(sx, sx) + mul16(sy, sy) + mul16(sz, sz);  // Q28
-  const int32_t half_err = (kOneQ28 - norm2) * 8;         // (1 - |g|^2) / 2, Q32
+  const int32_t half_err = (kOneQ28 - norm2) * 8;                       // (1 - |g|^2) / 2, Q32
   g_[0] = gx + mul<16>(half_err, sx);
   g_[1] = gy + mul<16>(half_err, sy);
   g_[2] = gz + mul<16>(half_err, sz);

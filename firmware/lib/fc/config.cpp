@@ -63,8 +63,8 @@ bool gains_valid(uint8_t loop, const Gains& g) {
   // The position loops output a tilt in rad (protocol.toml output_unit), the others us.
   const float out_max = loop >= proto::kLoopPosX ? proto::kLimitMaxRad : proto::kLimitMaxUs;
   return in_range(g.kp, proto::kGainMax) && in_range(g.ki, proto::kGainMax) &&
-         in_range(g.kd, proto::kGainMax) &&
-         in_range(g.i_limit, out_max) && in_range(g.out_limit, out_max);
+         in_range(g.kd, proto::kGainMax) && in_range(g.i_limit, out_max) &&
+         in_range(g.out_limit, out_max);
 }
 
 bool config_valid(const Config& c) {
@@ -90,8 +90,8 @@ void config_serialize(const Config& c, uint8_t* image, uint16_t seq) {
 
 proto::ConfigStatus config_deserialize(const uint8_t* image, Config& c) {
   uint16_t seq;
-  const proto::ConfigStatus s =
-      detail::slot_status(detail::slot_read(c, [image](uint16_t i) { return image[i]; }, seq));
+  const proto::ConfigStatus s = detail::slot_status(detail::slot_read(
+      c, [image](uint16_t i) { return image[i]; }, seq));
   if (s != proto::ConfigStatus::loaded) config_defaults(c);
   return s;
 }

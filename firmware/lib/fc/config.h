@@ -24,9 +24,9 @@ constexpr uint8_t kConfigVersion = proto::kEepromConfigVersion;
 // firmware flies with the ARM box's activation and the accelerometer zero; the rest is kept
 // and read back only. 16-bit fields first: no padding on any target.
 struct MultiWiiSettings {
-  uint16_t box[proto::kBoxCount];  // BOX / SET_BOX activation bits, BOXNAMES order
-  int16_t acc_zero[3];             // ACC_CALIBRATION's result, MPU-6050 chip counts
-  int16_t acc_trim[2];             // ACC_TRIM roll, pitch
+  uint16_t box[proto::kBoxCount];             // BOX / SET_BOX activation bits, BOXNAMES order
+  int16_t acc_zero[3];                        // ACC_CALIBRATION's result, MPU-6050 chip counts
+  int16_t acc_trim[2];                        // ACC_TRIM roll, pitch
   uint16_t power_trigger, failsafe_throttle;  // MISC fields without a concept here
   int16_t mag_declination;
   uint8_t vbat_scale, vbat_warn1, vbat_warn2, vbat_crit;
@@ -34,22 +34,21 @@ struct MultiWiiSettings {
   proto::RcTuningOut rc_tuning;
   uint8_t servo_conf[sizeof(proto::ServoConfOut)];
 };
-static_assert(sizeof(MultiWiiSettings) ==
-                  2 * proto::kBoxCount + 20 + sizeof proto::kMwPidUnflown +
-                      sizeof(proto::RcTuningOut) + sizeof(proto::ServoConfOut),
+static_assert(sizeof(MultiWiiSettings) == 2 * proto::kBoxCount + 20 + sizeof proto::kMwPidUnflown +
+                                              sizeof(proto::RcTuningOut) +
+                                              sizeof(proto::ServoConfOut),
               "MultiWiiSettings has no padding");
 
 struct Config {
-  proto::QhConfigOut sys;           // the QH_CONFIG fields, same layout
-  Gains gains[proto::kLoopCount];   // indexed by proto::Loop
+  proto::QhConfigOut sys;          // the QH_CONFIG fields, same layout
+  Gains gains[proto::kLoopCount];  // indexed by proto::Loop
   TrajectoryTable trajectory;
   MultiWiiSettings mw;
 };
 static_assert(sizeof(Gains) == 5 * sizeof(float), "Gains has no padding");
 
-constexpr uint16_t kConfigBodySize =
-    sizeof(proto::QhConfigOut) + sizeof(Config::gains) + sizeof(TrajectoryTable) +
-    sizeof(MultiWiiSettings);
+constexpr uint16_t kConfigBodySize = sizeof(proto::QhConfigOut) + sizeof(Config::gains) +
+                                     sizeof(TrajectoryTable) + sizeof(MultiWiiSettings);
 constexpr uint16_t kConfigImageSize = proto::kEepromSlotHeaderBytes + kConfigBodySize;  // a slot
 constexpr uint16_t kConfigEepromSize = 2 * proto::kEepromSlotBytes;  // both slots' span
 static_assert(kConfigImageSize <= proto::kEepromSlotBytes, "an image fits its slot");
@@ -63,7 +62,7 @@ struct ImageSlot {
 
 void config_defaults(Config& c);
 void multiwii_defaults(MultiWiiSettings& mw);
-bool sys_valid(const proto::QhConfigOut& s);   // QH_SET_CONFIG's range checks
+bool sys_valid(const proto::QhConfigOut& s);     // QH_SET_CONFIG's range checks
 bool gains_valid(uint8_t loop, const Gains& g);  // QH_SET_GAINS's: finite, >= 0, bounded
 bool config_valid(const Config& c);
 const proto::LoopDefaults& loop_defaults(uint8_t loop);
@@ -147,10 +146,14 @@ SlotState slot_read(Config& c, Get get, uint16_t& seq) {
 
 inline proto::ConfigStatus slot_status(SlotState s) {
   switch (s) {
-    case SlotState::valid: return proto::ConfigStatus::loaded;
-    case SlotState::empty: return proto::ConfigStatus::defaults_erased;
-    case SlotState::other_layout: return proto::ConfigStatus::defaults_old_layout;
-    default: return proto::ConfigStatus::defaults_bad_checksum;
+    case SlotState::valid:
+      return proto::ConfigStatus::loaded;
+    case SlotState::empty:
+      return proto::ConfigStatus::defaults_erased;
+    case SlotState::other_layout:
+      return proto::ConfigStatus::defaults_old_layout;
+    default:
+      return proto::ConfigStatus::defaults_bad_checksum;
   }
 }
 }  // namespace detail
@@ -171,7 +174,8 @@ proto::ConfigStatus config_load(Config& c, Get get, ImageSlot& at) {
   uint16_t seq[2] = {0, 0};
   for (uint8_t s = 0; s < 2; ++s) {
     const uint16_t base = s * proto::kEepromSlotBytes;
-    state[s] = detail::slot_read(c, [&](uint16_t i) { return get(base + i); }, seq[s]);
+    state[s] = detail::slot_read(
+        c, [&](uint16_t i) { return get(base + i); }, seq[s]);
   }
   const bool ok0 = state[0] == detail::SlotState::valid;
   const bool ok1 = state[1] == detail::SlotState::valid;
@@ -184,11 +188,12 @@ proto::ConfigStatus config_load(Config& c, Get get, ImageSlot& at) {
   // sequence numbers wrap: the later one is at most half the range ahead
   const uint8_t pick = ok0 && ok1 ? (static_cast<int16_t>(seq[1] - seq[0]) > 0 ? 1 : 0) : ok1;
   const uint16_t base = pick * proto::kEepromSlotBytes;
-  detail::slot_read(c, [&](uint16_t i) { return get(base + i); }, seq[pick]);
+  detail::slot_read(
+      c, [&](uint16_t i) { return get(base + i); }, seq[pick]);
   at.slot = pick;
   at.seq = seq[pick];
   return state[1 - pick] == detail::SlotState::corrupt ? proto::ConfigStatus::loaded_slot_corrupt
-                                                        : proto::ConfigStatus::loaded;
+                                                       : proto::ConfigStatus::loaded;
 }
 
 }  // namespace fc

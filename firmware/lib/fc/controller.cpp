@@ -11,9 +11,15 @@ void Controller::configure(uint8_t loop, const Gains& g, float dt) {
   switch (loop) {
     case kLoopRoll:
     case kLoopPitch:
-    case kLoopYaw: pid_[loop].configure(g, dt, kLsbAngle, kLsbRate, kLsbUs); break;
-    case kLoopAlt: pid_[loop].configure(g, dt, kLsbPos, kLsbVel, kLsbUs); break;
-    default: pid_[loop].configure(g, dt, kLsbPos, kLsbVel, kLsbAngle); break;  // position: -> tilt
+    case kLoopYaw:
+      pid_[loop].configure(g, dt, kLsbAngle, kLsbRate, kLsbUs);
+      break;
+    case kLoopAlt:
+      pid_[loop].configure(g, dt, kLsbPos, kLsbVel, kLsbUs);
+      break;
+    default:
+      pid_[loop].configure(g, dt, kLsbPos, kLsbVel, kLsbAngle);
+      break;  // position: -> tilt
   }
 }
 

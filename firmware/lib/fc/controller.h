@@ -12,16 +12,16 @@ class Controller {
  public:
   // dt: the control period the integrators assume (1 / state rate).
   void configure(uint8_t loop, const Gains& g, float dt);
-  void reset();                   // all integrators (on arm)
-  void reset_position();          // the outer loops' integrators (on entering position mode)
+  void reset();           // all integrators (on arm)
+  void reset_position();  // the outer loops' integrators (on entering position mode)
   Control update(const State& s, const Setpoint& sp, uint16_t hover_us);
 
   const AttitudeTarget& target() const { return target_; }
   const Pid& pid(uint8_t loop) const { return pid_[loop]; }
 
  private:
-  Pid pid_[proto::kLoopCount];    // indexed by proto::Loop
-  AttitudeTarget target_ = {};    // what the inner loops tracked last (for telemetry)
+  Pid pid_[proto::kLoopCount];  // indexed by proto::Loop
+  AttitudeTarget target_ = {};  // what the inner loops tracked last (for telemetry)
 };
 
 }  // namespace fc

@@ -4,10 +4,10 @@ namespace fc {
 namespace {
 
 // 32767 * sin(k * pi / 64), k = 0..32: a quarter wave in 32 segments.
-const int16_t kSinTable[33] = {
-    0,     1608,  3212,  4808,  6393,  7962,  9512,  11039, 12539, 14010, 15446,
-    16846, 18204, 19519, 20787, 22005, 23170, 24279, 25329, 26319, 27245, 28105,
-    28898, 29621, 30273, 30852, 31356, 31785, 32137, 32412, 32609, 32728, 32767};
+const int16_t kSinTable[33] = {0,     1608,  3212,  4808,  6393,  7962,  9512,  11039, 12539,
+                               14010, 15446, 16846, 18204, 19519, 20787, 22005, 23170, 24279,
+                               25329, 26319, 27245, 28105, 28898, 29621, 30273, 30852, 31356,
+                               31785, 32137, 32412, 32609, 32728, 32767};
 
 // Angle LSB -> table position in 1/256 segments, as a 16x16 multiply and a byte shift.
 constexpr uint32_t kSegmentScale =
@@ -25,7 +25,8 @@ int16_t sin_q15(int16_t angle) {
   int16_t s = kSinTable[32];
   if (i < 32) {
     const int16_t lo = kSinTable[i];
-    const int32_t step = mul16(static_cast<int16_t>(kSinTable[i + 1] - lo), static_cast<int16_t>(t & 0xFF));
+    const int32_t step =
+        mul16(static_cast<int16_t>(kSinTable[i + 1] - lo), static_cast<int16_t>(t & 0xFF));
     s = static_cast<int16_t>(lo + (step >> 8));
   }
   return negative ? static_cast<int16_t>(-s) : s;

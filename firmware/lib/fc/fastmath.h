@@ -32,7 +32,8 @@ __attribute__((always_inline)) inline int32_t mul16(int16_t a, int16_t b) {
 #ifdef __AVR_HAVE_MUL__
   int32_t p;
   uint8_t zero;
-  asm(QH_MUL_LOW "muls %B[a], %B[b]\n\tmovw %C[p], r0\n\t"
+  asm(QH_MUL_LOW
+      "muls %B[a], %B[b]\n\tmovw %C[p], r0\n\t"
       "mulsu %B[a], %A[b]\n\t" QH_MUL_SIGNED_CROSS QH_MUL_HIGH_B_LOW_A
       : [p] "=&r"(p), [z] "=&r"(zero)
       : [a] "a"(a), [b] "a"(b));
@@ -48,7 +49,8 @@ __attribute__((always_inline)) inline int32_t mul16u(uint16_t a, int16_t b) {
 #ifdef __AVR_HAVE_MUL__
   int32_t p;
   uint8_t zero;
-  asm(QH_MUL_LOW "mulsu %B[b], %B[a]\n\tmovw %C[p], r0\n\t"
+  asm(QH_MUL_LOW
+      "mulsu %B[b], %B[a]\n\tmovw %C[p], r0\n\t"
       "mul %B[a], %A[b]\n\t" QH_MUL_ADD_CROSS QH_MUL_HIGH_B_LOW_A
       : [p] "=&r"(p), [z] "=&r"(zero)
       : [a] "a"(a), [b] "a"(b));
@@ -63,7 +65,8 @@ __attribute__((always_inline)) inline uint32_t mul16uu(uint16_t a, uint16_t b) {
 #ifdef __AVR_HAVE_MUL__
   uint32_t p;
   uint8_t zero;
-  asm(QH_MUL_LOW "mul %B[a], %B[b]\n\tmovw %C[p], r0\n\t"
+  asm(QH_MUL_LOW
+      "mul %B[a], %B[b]\n\tmovw %C[p], r0\n\t"
       "mul %B[a], %A[b]\n\t" QH_MUL_ADD_CROSS "mul %B[b], %A[a]\n\t" QH_MUL_ADD_CROSS "clr r1"
       : [p] "=&r"(p), [z] "=&r"(zero)
       : [a] "r"(a), [b] "r"(b));

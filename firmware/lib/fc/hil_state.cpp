@@ -14,9 +14,9 @@ static_assert(sizeof(State) == sizeof(proto::QhHilStateIn) - 1,
 // speeds); INT16_MIN is refused so that negating or rotating a value cannot overflow.
 bool hil_decode(const proto::QhHilStateIn& in, State& out) {
   if (in.roll < -kPiLsb || in.roll > kPiLsb || in.yaw < -kPiLsb || in.yaw > kPiLsb ||
-      in.pitch < -kHalfPiLsb || in.pitch > kHalfPiLsb || in.p == INT16_MIN ||
-      in.q == INT16_MIN || in.r == INT16_MIN || in.x == INT16_MIN || in.y == INT16_MIN ||
-      in.z == INT16_MIN || in.vx == INT16_MIN || in.vy == INT16_MIN || in.vz == INT16_MIN) {
+      in.pitch < -kHalfPiLsb || in.pitch > kHalfPiLsb || in.p == INT16_MIN || in.q == INT16_MIN ||
+      in.r == INT16_MIN || in.x == INT16_MIN || in.y == INT16_MIN || in.z == INT16_MIN ||
+      in.vx == INT16_MIN || in.vy == INT16_MIN || in.vz == INT16_MIN) {
     return false;
   }
   memcpy(&out, &in.roll, sizeof out);

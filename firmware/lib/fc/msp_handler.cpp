@@ -45,10 +45,16 @@ void pid_bytes(const Gains& g, const LoopDefaults& d, uint8_t* b) {
 uint8_t MspHandler::dispatch(const MspParser& port, MspParser::Result r, uint32_t now_ms,
                              uint8_t* out) {
   switch (r) {
-    case MspParser::kFrame: return handle(port.cmd(), port.payload(), port.size(), now_ms, out);
-    case MspParser::kBadCrc: ++fc_.counters.rx_bad_crc; break;
-    case MspParser::kOversize: ++fc_.counters.rx_bad_size; break;
-    case MspParser::kNone: break;
+    case MspParser::kFrame:
+      return handle(port.cmd(), port.payload(), port.size(), now_ms, out);
+    case MspParser::kBadCrc:
+      ++fc_.counters.rx_bad_crc;
+      break;
+    case MspParser::kOversize:
+      ++fc_.counters.rx_bad_size;
+      break;
+    case MspParser::kNone:
+      break;
   }
   return 0;
 }
@@ -64,9 +70,18 @@ namespace {
 // table or the EEPROM (starting and stopping a stored trajectory still works).
 bool writes_config(uint8_t cmd, const uint8_t* payload) {
   switch (cmd) {
-    case kMspSetPid: case kMspEepromWrite: case kMspQhSetGains: case kMspQhSetConfig:
-    case kMspQhTrajSetPoint: case kMspSetBox: case kMspSetRcTuning: case kMspAccCalibration:
-    case kMspSetMisc: case kMspResetConf: case kMspSetServoConf: case kMspSetAccTrim:
+    case kMspSetPid:
+    case kMspEepromWrite:
+    case kMspQhSetGains:
+    case kMspQhSetConfig:
+    case kMspQhTrajSetPoint:
+    case kMspSetBox:
+    case kMspSetRcTuning:
+    case kMspAccCalibration:
+    case kMspSetMisc:
+    case kMspResetConf:
+    case kMspSetServoConf:
+    case kMspSetAccTrim:
       return true;
     case kMspQhTrajCmd: {
       const TrajCmd c = static_cast<TrajCmd>(payload[0]);
@@ -88,9 +103,9 @@ bool MspHandler::key_fits(const QhLockIn& in) {
 
 uint8_t MspHandler::lock(uint8_t cmd, const QhLockIn& in, uint32_t now_ms, uint8_t* out) {
   constexpr uint8_t kStatus = static_cast<uint8_t>(Lock::status);
-  static_assert(static_cast<uint8_t>(Lock::off) < kStatus &&
-                    static_cast<uint8_t>(Lock::on) < kStatus,
-                "the modes that change the lock come before status");
+  static_assert(
+      static_cast<uint8_t>(Lock::off) < kStatus && static_cast<uint8_t>(Lock::on) < kStatus,
+      "the modes that change the lock come before status");
   if (in.lock > kStatus) return bad_value(cmd, out);
   // the wait after a wrong key; wrapping-safe, and over once the clock passes it
   if (waiting_ && static_cast<int32_t>(now_ms - retry_at_ms_) >= 0) waiting_ = false;
@@ -124,8 +139,8 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
   // As MultiWii 2.4: a read ignores its payload and SET_RAW_RC carries 4 channels or more
   // (those past the [rc] channels ignored). A write of another size is refused rather than
   // read past its end, as 2.4 would.
-  const bool size_ok = cmd == kMspSetRawRc ? size >= 2 * kRcMinChannels && size % 2 == 0
-                                           : want == 0 || size == want;
+  const bool size_ok =
+      cmd == kMspSetRawRc ? size >= 2 * kRcMinChannels && size % 2 == 0 : want == 0 || size == want;
   if (!size_ok) {
     ++fc_.counters.rx_bad_size;
     return replies(cmd) ? refuse(out, cmd) : 0;
@@ -153,8 +168,9 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
     }
     case kMspStatus: {
       // Box bits in BOXNAMES order (ARM, HIL), the same as the first two telemetry flags.
-      static_assert(static_cast<uint8_t>(Flags::armed) == 0 &&
-                        static_cast<uint8_t>(Flags::hil_active) == 1, "BOXNAMES order");
+      static_assert(
+          static_cast<uint8_t>(Flags::armed) == 0 && static_cast<uint8_t>(Flags::hil_active) == 1,
+          "BOXNAMES order");
       const uint8_t f = fc_.flags(now_ms);
       const uint32_t boxes = f & (1u << static_cast<uint8_t>(Flags::armed) |
                                   1u << static_cast<uint8_t>(Flags::hil_active));
@@ -241,10 +257,22 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       }
       return ack(out, cmd);
     }
-    case kMspBox: case kMspSetBox: case kMspBoxids: case kMspServo: case kMspServoConf:
-    case kMspSetServoConf: case kMspRcTuning: case kMspSetRcTuning: case kMspMisc:
-    case kMspSetMisc: case kMspMotorPins: case kMspAccTrim: case kMspSetAccTrim:
-    case kMspAccCalibration: case kMspResetConf: case kMspSetHead:
+    case kMspBox:
+    case kMspSetBox:
+    case kMspBoxids:
+    case kMspServo:
+    case kMspServoConf:
+    case kMspSetServoConf:
+    case kMspRcTuning:
+    case kMspSetRcTuning:
+    case kMspMisc:
+    case kMspSetMisc:
+    case kMspMotorPins:
+    case kMspAccTrim:
+    case kMspSetAccTrim:
+    case kMspAccCalibration:
+    case kMspResetConf:
+    case kMspSetHead:
       return settings(cmd, payload, now_ms, out);
     case kMspBoxnames:
       return msp_encode(out, '>', cmd, kBoxnamesText, sizeof kBoxnamesText - 1);
@@ -362,17 +390,23 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
     }
     case kMspQhTrajCmd:
       switch (static_cast<TrajCmd>(decode<QhTrajCmdIn>(payload).cmd)) {
-        case TrajCmd::status: break;
+        case TrajCmd::status:
+          break;
         case TrajCmd::start:
           if (!fc_.traj_start(now_ms)) return refuse(out, cmd);
           break;
-        case TrajCmd::stop: fc_.traj_stop(now_ms); break;
-        case TrajCmd::clear: fc_.traj_clear(now_ms); break;
+        case TrajCmd::stop:
+          fc_.traj_stop(now_ms);
+          break;
+        case TrajCmd::clear:
+          fc_.traj_clear(now_ms);
+          break;
         case TrajCmd::save:
           if (fc_.armed()) return refuse(out, cmd);  // as EEPROM_WRITE
           board_.save_config(cfg);
           break;
-        default: return bad_value(cmd, out);
+        default:
+          return bad_value(cmd, out);
       }
       return traj_status(cmd, now_ms, out);
     case kMspQhLock:

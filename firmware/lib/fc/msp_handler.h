@@ -15,11 +15,11 @@ class Board {
  public:
   virtual void raw_imu(proto::RawImuOut& out) = 0;  // MultiWii scaling, zeros without an IMU
   virtual uint16_t i2c_errors() = 0;
-  virtual uint16_t stack_free() = 0;                // bytes the stack has never reached
-  virtual uint8_t reset_cause() = 0;                // MCUSR at boot
-  virtual uint32_t build_hash() = 0;                // the digest of the running flash image
-  virtual uint8_t vbat() = 0;                       // battery voltage, 0.1 V (0: not read yet)
-  virtual void save_config(const Config& c) = 0;    // EEPROM_WRITE, QH_TRAJ_CMD save
+  virtual uint16_t stack_free() = 0;              // bytes the stack has never reached
+  virtual uint8_t reset_cause() = 0;              // MCUSR at boot
+  virtual uint32_t build_hash() = 0;              // the digest of the running flash image
+  virtual uint8_t vbat() = 0;                     // battery voltage, 0.1 V (0: not read yet)
+  virtual void save_config(const Config& c) = 0;  // EEPROM_WRITE, QH_TRAJ_CMD save
   virtual void save_lock(bool locked, uint32_t key) = 0;  // QH_LOCK, kept beside the config
   // QH_BARO: the barometer's latest reading; a board without one reports all zeros.
   virtual void baro(proto::QhBaroOut& out);

@@ -14,7 +14,10 @@ class MspParser {
   enum Result : uint8_t { kNone, kFrame, kBadCrc, kOversize };
 
   Result feed(uint8_t b);
-  void reset() { state_ = kIdle; rd_ = end_ = 0; }
+  void reset() {
+    state_ = kIdle;
+    rd_ = end_ = 0;
+  }
   // Payload bytes in bulk, as if fed one at a time (they never complete a frame, the checksum
   // byte does): while a payload is being read, takes up to n of p and returns how many it took.
   // The receive path spends most of its bytes here instead of a call and a state test each.

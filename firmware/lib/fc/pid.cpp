@@ -44,9 +44,7 @@ void Pid::configure(const Gains& g, float dt, float err_lsb, float rate_lsb, flo
   // Retuning keeps the integrator, clamped in float first: a finer unit can scale it past int32
   // (a float -> int conversion out of range is undefined; the fuzzer found one).
   const float kept = old * unit;
-  integ_ = kept >= i_limit_    ? i_limit_
-           : kept <= -i_limit_ ? -i_limit_
-                               : static_cast<int32_t>(kept);
+  integ_ = kept >= i_limit_ ? i_limit_ : kept <= -i_limit_ ? -i_limit_ : static_cast<int32_t>(kept);
   const float out_limit = g.out_limit / out_lsb + 0.5f;
   out_limit_ = out_limit < INT16_MAX ? static_cast<int16_t>(out_limit) : INT16_MAX;
 }

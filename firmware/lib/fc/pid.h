@@ -59,7 +59,7 @@ class Pid {
     uint8_t shift;
   };
   Term kp_ = {0, 0}, kd_ = {0, 0}, ki_ = {0, 0};  // ki_ in integrator units per error LSB
-  int32_t integ_ = 0, i_limit_ = 0;              // integrator units: output / 2^ki_.shift
+  int32_t integ_ = 0, i_limit_ = 0;               // integrator units: output / 2^ki_.shift
   int16_t out_limit_ = 0;
 };
 

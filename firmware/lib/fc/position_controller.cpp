@@ -6,10 +6,12 @@ namespace fc {
 namespace {
 
 // Heading frame = N frame turned by yaw: x_h = c x + s y, y_h = -s x + c y (Q15 c, s, rounded).
-__attribute__((always_inline)) inline int16_t heading_x(int16_t c, int16_t s, int16_t x, int16_t y) {
+__attribute__((always_inline)) inline int16_t heading_x(int16_t c, int16_t s, int16_t x,
+                                                        int16_t y) {
   return sat16(round_q15(mul16(c, x) + mul16(s, y)));
 }
-__attribute__((always_inline)) inline int16_t heading_y(int16_t c, int16_t s, int16_t x, int16_t y) {
+__attribute__((always_inline)) inline int16_t heading_y(int16_t c, int16_t s, int16_t x,
+                                                        int16_t y) {
   return sat16(round_q15(mul16(c, y) - mul16(s, x)));
 }
 

@@ -24,8 +24,8 @@ namespace fc {
 class PpmDecoder {
  public:
   enum Result : uint8_t { kNone, kFrame, kBad };
-  static constexpr uint8_t kTicksPerUs = 2;   // Timer5 at clk/8
-  static constexpr uint8_t kGapMs = 30;       // < the 32.8 ms timer wrap, > any frame's gap
+  static constexpr uint8_t kTicksPerUs = 2;  // Timer5 at clk/8
+  static constexpr uint8_t kGapMs = 30;      // < the 32.8 ms timer wrap, > any frame's gap
 
   // One falling edge: its capture timestamp and the time it was read. kFrame: channels() and
   // count() hold a new valid frame. kBad: a frame was dropped.

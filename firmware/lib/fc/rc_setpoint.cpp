@@ -28,8 +28,8 @@ int16_t stick(uint16_t us, int32_t scale) {
   const bool negative = d < 0;
   if (negative) d = static_cast<int16_t>(-d);
   if (d <= static_cast<int16_t>(kRcDeadbandUs)) return 0;
-  const int16_t v = static_cast<int16_t>(
-      (static_cast<int32_t>(d - kRcDeadbandUs) * scale + 0x8000) >> 16);
+  const int16_t v =
+      static_cast<int16_t>((static_cast<int32_t>(d - kRcDeadbandUs) * scale + 0x8000) >> 16);
   return negative ? static_cast<int16_t>(-v) : v;
 }
 
@@ -39,8 +39,8 @@ int16_t throttle_altitude(uint16_t us) {
 }
 
 uint16_t throttle_collective(uint16_t us, uint16_t idle_us, uint16_t max_us) {
-  return static_cast<uint16_t>(
-      idle_us + static_cast<uint32_t>(clamp_throttle(us)) * (max_us - idle_us) / 1000u);
+  return static_cast<uint16_t>(idle_us + static_cast<uint32_t>(clamp_throttle(us)) *
+                                             (max_us - idle_us) / 1000u);
 }
 
 void RcSetpoint::reset(const State& s) {
@@ -60,8 +60,7 @@ void RcSetpoint::update(const uint16_t* ch, const State& s, uint32_t now_ms, boo
   // Throttle low: the yaw stick gives stick commands (rc_commands.h), it does not turn.
   const int16_t rate = ch[kRcThrottle] < kRcStickLowUs ? 0 : stick(ch[kRcYaw], kYawRateScale);
   const int32_t turn =
-      static_cast<int32_t>(rate) * static_cast<int16_t>(dt > kMaxDtMs ? kMaxDtMs : dt) +
-      yaw_rest_;
+      static_cast<int32_t>(rate) * static_cast<int16_t>(dt > kMaxDtMs ? kMaxDtMs : dt) + yaw_rest_;
   const int32_t whole = turn / 100;
   yaw_rest_ = static_cast<int16_t>(turn - whole * 100);
   yaw_ = static_cast<int16_t>(wrap_pi(yaw_ + whole));

@@ -23,9 +23,9 @@ namespace fc {
 
 // Q16 scale that maps a full deflection (500 us less the deadband) to max.
 constexpr int32_t stick_scale(uint16_t max) {
-  return static_cast<int32_t>((static_cast<uint32_t>(max) * 65536u +
-                               (500u - proto::kRcDeadbandUs) / 2) /
-                              (500u - proto::kRcDeadbandUs));
+  return static_cast<int32_t>(
+      (static_cast<uint32_t>(max) * 65536u + (500u - proto::kRcDeadbandUs) / 2) /
+      (500u - proto::kRcDeadbandUs));
 }
 // Deflection of a stick from centre, deadband removed, times a stick_scale(): -max..max.
 int16_t stick(uint16_t us, int32_t scale);

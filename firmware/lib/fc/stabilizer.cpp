@@ -66,8 +66,11 @@ void Stabilizer::rc_edge(uint16_t ticks, uint32_t now_ms) {
       if (rc_.receiver(ppm_.channels(), now_ms)) rc_commands_.lost();
       rc_sample(now_ms);
       break;
-    case PpmDecoder::kBad: ++counters.rc_bad_frames; break;
-    case PpmDecoder::kNone: break;
+    case PpmDecoder::kBad:
+      ++counters.rc_bad_frames;
+      break;
+    case PpmDecoder::kNone:
+      break;
   }
 }
 
@@ -102,9 +105,12 @@ bool Stabilizer::state_fresh(uint32_t now_ms) const {
   const bool link = link_.fresh(now_ms, config_.sys.failsafe_ms);
   const bool imu = imu_present_ && imu_link_.fresh(now_ms, proto::kImuTimeoutMs);
   switch (source()) {
-    case proto::Source::hil: return link;
-    case proto::Source::mocap: return link && imu;
-    case proto::Source::onboard: return imu;
+    case proto::Source::hil:
+      return link;
+    case proto::Source::mocap:
+      return link && imu;
+    case proto::Source::onboard:
+      return imu;
   }
   return false;
 }
@@ -135,12 +141,12 @@ void Stabilizer::trip() {
 
 bool Stabilizer::set_setpoint(const proto::QhSetpointIn& in) {
   if (in.mode > static_cast<uint8_t>(proto::Mode::position) || in.yaw < -kPiLsb ||
-      in.yaw > kPiLsb || in.roll < -kHalfPiLsb || in.roll > kHalfPiLsb ||
-      in.pitch < -kHalfPiLsb || in.pitch > kHalfPiLsb) {
+      in.yaw > kPiLsb || in.roll < -kHalfPiLsb || in.roll > kHalfPiLsb || in.pitch < -kHalfPiLsb ||
+      in.pitch > kHalfPiLsb) {
     return false;
   }
-  setpoint_ = Setpoint{static_cast<proto::Mode>(in.mode), in.x, in.y, in.z, in.yaw, in.roll,
-                       in.pitch, 0};
+  setpoint_ =
+      Setpoint{static_cast<proto::Mode>(in.mode), in.x, in.y, in.z, in.yaw, in.roll, in.pitch, 0};
   return true;
 }
 

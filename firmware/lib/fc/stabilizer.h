@@ -89,9 +89,9 @@ class Stabilizer {
   void traj_clear(uint32_t now_ms);
   const Trajectory& trajectory() const { return traj_; }
 
-  void tick(uint32_t now_ms);  // every scheduler tick: the failsafes, the trajectory's end
+  void tick(uint32_t now_ms);        // every scheduler tick: the failsafes, the trajectory's end
   bool due() const { return due_; }  // a state arrived since the last run()
-  void run();                  // controller -> mixer, result in motors()
+  void run();                        // controller -> mixer, result in motors()
   void record_cycle(uint16_t us);
 
   const Config& config() const { return config_; }
@@ -103,7 +103,7 @@ class Stabilizer {
   const State& state() const { return state_; }
   const Setpoint& setpoint() const { return setpoint_; }  // the host's (QH_SETPOINT)
   const Setpoint& rc_setpoint() const { return rc_sp_; }
-  proto::Mode mode() const;    // the mode the controller flies
+  proto::Mode mode() const;  // the mode the controller flies
   const Controller& controller() const { return controller_; }
   const Control& control() const { return control_; }
   const Motors& motors() const { return motors_; }
@@ -115,9 +115,7 @@ class Stabilizer {
   bool baro_present() const { return baro_present_; }
   uint8_t flags(uint32_t now_ms) const;  // proto::Flags bits
   // HIL states arrive (the hil_active flag): none older than the failsafe period
-  bool hil_streaming(uint32_t now_ms) const {
-    return link_.fresh(now_ms, config_.sys.failsafe_ms);
-  }
+  bool hil_streaming(uint32_t now_ms) const { return link_.fresh(now_ms, config_.sys.failsafe_ms); }
   uint32_t hil_age_ms(uint32_t now_ms) const { return link_.age_ms(now_ms); }
 
   Counters counters = {};
@@ -147,7 +145,7 @@ class Stabilizer {
   RcCommands rc_commands_;
   RcSetpoint rc_map_;
   Trajectory traj_;
-  uint32_t now_ms_ = 0;  // the latest tick's time
+  uint32_t now_ms_ = 0;                        // the latest tick's time
   proto::Mode flown_ = proto::Mode::attitude;  // the mode of the last run()
   bool armed_ = false, failsafe_ = false, imu_present_ = false, due_ = false;
   bool baro_present_ = false;

@@ -11,9 +11,7 @@ static_assert(proto::kLsbTime == 0.01f, "trajectory times are in 10 ms");
 uint32_t ms(uint16_t t) { return static_cast<uint32_t>(t) * kMsPerTick; }
 
 // a + (b - a) * f, f in Q15 (0..32767): |b - a| <= 65534 keeps the product inside int32.
-int16_t lerp(int16_t a, int32_t diff, int16_t f) {
-  return sat16(a + round_q15(diff * f));
-}
+int16_t lerp(int16_t a, int32_t diff, int16_t f) { return sat16(a + round_q15(diff * f)); }
 
 }  // namespace
 

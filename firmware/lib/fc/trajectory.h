@@ -26,12 +26,13 @@ struct __attribute__((packed)) TrajectoryTable {
   uint8_t count;
   Waypoint point[proto::kTrajectoryPoints];
 };
-static_assert(sizeof(Waypoint) == 11 && sizeof(TrajectoryTable) == 1 + 11 * proto::kTrajectoryPoints,
+static_assert(sizeof(Waypoint) == 11 &&
+                  sizeof(TrajectoryTable) == 1 + 11 * proto::kTrajectoryPoints,
               "the table is its own EEPROM image section: no padding");
 
-bool waypoint_valid(const Waypoint& p);          // yaw within +-pi, no INT16_MIN, known interp
-bool table_valid(const TrajectoryTable& t);      // count in range, every point valid
-bool table_runnable(const TrajectoryTable& t);   // valid, >= 1 point, times strictly increasing
+bool waypoint_valid(const Waypoint& p);         // yaw within +-pi, no INT16_MIN, known interp
+bool table_valid(const TrajectoryTable& t);     // count in range, every point valid
+bool table_runnable(const TrajectoryTable& t);  // valid, >= 1 point, times strictly increasing
 
 class Trajectory {
  public:

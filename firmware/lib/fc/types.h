@@ -53,10 +53,10 @@ struct Gains {
 // Link and timing counters reported in QH_TELEMETRY and DEBUG.
 struct Counters {
   uint16_t hil_frames, rx_bad_crc, rx_bad_size, rx_bad_value, failsafe_count, tx_dropped;
-  uint16_t rx_timeout;  // requests dropped because their bytes stopped mid-frame
-  uint16_t lock_refused;  // writes refused by the config lock
+  uint16_t rx_timeout;                // requests dropped because their bytes stopped mid-frame
+  uint16_t lock_refused;              // writes refused by the config lock
   uint16_t rc_frames, rc_bad_frames;  // PPM frames accepted / rejected (ppm_decoder.h)
-  uint16_t cycle_us, cycle_max_us;  // the control law's run time
+  uint16_t cycle_us, cycle_max_us;    // the control law's run time
   uint16_t loop_us;  // the main loop's period (MSP STATUS cycle_time, as MultiWii's)
   uint8_t last_seq;
 };

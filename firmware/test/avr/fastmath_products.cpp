@@ -1,5 +1,5 @@
-// On the AVR itself: fastmath.h's inline-assembly products and shifts against the compiler's for the
-// corner operands and a pseudo-random sequence (their host build is the plain product, so only
+// On the AVR itself: fastmath.h's inline-assembly products and shifts against the compiler's for
+// the corner operands and a pseudo-random sequence (their host build is the plain product, so only
 // the target can test them). Prints "OK <n>" or "BAD <n>" (n: the mismatches) on USART0 and
 // stops; tests/firmware/test_avr_arithmetic.py builds it with avr-g++ and runs it under simavr.
 #include <avr/interrupt.h>

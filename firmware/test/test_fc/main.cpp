@@ -3,11 +3,11 @@
 #include <doctest.h>
 
 int main(int argc, char **argv) {
-    doctest::Context context;
-    // PlatformIO parses doctest's per-test output and decides pass/fail itself: without
-    // these it reports "SKIPPED, 0 test cases".
-    context.setOption("success", true);
-    context.setOption("no-exitcode", true);
-    context.applyCommandLine(argc, argv);
-    return context.run();
+  doctest::Context context;
+  // PlatformIO parses doctest's per-test output and decides pass/fail itself: without
+  // these it reports "SKIPPED, 0 test cases".
+  context.setOption("success", true);
+  context.setOption("no-exitcode", true);
+  context.applyCommandLine(argc, argv);
+  return context.run();
 }

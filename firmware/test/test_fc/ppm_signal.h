@@ -10,8 +10,8 @@
 #include "protocol_gen.h"
 
 struct PpmSignal {
-  uint16_t ticks = 0;    // the timer, wrapping
-  uint32_t now_ms = 0;   // the clock the edges are read with
+  uint16_t ticks = 0;   // the timer, wrapping
+  uint32_t now_ms = 0;  // the clock the edges are read with
   uint32_t frame_us = proto::kRcFrameUs;
 
   // One frame's falling edges; the time advances to the next frame's first edge.

@@ -19,8 +19,8 @@ int16_t counts(double v) { return static_cast<int16_t>(lround(v)); }
 
 // One sample of a vehicle at rest at roll phi, pitch theta with body rates w (rad/s), the
 // accelerometer reading `g_load` g of specific force (1 at rest).
-void sample(AttitudeEstimator& f, double phi, double theta, const double w[3],
-            double g_load = 1.0, const double bias[3] = nullptr) {
+void sample(AttitudeEstimator& f, double phi, double theta, const double w[3], double g_load = 1.0,
+            const double bias[3] = nullptr) {
   const double down[3] = {-sin(theta), sin(phi) * cos(theta), cos(phi) * cos(theta)};
   int16_t gyro[3], acc[3];
   for (int i = 0; i < 3; ++i) {
@@ -82,8 +82,8 @@ TEST_CASE("isqrt32 is floor(sqrt)") {
   int wrong = 0;
   uint32_t first_wrong = 0;
   // small values, the squares at the top of the range and beside them, then random ones
-  const uint32_t edges[] = {0xFFFFFFFFu, 0xFFFE0001u, 0xFFFE0000u, 0xFFFE0002u, 0x40000000u,
-                            0x3FFFFFFFu, 0x10000u, 0xFFFFu};
+  const uint32_t edges[] = {0xFFFFFFFFu, 0xFFFE0001u, 0xFFFE0000u, 0xFFFE0002u,
+                            0x40000000u, 0x3FFFFFFFu, 0x10000u,    0xFFFFu};
   for (int k = 0; k < 20000; ++k) {
     const uint32_t v = k < 1000 ? static_cast<uint32_t>(k) : k < 1008 ? edges[k - 1000] : rng();
     const uint64_t r = fc::isqrt32(v);

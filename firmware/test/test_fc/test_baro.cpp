@@ -56,7 +56,7 @@ TEST_CASE("compensation: the datasheet's worked example") {
   BaroCompensation c;
   REQUIRE(c.load(p));
   c.temperature(8569150);
-  CHECK(c.temp_cdeg() == 2007);                  // 20.07 deg C
+  CHECK(c.temp_cdeg() == 2007);                     // 20.07 deg C
   CHECK((c.pressure_x16(9085466) >> 4) == 100009);  // 1000.09 mbar
 }
 
@@ -123,7 +123,7 @@ TEST_CASE("altitude: a climb is tracked in height and rate, an accelerometer bia
     }
   }
   CHECK(h == doctest::Approx(2.0).epsilon(1e-6));  // 0.5 * 0.5 * 2^2 * 2
-  CHECK(worst < 0.08);    // throughout, noise and all (measured 0.055 m, 0.052 m/s)
+  CHECK(worst < 0.08);  // throughout, noise and all (measured 0.055 m, 0.052 m/s)
   CHECK(worst_v < 0.08);
   CHECK(f.accel_bias() / 65536.0 == doctest::Approx(bias).epsilon(0.05));
 }

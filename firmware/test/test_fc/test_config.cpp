@@ -99,9 +99,9 @@ TEST_CASE("system range checks") {
   CHECK_FALSE(with([](proto::QhConfigOut& s) { s.source = 3; }));
   CHECK(with([](proto::QhConfigOut& s) { s.telemetry_uart = 0; }));
   CHECK_FALSE(with([](proto::QhConfigOut& s) { s.telemetry_uart = 4; }));
-  CHECK_FALSE(with([](proto::QhConfigOut& s) { s.motor_min_us = 1100; }));   // above idle
-  CHECK_FALSE(with([](proto::QhConfigOut& s) { s.hover_us = 1050; }));       // below idle
-  CHECK_FALSE(with([](proto::QhConfigOut& s) { s.hover_us = 2100; }));       // above max
+  CHECK_FALSE(with([](proto::QhConfigOut& s) { s.motor_min_us = 1100; }));  // above idle
+  CHECK_FALSE(with([](proto::QhConfigOut& s) { s.hover_us = 1050; }));      // below idle
+  CHECK_FALSE(with([](proto::QhConfigOut& s) { s.hover_us = 2100; }));      // above max
   CHECK_FALSE(with([](proto::QhConfigOut& s) { s.motor_max_us = 2400; }));
   CHECK_FALSE(with([](proto::QhConfigOut& s) { s.motor_min_us = 500; }));
 }
@@ -144,12 +144,18 @@ Config with_kp(float kp) {
 
 std::vector<Write> save_writes(const Config& c, fc::ImageSlot& at) {
   std::vector<Write> w;
-  fc::config_save(c, [&](uint16_t i, uint8_t b) { w.push_back(Write{i, b}); }, at);
+  fc::config_save(
+      c,
+      [&](uint16_t i, uint8_t b) {
+        w.push_back(Write{i, b});
+      },
+      at);
   return w;
 }
 
 ConfigStatus load(const std::vector<uint8_t>& eeprom, Config& out, fc::ImageSlot& at) {
-  return fc::config_load(out, [&](uint16_t i) { return eeprom[i]; }, at);
+  return fc::config_load(
+      out, [&](uint16_t i) { return eeprom[i]; }, at);
 }
 
 void apply(std::vector<uint8_t>& eeprom, const std::vector<Write>& w, size_t n) {

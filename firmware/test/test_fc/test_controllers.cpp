@@ -1,5 +1,5 @@
-// The nested controller: sign chain of docs/design.md ("Frames and signs"), yaw rotation and wrap, altitude convention,
-// setpoint modes; the Q15 sine table.
+// The nested controller: sign chain of docs/design.md ("Frames and signs"), yaw rotation and wrap,
+// altitude convention, setpoint modes; the Q15 sine table.
 #include <doctest.h>
 #include <math.h>
 
@@ -55,9 +55,23 @@ TEST_CASE("fast sin/cos: Q15 within 4e-4 of sin and cos over [-pi, pi]") {
 
 TEST_CASE("round_q15 is (v + 2^14) >> 15 for every sign and magnitude") {
   // Q15 products of the heading rotation and the trajectory's interpolation, and their edges.
-  const int32_t edges[] = {0, 1, -1, 0x3FFF, 0x4000, -0x4000, -0x4001, 0x7FFF, -0x8000,
-                           0xBFFF, 0xC000, -0xC000, -0xC001, INT32_MAX - 0x4000, INT32_MIN,
-                           2 * 32767 * 32767, -2 * 32767 * 32767};
+  const int32_t edges[] = {0,
+                           1,
+                           -1,
+                           0x3FFF,
+                           0x4000,
+                           -0x4000,
+                           -0x4001,
+                           0x7FFF,
+                           -0x8000,
+                           0xBFFF,
+                           0xC000,
+                           -0xC000,
+                           -0xC001,
+                           INT32_MAX - 0x4000,
+                           INT32_MIN,
+                           2 * 32767 * 32767,
+                           -2 * 32767 * 32767};
   for (int32_t v : edges) CHECK(fc::round_q15(v) == (v + 0x4000) >> 15);
   // A fixed pseudo-random walk over the whole range, counted (PlatformIO's runner parses every
   // assertion's output).
@@ -98,13 +112,13 @@ TEST_CASE("the position error is rotated into the heading frame") {
   s.yaw = rad(fc::kPi / 2);  // nose east
   Controller ctl = make();
   ctl.update(s, position_sp(0.0f, 0.5f, 0.0f, fc::kPi / 2), proto::kHoverUs);  // target east
-  CHECK(ctl.target().pitch < 0);            // ahead
+  CHECK(ctl.target().pitch < 0);                                               // ahead
   CHECK(abs(ctl.target().roll) <= 2);
 
   ctl = make();
   ctl.update(s, position_sp(0.5f, 0.0f, 0.0f, fc::kPi / 2), proto::kHoverUs);  // target north
   CHECK(abs(ctl.target().pitch) <= 2);
-  CHECK(ctl.target().roll < 0);             // to the left of an east-facing vehicle
+  CHECK(ctl.target().roll < 0);  // to the left of an east-facing vehicle
 
   ctl = make();
   s.yaw = 0;

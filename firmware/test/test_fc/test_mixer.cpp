@@ -7,8 +7,8 @@
 #include "mixer.h"
 
 using fc::Control;
-using fc::Motors;
 using fc::mix;
+using fc::Motors;
 
 namespace {
 
@@ -40,10 +40,10 @@ int spread(const Motors& m) {
 }  // namespace
 
 TEST_CASE("Eq. 12, one input at a time") {
-  check(run(0, 0, 0), kZ, kZ, kZ, kZ);                           // UZ: all four
-  check(run(50, 0, 0), kZ, kZ - 50, kZ + 50, kZ);                // UR: -PWM2 +PWM3
-  check(run(0, 50, 0), kZ - 50, kZ, kZ, kZ + 50);                // UP: -PWM1 +PWM4
-  check(run(0, 0, 50), kZ - 50, kZ + 50, kZ + 50, kZ - 50);      // UY: -1 +2 +3 -4
+  check(run(0, 0, 0), kZ, kZ, kZ, kZ);                       // UZ: all four
+  check(run(50, 0, 0), kZ, kZ - 50, kZ + 50, kZ);            // UR: -PWM2 +PWM3
+  check(run(0, 50, 0), kZ - 50, kZ, kZ, kZ + 50);            // UP: -PWM1 +PWM4
+  check(run(0, 0, 50), kZ - 50, kZ + 50, kZ + 50, kZ - 50);  // UY: -1 +2 +3 -4
   check(run(10, 20, 30), kZ - 30 - 20, kZ + 30 - 10, kZ + 30 + 10, kZ - 30 + 20);
 }
 

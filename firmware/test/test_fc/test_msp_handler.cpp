@@ -297,7 +297,7 @@ TEST_CASE("the failsafe period is the configured one") {
 
 TEST_CASE("STATUS: cycle time, i2c errors, sensors, ARM and HIL boxes") {
   Bench b;
-  b.fc.record_cycle(321);      // the control law's time is not the loop's
+  b.fc.record_cycle(321);  // the control law's time is not the loop's
   b.fc.counters.loop_us = 1004;
   StatusOut s = as<StatusOut>(b.send(kMspStatus));
   CHECK(+s.cycle_time == 1004);
@@ -340,7 +340,9 @@ TEST_CASE("RAW_IMU and ANALOG's vbat come from the board; BOX: ARM on AUX1 high"
 
 TEST_CASE("ATTITUDE in 0.1 deg and deg; ALTITUDE in cm with altitude = -z") {
   Bench b;
-  const QhHilStateIn s = {1, 5236, -2618, -15708, 0, 0, 0, 0, 0, -1250, 0, 0, 300, };
+  const QhHilStateIn s = {
+      1, 5236, -2618, -15708, 0, 0, 0, 0, 0, -1250, 0, 0, 300,
+  };
   b.send_struct(kMspQhHilState, s);  // roll 30 deg, pitch -15 deg, yaw -90 deg, 1.25 m up
   const AttitudeOut a = as<AttitudeOut>(b.send(kMspAttitude));
   CHECK(+a.roll == 300);
@@ -471,8 +473,8 @@ TEST_CASE("SERVO_CONF / SET_SERVO_CONF: 8 x (min, max, middle, rate), 2.4's defa
 TEST_CASE("BOX / SET_BOX: activation bits per box; the ARM box's arm the board") {
   Bench b;
   const BoxOut d = as<BoxOut>(b.send(kMspBox));
-  CHECK(+d.box[0] == 1 << 2);  // ARM: AUX1 high
-  CHECK(+d.box[1] == 0);       // HIL: the link, not a switch
+  CHECK(+d.box[0] == 1 << 2);                                // ARM: AUX1 high
+  CHECK(+d.box[1] == 0);                                     // HIL: the link, not a switch
   check_stored(kMspBox, kMspSetBox, SetBoxIn{{1 << 4, 0}});  // ARM: AUX2 middle
   // ARM on AUX2 middle: AUX1 high no longer arms, AUX2 middle does (throttle low).
   b.hil();
@@ -743,8 +745,8 @@ TEST_CASE("SET_RAW_RC: no reply, values <= 900 ignored, lapses 125 ms after the 
 }
 
 TEST_CASE("SET_RAW_RC applies the channels it carries: 4, 6, 8 or more") {
-  const uint16_t ch[18] = {1600, 1400, 1700, 1200, 2000, 1900, 1800, 1100,
-                           1300, 1300, 1300, 1300, 1300, 1300, 1300, 1300, 1300, 1300};
+  const uint16_t ch[18] = {1600, 1400, 1700, 1200, 2000, 1900, 1800, 1100, 1300,
+                           1300, 1300, 1300, 1300, 1300, 1300, 1300, 1300, 1300};
   for (uint8_t n : {4, 6, 8, 12, 18}) {
     Bench b;
     CAPTURE(n);

@@ -44,18 +44,18 @@ TEST_CASE("proportional term: kp * error in SI") {
 
 TEST_CASE("derivative acts on the measured rate only: no kick on a setpoint step") {
   Pid p = make({0.0f, 0.0f, 3.0f, 0.0f, 100.0f});
-  CHECK(p.update(1000, 0) == 0);                             // error step, measurement still
-  CHECK(si(p.update(0, 200)) == doctest::Approx(-0.6f));     // measurement rising opposes
+  CHECK(p.update(1000, 0) == 0);                          // error step, measurement still
+  CHECK(si(p.update(0, 200)) == doctest::Approx(-0.6f));  // measurement rising opposes
   CHECK(si(p.update(0, -200)) == doctest::Approx(0.6f));
 }
 
 TEST_CASE("integrator adds ki*dt*error per update and is clamped to +-i_limit") {
   Pid p = make({0.0f, 4.0f, 0.0f, 0.1f, 100.0f}, 0.01f);
-  CHECK(si(p.update(1000, 0)) == doctest::Approx(0.04f));    // 4 * 0.01 * 1
+  CHECK(si(p.update(1000, 0)) == doctest::Approx(0.04f));  // 4 * 0.01 * 1
   CHECK(si(p.update(1000, 0)) == doctest::Approx(0.08f));
-  CHECK(si(p.update(1000, 0)) == doctest::Approx(0.1f));     // limited
+  CHECK(si(p.update(1000, 0)) == doctest::Approx(0.1f));  // limited
   CHECK(si(p.update(1000, 0)) == doctest::Approx(0.1f));
-  CHECK(si(p.update(-1000, 0)) == doctest::Approx(0.06f));   // unwinds at once from the limit
+  CHECK(si(p.update(-1000, 0)) == doctest::Approx(0.06f));  // unwinds at once from the limit
   for (int i = 0; i < 20; ++i) p.update(-1000, 0);
   CHECK(p.integrator() * kLsb == doctest::Approx(-0.1f));
   p.reset();

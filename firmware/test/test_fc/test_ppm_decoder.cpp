@@ -57,7 +57,7 @@ TEST_CASE("the 16-bit timer wraps inside frames without effect") {
 TEST_CASE("half-microsecond ticks round to the nearest us") {
   PpmDecoder d;
   d.edge(0, 0);
-  d.edge(8000, 4);  // sync
+  d.edge(8000, 4);         // sync
   d.edge(8000 + 3001, 5);  // 1500.5 us
   for (int i = 1; i < 8; ++i) d.edge(static_cast<uint16_t>(8000 + 3001 + 2998 * i), 6);
   CHECK(d.edge(static_cast<uint16_t>(8000 + 3001 + 2998 * 7 + 9000), 20) == PpmDecoder::kFrame);
@@ -72,7 +72,7 @@ TEST_CASE("channels outside min_us..max_us drop the frame until the next sync") 
   Rx rx;
   rx.send(kSticks);
   rx.send({1500, 850, 1500, 1000, 1000, 1000, 1000, 1000});  // below min_us
-  CHECK(rx.frames == 1);  // the first one
+  CHECK(rx.frames == 1);                                     // the first one
   CHECK(rx.bad == 1);
   rx.send({1500, 2150, 1500, 1000, 1000, 1000, 1000, 1000});  // above max_us
   CHECK(rx.frames == 1);
@@ -113,7 +113,8 @@ TEST_CASE("more channels than [rc] lists is bad; a sync gap is a gap of sync_min
   for (int i = 1; i <= 8; ++i) d.edge(static_cast<uint16_t>(2 * 1500 * i), 1);
   CHECK(d.edge(static_cast<uint16_t>(2 * 1500 * 8 + 2 * 2900), 20) == PpmDecoder::kBad);
   for (int i = 1; i <= 8; ++i) d.edge(static_cast<uint16_t>(2 * 1500 * (8 + i) + 2 * 2900), 21);
-  CHECK(d.edge(static_cast<uint16_t>(2 * 1500 * 16 + 2 * 2900 + 2 * 3000), 40) == PpmDecoder::kNone);
+  CHECK(d.edge(static_cast<uint16_t>(2 * 1500 * 16 + 2 * 2900 + 2 * 3000), 40) ==
+        PpmDecoder::kNone);
 }
 
 TEST_CASE("a receiver with fewer channels: accepted once two frames agree; AUX read low") {
@@ -170,11 +171,11 @@ TEST_CASE("lost(): after lost captures the decoder waits for a sync gap") {
   rx.send(kSticks);
   std::vector<uint16_t> half = rx.sig.frame(kSticks);
   half.resize(4);
-  rx.feed(half);          // ends the first frame
+  rx.feed(half);  // ends the first frame
   REQUIRE(rx.frames == 1);
   rx.d.lost();
-  rx.send(kSticks);       // its first edge only restarts the timing
-  rx.send(kSticks);       // collected after the sync gap
+  rx.send(kSticks);  // its first edge only restarts the timing
+  rx.send(kSticks);  // collected after the sync gap
   CHECK(rx.frames == 1);
   CHECK(rx.bad == 0);
   rx.send(kSticks);

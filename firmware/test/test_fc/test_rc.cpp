@@ -44,8 +44,8 @@ SetRawRcIn raw(const Sticks& s) {
 
 // Feeds a PPM frame of these channels to the stabilizer (the frame sent before it completes).
 void ppm(fc::Stabilizer& st, PpmSignal& sig, const Sticks& s) {
-  for (uint16_t t : sig.frame({s.ch[0], s.ch[1], s.ch[2], s.ch[3], s.ch[4], s.ch[5], s.ch[6],
-                               s.ch[7]})) {
+  for (uint16_t t :
+       sig.frame({s.ch[0], s.ch[1], s.ch[2], s.ch[3], s.ch[4], s.ch[5], s.ch[6], s.ch[7]})) {
     st.rc_edge(t, sig.now_ms);
   }
   st.tick(sig.now_ms);
@@ -82,24 +82,24 @@ TEST_CASE("RcInput: SET_RAW_RC overrides channels above 900 us for 125 ms (Multi
   rc.override(ovr, 10);
   uint16_t ch[8];
   rc.channels(10, ch);
-  CHECK(ch[kRcRoll] == 1600);      // overridden
-  CHECK(ch[kRcPitch] == 1450);     // 900: the receiver's
-  CHECK(ch[kRcYaw] == 1500);       // 0: the receiver's
+  CHECK(ch[kRcRoll] == 1600);   // overridden
+  CHECK(ch[kRcPitch] == 1450);  // 900: the receiver's
+  CHECK(ch[kRcYaw] == 1500);    // 0: the receiver's
   CHECK(ch[kRcThrottle] == 1700);
   CHECK(ch[kRcAux1] == 2000);
   rc.channels(10 + fc::RcInput::kOverrideLapseMs, ch);
   CHECK(ch[kRcRoll] == 1600);
   rc.channels(11 + fc::RcInput::kOverrideLapseMs, ch);
-  CHECK(ch[kRcRoll] == 1400);      // lapsed: the receiver again
+  CHECK(ch[kRcRoll] == 1400);  // lapsed: the receiver again
   // Each override frame replaces the last one whole.
   const uint16_t ovr2[8] = {0, 1550, 0, 0, 0, 0, 0, 0};
   rc.override(ovr2, 200);
   rc.channels(200, ch);
-  CHECK(ch[kRcRoll] == 1400);      // not in this one
+  CHECK(ch[kRcRoll] == 1400);  // not in this one
   CHECK(ch[kRcPitch] == 1550);
   rc.override(ovr2, 300);
   rc.channels(300, ch);
-  CHECK(ch[kRcRoll] == 1500);      // the receiver is lost by now: idle
+  CHECK(ch[kRcRoll] == 1500);  // the receiver is lost by now: idle
   CHECK(ch[kRcPitch] == 1550);
   // An override alone keeps RC live.
   CHECK(rc.live(300 + kRcLossMs));
@@ -108,7 +108,8 @@ TEST_CASE("RcInput: SET_RAW_RC overrides channels above 900 us for 125 ms (Multi
 TEST_CASE("stick arming: throttle low + yaw right held arm_hold_ms arms, once per hold") {
   fc::RcCommands cmd;
   uint32_t t = 0;
-  for (; t < kRcArmHoldMs; t += 20) CHECK(cmd.update(arm_sticks().ch, t, kArmBox) == fc::kRcNoAction);
+  for (; t < kRcArmHoldMs; t += 20)
+    CHECK(cmd.update(arm_sticks().ch, t, kArmBox) == fc::kRcNoAction);
   CHECK(cmd.update(arm_sticks().ch, t, kArmBox) == fc::kRcArm);
   CHECK(cmd.update(arm_sticks().ch, t + 20, kArmBox) == fc::kRcNoAction);  // still held: no repeat
   CHECK(cmd.update(arm_sticks().ch, t + 5000, kArmBox) == fc::kRcNoAction);
@@ -182,7 +183,8 @@ TEST_CASE("stick mapping: deadband, linear to the maximum at +-500 us, clamped")
   CHECK(fc::stick(2100, k) == kRcTiltMax);
   CHECK(fc::stick(900, k) == -static_cast<int>(kRcTiltMax));
   const int mid = 1500 + kRcDeadbandUs + (500 - kRcDeadbandUs) / 2;
-  CHECK(fc::stick(static_cast<uint16_t>(mid), k) == doctest::Approx(kRcTiltMax / 2.0).epsilon(0.01));
+  CHECK(fc::stick(static_cast<uint16_t>(mid), k) ==
+        doctest::Approx(kRcTiltMax / 2.0).epsilon(0.01));
   CHECK(fc::throttle_altitude(1000) == 0);
   CHECK(fc::throttle_altitude(950) == 0);
   CHECK(fc::throttle_altitude(1500) == kRcAltMax / 2);
@@ -235,7 +237,8 @@ TEST_CASE("RC yaw: the stick is a rate, integrated into a heading, wrapped at pi
   const Sticks nudge = Sticks().set(kRcYaw, 1500 + kRcDeadbandUs + 1).set(kRcThrottle, 1500);
   slow.update(nudge.ch, s, 0, true, 1080, 2000, sp);
   for (int i = 1; i <= 500; ++i) slow.update(nudge.ch, s, 20u * i, true, 1080, 2000, sp);
-  const float rate = static_cast<float>(fc::stick(nudge.ch[kRcYaw], fc::stick_scale(kRcYawRateMax)));
+  const float rate =
+      static_cast<float>(fc::stick(nudge.ch[kRcYaw], fc::stick_scale(kRcYawRateMax)));
   CHECK(sp.yaw == doctest::Approx(rate * 10 * 10).epsilon(0.02));  // 10 s
 }
 
@@ -252,7 +255,7 @@ TEST_CASE("RC position mode (AUX2 high): offsets from where it engaged, along th
   CHECK(sp.x == 300);
   CHECK(sp.y == -200);
   CHECK(sp.z == -static_cast<int>(kRcAltMax));
-  s.x = 5000;  // the vehicle moves: the anchor stays
+  s.x = 5000;              // the vehicle moves: the anchor stays
   st.set(kRcPitch, 2000);  // full forward = 1 m along the heading (east = +y)
   m.update(st.ch, s, 20, true, 1080, 2000, sp);
   CHECK(sp.x == doctest::Approx(300).epsilon(0.005));

@@ -53,7 +53,7 @@ TEST_CASE("hil: every state from the HIL frame; the IMU estimate is ignored") {
 TEST_CASE("mocap: roll, pitch, rates from the IMU; yaw, position, velocity from the frame") {
   fc::Stabilizer st = make_stabilizer(Source::mocap);
   st.hil_state(hil(100, 200, 300, -400), 0);
-  CHECK_FALSE(st.due());  // the control law runs on IMU samples
+  CHECK_FALSE(st.due());   // the control law runs on IMU samples
   CHECK_FALSE(st.arm(0));  // no IMU sample yet
   st.onboard_state(imu(555, 666), 4);
   CHECK(st.due());
@@ -133,7 +133,7 @@ TEST_CASE("onboard with a barometer: the altitude loop holds its estimate's z") 
   st.onboard_altitude(-1000, 0);  // 1 m up, 0.5 m below the setpoint
   st.run();
   CHECK(st.state().z == -1000);
-  CHECK(st.controller().target().pitch == 0);  // still no position: level
+  CHECK(st.controller().target().pitch == 0);               // still no position: level
   CHECK(st.control().uz > static_cast<int16_t>(kHoverUs));  // climbs towards -1.5 m
   st.onboard_altitude(-2000, 0);
   st.onboard_state(imu(0, 0), 8);

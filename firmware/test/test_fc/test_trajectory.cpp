@@ -49,7 +49,8 @@ struct FakeBoard : fc::Board {
   uint8_t vbat() override { return 0; }
   void save_config(const fc::Config& c) override {
     ++saves;
-    fc::config_save(c, [this](uint16_t i, uint8_t b) { eeprom[i] = b; }, slot);
+    fc::config_save(
+        c, [this](uint16_t i, uint8_t b) { eeprom[i] = b; }, slot);
   }
   void save_lock(bool, uint32_t) override {}
 };
@@ -105,8 +106,10 @@ struct Bench {
 
 TEST_CASE("waypoint and table validity; runnable = times strictly increasing") {
   CHECK(fc::waypoint_valid(Waypoint{0, 0, 0, 0, 0, kStep}));
-  CHECK(fc::waypoint_valid(Waypoint{1, -32767, 32767, 5, static_cast<int16_t>(fc::kPiLsb), kLinear}));
-  CHECK_FALSE(fc::waypoint_valid(Waypoint{0, 0, 0, 0, static_cast<int16_t>(fc::kPiLsb + 1), kStep}));
+  CHECK(
+      fc::waypoint_valid(Waypoint{1, -32767, 32767, 5, static_cast<int16_t>(fc::kPiLsb), kLinear}));
+  CHECK_FALSE(
+      fc::waypoint_valid(Waypoint{0, 0, 0, 0, static_cast<int16_t>(fc::kPiLsb + 1), kStep}));
   CHECK_FALSE(fc::waypoint_valid(Waypoint{0, INT16_MIN, 0, 0, 0, kStep}));
   CHECK_FALSE(fc::waypoint_valid(Waypoint{0, 0, 0, 0, 0, 2}));
   CHECK_FALSE(fc::table_runnable(table({})));
@@ -167,9 +170,10 @@ TEST_CASE("linear points ramp to the next point") {
 }
 
 TEST_CASE("linear yaw turns the short way across +-pi; full-range ramps do not overflow") {
-  const int16_t a = static_cast<int16_t>(fc::kPiLsb - 1000), b = static_cast<int16_t>(-fc::kPiLsb + 1000);
-  const fc::TrajectoryTable t = table({{0, -32767, 32767, 0, a, kLinear},
-                                       {100, 32767, -32767, 0, b, kLinear}});
+  const int16_t a = static_cast<int16_t>(fc::kPiLsb - 1000),
+                b = static_cast<int16_t>(-fc::kPiLsb + 1000);
+  const fc::TrajectoryTable t =
+      table({{0, -32767, 32767, 0, a, kLinear}, {100, 32767, -32767, 0, b, kLinear}});
   fc::Trajectory tr;
   REQUIRE(tr.start(t, 1000));
   fc::Setpoint sp = at(tr, t, 250);  // a quarter: 500 LSB past a, still below pi
@@ -181,8 +185,8 @@ TEST_CASE("linear yaw turns the short way across +-pi; full-range ramps do not o
 }
 
 TEST_CASE("before the first point's time the setpoint is left alone; long segments") {
-  const fc::TrajectoryTable t = table({{300, 100, 0, -1000, 0, kLinear},
-                                       {60000, 200, 0, -2000, 0, kStep}});  // 597 s ramp
+  const fc::TrajectoryTable t =
+      table({{300, 100, 0, -1000, 0, kLinear}, {60000, 200, 0, -2000, 0, kStep}});  // 597 s ramp
   fc::Trajectory tr;
   REQUIRE(tr.start(t, 1000));
   fc::Setpoint sp = at(tr, t, 2999);
@@ -196,7 +200,7 @@ TEST_CASE("before the first point's time the setpoint is left alone; long segmen
   CHECK(at(tr, t, 600000 - 1).z == doctest::Approx(-2000).epsilon(0.001));
 }
 
-TEST_CASE("start refuses an empty or unordered table; stop"){
+TEST_CASE("start refuses an empty or unordered table; stop") {
   fc::Trajectory tr;
   CHECK_FALSE(tr.start(table({}), 0));
   CHECK(tr.state() == TrajState::idle);
@@ -213,8 +217,8 @@ TEST_CASE("MSP: points are written in order, read back, refused when out of rang
   CHECK(b.set(0, 0, 10, 20, -1000, 0, kStep) == '>');
   CHECK(b.set(1, 200, 30, 40, -1500, 3000, kLinear) == '>');
   CHECK(b.set(1, 250, 30, 40, -1500, 3000, kLinear) == '>');  // replace
-  CHECK(b.set(2, 300, 0, 0, 0, 32000, kStep) == '!');       // yaw > pi
-  CHECK(b.set(2, 300, 0, 0, 0, 0, 7) == '!');               // interp
+  CHECK(b.set(2, 300, 0, 0, 0, 32000, kStep) == '!');         // yaw > pi
+  CHECK(b.set(2, 300, 0, 0, 0, 0, 7) == '!');                 // interp
   CHECK(b.set(kTrajectoryPoints, 0, 0, 0, 0, 0, kStep) == '!');
   CHECK(b.fc.counters.rx_bad_value == 4);
   const QhTrajPointIn q = {1};
@@ -266,14 +270,14 @@ TEST_CASE("the stabilizer's setpoint follows the table in time; stop and the end
   const QhSetpointIn sp = {0, 0, 0, -500, 0, 0, 0};  // attitude mode: the table drives z, yaw
   uint8_t out[fc::kMspFrameMax];
   b.msp.handle(kMspQhSetpoint, reinterpret_cast<const uint8_t*>(&sp), sizeof sp, b.now, out);
-  b.set(0, 100, 0, 0, -1000, 0, kStep);           // at 1 s: 1 m up
-  b.set(1, 200, 0, 0, -1000, 0, kLinear);         // at 2 s: ramp ...
-  b.set(2, 400, 0, 0, -2000, 10000, kStep);       // ... to 2 m, yaw 1 rad at 4 s
+  b.set(0, 100, 0, 0, -1000, 0, kStep);      // at 1 s: 1 m up
+  b.set(1, 200, 0, 0, -1000, 0, kLinear);    // at 2 s: ramp ...
+  b.set(2, 400, 0, 0, -2000, 10000, kStep);  // ... to 2 m, yaw 1 rad at 4 s
   b.fly_to(1000);
   REQUIRE(b.cmd(TrajCmd::start) == '>');
   const uint32_t t0 = b.now;
   b.fly_to(t0 + 990);
-  CHECK(b.fc.controller().target().z == -500);    // before the first point: QH_SETPOINT
+  CHECK(b.fc.controller().target().z == -500);  // before the first point: QH_SETPOINT
   b.fly_to(t0 + 1010);
   CHECK(b.fc.controller().target().z == -1000);
   b.fly_to(t0 + 3010);  // half way up the ramp (the last run was at most 8 ms ago)
@@ -333,8 +337,8 @@ TEST_CASE("save: the table goes to EEPROM with the config (not while armed); a r
   CHECK(b.board.saves == 1);
   fc::Config back;
   fc::ImageSlot slot;
-  CHECK(fc::config_load(back, [&](uint16_t i) { return b.board.eeprom[i]; }, slot) ==
-        ConfigStatus::loaded);
+  CHECK(fc::config_load(
+            back, [&](uint16_t i) { return b.board.eeprom[i]; }, slot) == ConfigStatus::loaded);
   CHECK(back.trajectory.count == 2);
   CHECK(+back.trajectory.point[1].t == 500);
   CHECK(+back.trajectory.point[1].yaw == -20000);

@@ -9,7 +9,8 @@
 
 namespace {
 
-template <typename F> double seconds(F&& f) {
+template <typename F>
+double seconds(F&& f) {
   const auto t0 = std::chrono::steady_clock::now();
   f();
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -30,7 +31,8 @@ int main(int argc, char** argv) {
 
   Plant plant;
   const long n_plant = n / 10;
-  const std::array<double, 4> us{1320.0, 1320.0, 1320.0, 1320.0};  // slow climb, as bench_dynamics.py
+  const std::array<double, 4> us{1320.0, 1320.0, 1320.0,
+                                 1320.0};  // slow climb, as bench_dynamics.py
   const double t_plant = seconds([&] {
     for (long i = 0; i < n_plant; ++i) plant.step(us, 0.008);
   });
@@ -38,7 +40,8 @@ int main(int argc, char** argv) {
   // Printing the states keeps the loops from being optimized away.
   std::printf("rigid body RK4 (1 substep): %.0f steps/s (%.1f ns/step), z = %.3f\n", n / t_body,
               1e9 * t_body / n, body.state().pos.z);
-  std::printf("plant 8 ms step (1 kHz load cell, 8 samples): %.0f steps/s (%.2f us/step), z = %.3f\n",
-              n_plant / t_plant, 1e6 * t_plant / n_plant, plant.body().state().pos.z);
+  std::printf(
+      "plant 8 ms step (1 kHz load cell, 8 samples): %.0f steps/s (%.2f us/step), z = %.3f\n",
+      n_plant / t_plant, 1e6 * t_plant / n_plant, plant.body().state().pos.z);
   return 0;
 }

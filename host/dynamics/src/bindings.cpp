@@ -92,8 +92,9 @@ DofMask dof_mask(nb::handle mask) {
 
 // A float64 C-contiguous copy/view of x with trailing dimension `width` and ndim 1 or 2.
 nb::ndarray<const double, nb::c_contig, nb::device::cpu> rows_of(nb::handle x, size_t width,
-                                                                  const char* what) {
-  nb::object arr = nb::module_::import_("numpy").attr("ascontiguousarray")(x, "dtype"_a = "float64");
+                                                                 const char* what) {
+  nb::object arr =
+      nb::module_::import_("numpy").attr("ascontiguousarray")(x, "dtype"_a = "float64");
   auto a = nb::cast<nb::ndarray<const double, nb::c_contig, nb::device::cpu>>(arr);
   const bool ok = (a.ndim() == 1 || a.ndim() == 2) && a.shape(a.ndim() - 1) == width;
   if (!ok)
@@ -120,7 +121,8 @@ nb::object map_rows(nb::handle x, const char* what, std::initializer_list<size_t
 Quat unit_quat(const double* d) {
   const Quat q{d[0], d[1], d[2], d[3]};
   const double n = norm(q);
-  if (!(std::isfinite(n) && n > 0.0)) throw std::invalid_argument("quaternions must be finite and non-zero");
+  if (!(std::isfinite(n) && n > 0.0))
+    throw std::invalid_argument("quaternions must be finite and non-zero");
   return normalized(q);
 }
 
@@ -182,8 +184,9 @@ constexpr const char* kPlantResetArgs =
 }  // namespace
 
 NB_MODULE(_dynamics, m) {
-  m.doc() = "quadhil 6-DOF dynamics core: rigid body on a load cell (Fields, Ellis and King, "
-            "Eqs. 1-11), rotor and load-cell models, attitude conversions.";
+  m.doc() =
+      "quadhil 6-DOF dynamics core: rigid body on a load cell (Fields, Ellis and King, "
+      "Eqs. 1-11), rotor and load-cell models, attitude conversions.";
   m.attr("DOF_NAMES") = nb::make_tuple(kDofNames[0], kDofNames[1], kDofNames[2], kDofNames[3],
                                        kDofNames[4], kDofNames[5]);
 
@@ -196,7 +199,8 @@ NB_MODULE(_dynamics, m) {
            "inertia"_a = bd.inertia, "r_cm_c"_a = bd.r_cm_c, "drag_force"_a = bd.drag_force,
            "drag_moment"_a = bd.drag_moment, "gravity"_a = bd.gravity)
       .def_rw("mass", &BodyParams::mass, "m_B [kg]")
-      .def_rw("inertia", &BodyParams::inertia, "principal moments about Bcm on b-hat x, y, z [kg m^2]")
+      .def_rw("inertia", &BodyParams::inertia,
+              "principal moments about Bcm on b-hat x, y, z [kg m^2]")
       .def_rw("r_cm_c", &BodyParams::r_cm_c, "r_Bcm/C: mass centre relative to C, on b-hat [m]")
       .def_rw("drag_force", &BodyParams::drag_force, "kx, ky, kz on n-hat [N s/m] (Eq. 2)")
       .def_rw("drag_moment", &BodyParams::drag_moment, "cx, cy, cz on b-hat [N m s/rad] (Eq. 4)")
@@ -217,8 +221,9 @@ NB_MODULE(_dynamics, m) {
       .def_rw("kt", &RotorParams::kt, "thrust coefficient [N s^2/rad^2]")
       .def_rw("torque_ratio", &RotorParams::torque_ratio, "reaction torque / thrust [m]")
       .def_rw("tau", &RotorParams::tau, "speed time constant [s]")
-      .def_prop_ro("max_thrust", [](const RotorParams& p) { return p.kt * p.omega_max * p.omega_max; },
-                   "thrust at full command [N]")
+      .def_prop_ro(
+          "max_thrust", [](const RotorParams& p) { return p.kt * p.omega_max * p.omega_max; },
+          "thrust at full command [N]")
       .def("validate", &RotorParams::validate, "Raise ValueError if a value is not physical.");
 
   const SensorParams sd;
@@ -237,8 +242,9 @@ NB_MODULE(_dynamics, m) {
 
   nb::class_<RotorList>(m, "RotorList", "The four RotorParams of a PlantParams, by reference.")
       .def("__len__", [](const RotorList&) { return 4; })
-      .def("__getitem__", [](RotorList& l, Py_ssize_t i) -> RotorParams& { return l.at(i); },
-           nb::rv_policy::reference_internal)
+      .def(
+          "__getitem__", [](RotorList& l, Py_ssize_t i) -> RotorParams& { return l.at(i); },
+          nb::rv_policy::reference_internal)
       .def("__setitem__", [](RotorList& l, Py_ssize_t i, const RotorParams& r) { l.at(i) = r; });
 
   nb::class_<PlantParams>(m, "PlantParams", "Everything the emulated vehicle needs.")
@@ -251,7 +257,8 @@ NB_MODULE(_dynamics, m) {
       .def_prop_rw(
           "rotors", [](PlantParams& p) { return RotorList{&p}; },
           [](PlantParams& p, nb::sequence rotors) {
-            if (nb::len(rotors) != 4) throw std::invalid_argument("rotors needs 4 RotorParams (motors 1..4)");
+            if (nb::len(rotors) != 4)
+              throw std::invalid_argument("rotors needs 4 RotorParams (motors 1..4)");
             for (size_t i = 0; i < 4; ++i) p.rotors[i] = nb::cast<RotorParams>(rotors[i]);
           },
           nb::for_getter(nb::keep_alive<0, 1>()),
@@ -269,10 +276,9 @@ NB_MODULE(_dynamics, m) {
            "Step once per row of wrenches (N, 6); returns the state dict with one row per step.")
       .def(
           "reset",
-          [](RigidBody& b, std::optional<Vec3> pos, std::optional<Vec3> vel, std::optional<Quat> quat,
-             std::optional<Vec3> ypr, std::optional<Vec3> rates) {
-            b.reset(make_state(pos, vel, quat, ypr, rates));
-          },
+          [](RigidBody& b, std::optional<Vec3> pos, std::optional<Vec3> vel,
+             std::optional<Quat> quat, std::optional<Vec3> ypr,
+             std::optional<Vec3> rates) { b.reset(make_state(pos, vel, quat, ypr, rates)); },
           "pos"_a = nb::none(), "vel"_a = nb::none(), "quat"_a = nb::none(), "ypr"_a = nb::none(),
           "rates"_a = nb::none(), kResetArgs)
       .def(
@@ -284,10 +290,12 @@ NB_MODULE(_dynamics, m) {
           "wrench"_a,
           "(acc, ang_acc) at the current state under wrench and the current wind: dU4..6/dt "
           "on n-hat [m/s^2], dU1..3/dt on b-hat [rad/s^2]. The state does not change.")
-      .def("set_wind", &RigidBody::set_wind, "force"_a, "External force on the mass centre, N frame [N].")
+      .def("set_wind", &RigidBody::set_wind, "force"_a,
+           "External force on the mass centre, N frame [N].")
       .def_prop_ro("wind", &RigidBody::wind)
       .def_prop_rw(
-          "free_dof", [](const RigidBody& b) {
+          "free_dof",
+          [](const RigidBody& b) {
             const DofMask& f = b.free_dof();
             return nb::make_tuple(f[0], f[1], f[2], f[3], f[4], f[5]);
           },
@@ -313,16 +321,18 @@ NB_MODULE(_dynamics, m) {
           [](Plant& p, std::optional<Vec3> pos, std::optional<Vec3> vel, std::optional<Quat> quat,
              std::optional<Vec3> ypr, std::optional<Vec3> rates,
              std::optional<std::array<double, 4>> rotor_speed) {
-            p.reset(make_state(pos, vel, quat, ypr, rates), rotor_speed.value_or(std::array<double, 4>{}));
+            p.reset(make_state(pos, vel, quat, ypr, rates),
+                    rotor_speed.value_or(std::array<double, 4>{}));
           },
           "pos"_a = nb::none(), "vel"_a = nb::none(), "quat"_a = nb::none(), "ypr"_a = nb::none(),
-          "rates"_a = nb::none(), "rotor_speed"_a = nb::none(),
-          kPlantResetArgs)
-      .def("set_wind", [](Plant& p, const Vec3& f) { p.body().set_wind(f); }, "force"_a,
-           "External force on the mass centre, N frame [N].")
+          "rates"_a = nb::none(), "rotor_speed"_a = nb::none(), kPlantResetArgs)
+      .def(
+          "set_wind", [](Plant& p, const Vec3& f) { p.body().set_wind(f); }, "force"_a,
+          "External force on the mass centre, N frame [N].")
       .def_prop_ro("body", nb::overload_cast<>(&Plant::body), nb::rv_policy::reference_internal,
                    "the RigidBody (free_dof, wind, ...)")
-      .def_prop_ro("state", [](const Plant& p) { return state_dict(p.body()); }, kStateDoc)
+      .def_prop_ro(
+          "state", [](const Plant& p) { return state_dict(p.body()); }, kStateDoc)
       .def_prop_ro("wrench_measured", &Plant::wrench_measured,
                    "latest load-cell sample (Fx, Fy, Fz, Mx, My, Mz) [N, N m]; drives the body")
       .def_prop_ro("wrench_true", &Plant::wrench_true, "the rotors' wrench now, noise-free")
@@ -331,46 +341,69 @@ NB_MODULE(_dynamics, m) {
       .def_prop_ro("params", &Plant::params, nb::rv_policy::copy);
 
   // ---- attitude conversions: (k,) -> (m,), (N, k) -> (N, m) ----
-  m.def("quat_to_ypr", [](nb::handle q) {
-    return map_rows<4, 3>(q, "quat", {3}, [](const double* d, double* o) {
-      const Ypr a = ypr_from_quat(unit_quat(d));
-      put_angles(a.yaw, a.pitch, a.roll, o);
-    });
-  }, "quat"_a, "(w, x, y, z) B->N -> aerospace (yaw, pitch, roll) [rad], R = Rz Ry Rx.");
-  m.def("ypr_to_quat", [](nb::handle a) {
-    return map_rows<3, 4>(a, "ypr", {4}, [](const double* d, double* o) {
-      Flat<Quat>::put(quat_from_ypr({d[0], d[1], d[2]}), o);
-    });
-  }, "ypr"_a, "(yaw, pitch, roll) [rad] -> unit quaternion (w, x, y, z) B->N.");
-  m.def("quat_to_body123", [](nb::handle q) {
-    return map_rows<4, 3>(q, "quat", {3}, [](const double* d, double* o) {
-      const Body123 a = body123_from_quat(unit_quat(d));
-      put_angles(a.q1, a.q2, a.q3, o);
-    });
-  }, "quat"_a, "(w, x, y, z) B->N -> the paper's body 1-2-3 angles (q_rx, q_ry, q_rz) [rad] of Eq. 11.");
-  m.def("body123_to_quat", [](nb::handle a) {
-    return map_rows<3, 4>(a, "angles", {4}, [](const double* d, double* o) {
-      Flat<Quat>::put(quat_from_body123({d[0], d[1], d[2]}), o);
-    });
-  }, "angles"_a, "Body 1-2-3 angles (q_rx, q_ry, q_rz) [rad] -> unit quaternion (w, x, y, z) B->N.");
-  m.def("ypr_to_body123", [](nb::handle a) {
-    return map_rows<3, 3>(a, "ypr", {3}, [](const double* d, double* o) {
-      const Body123 b = body123_from_quat(quat_from_ypr({d[0], d[1], d[2]}));
-      put_angles(b.q1, b.q2, b.q3, o);
-    });
-  }, "ypr"_a, "Aerospace (yaw, pitch, roll) -> body 1-2-3 (q_rx, q_ry, q_rz) [rad].");
-  m.def("body123_to_ypr", [](nb::handle a) {
-    return map_rows<3, 3>(a, "angles", {3}, [](const double* d, double* o) {
-      const Ypr y = ypr_from_quat(quat_from_body123({d[0], d[1], d[2]}));
-      put_angles(y.yaw, y.pitch, y.roll, o);
-    });
-  }, "angles"_a, "Body 1-2-3 (q_rx, q_ry, q_rz) -> aerospace (yaw, pitch, roll) [rad].");
-  m.def("quat_to_dcm", [](nb::handle q) {
-    return map_rows<4, 9>(q, "quat", {3, 3}, [](const double* d, double* o) {
-      const Mat3 r = dcm_from_quat(unit_quat(d));
-      std::memcpy(o, r.m, sizeof r.m);
-    });
-  }, "quat"_a, "(w, x, y, z) -> N_R_B (v_N = R v_B), the transpose of the paper's Eq. 11 B_R_N.");
+  m.def(
+      "quat_to_ypr",
+      [](nb::handle q) {
+        return map_rows<4, 3>(q, "quat", {3}, [](const double* d, double* o) {
+          const Ypr a = ypr_from_quat(unit_quat(d));
+          put_angles(a.yaw, a.pitch, a.roll, o);
+        });
+      },
+      "quat"_a, "(w, x, y, z) B->N -> aerospace (yaw, pitch, roll) [rad], R = Rz Ry Rx.");
+  m.def(
+      "ypr_to_quat",
+      [](nb::handle a) {
+        return map_rows<3, 4>(a, "ypr", {4}, [](const double* d, double* o) {
+          Flat<Quat>::put(quat_from_ypr({d[0], d[1], d[2]}), o);
+        });
+      },
+      "ypr"_a, "(yaw, pitch, roll) [rad] -> unit quaternion (w, x, y, z) B->N.");
+  m.def(
+      "quat_to_body123",
+      [](nb::handle q) {
+        return map_rows<4, 3>(q, "quat", {3}, [](const double* d, double* o) {
+          const Body123 a = body123_from_quat(unit_quat(d));
+          put_angles(a.q1, a.q2, a.q3, o);
+        });
+      },
+      "quat"_a,
+      "(w, x, y, z) B->N -> the paper's body 1-2-3 angles (q_rx, q_ry, q_rz) [rad] of Eq. 11.");
+  m.def(
+      "body123_to_quat",
+      [](nb::handle a) {
+        return map_rows<3, 4>(a, "angles", {4}, [](const double* d, double* o) {
+          Flat<Quat>::put(quat_from_body123({d[0], d[1], d[2]}), o);
+        });
+      },
+      "angles"_a,
+      "Body 1-2-3 angles (q_rx, q_ry, q_rz) [rad] -> unit quaternion (w, x, y, z) B->N.");
+  m.def(
+      "ypr_to_body123",
+      [](nb::handle a) {
+        return map_rows<3, 3>(a, "ypr", {3}, [](const double* d, double* o) {
+          const Body123 b = body123_from_quat(quat_from_ypr({d[0], d[1], d[2]}));
+          put_angles(b.q1, b.q2, b.q3, o);
+        });
+      },
+      "ypr"_a, "Aerospace (yaw, pitch, roll) -> body 1-2-3 (q_rx, q_ry, q_rz) [rad].");
+  m.def(
+      "body123_to_ypr",
+      [](nb::handle a) {
+        return map_rows<3, 3>(a, "angles", {3}, [](const double* d, double* o) {
+          const Ypr y = ypr_from_quat(quat_from_body123({d[0], d[1], d[2]}));
+          put_angles(y.yaw, y.pitch, y.roll, o);
+        });
+      },
+      "angles"_a, "Body 1-2-3 (q_rx, q_ry, q_rz) -> aerospace (yaw, pitch, roll) [rad].");
+  m.def(
+      "quat_to_dcm",
+      [](nb::handle q) {
+        return map_rows<4, 9>(q, "quat", {3, 3}, [](const double* d, double* o) {
+          const Mat3 r = dcm_from_quat(unit_quat(d));
+          std::memcpy(o, r.m, sizeof r.m);
+        });
+      },
+      "quat"_a, "(w, x, y, z) -> N_R_B (v_N = R v_B), the transpose of the paper's Eq. 11 B_R_N.");
 
   bind_kernel(m);
 }

@@ -64,33 +64,38 @@ ImuModelParams imu_params(nb::dict d) {
 
 // BaroModel's: p0_pa, t0_k, lapse_k_per_m, exponent, field_elevation_m, noise_pa, temp_c.
 BaroModelParams baro_params(nb::dict d) {
-  return {number(d, "p0_pa"), number(d, "t0_k"), number(d, "lapse_k_per_m"), number(d, "exponent"),
-          number(d, "field_elevation_m"), number(d, "noise_pa"), number(d, "temp_c")};
+  return {number(d, "p0_pa"),
+          number(d, "t0_k"),
+          number(d, "lapse_k_per_m"),
+          number(d, "exponent"),
+          number(d, "field_elevation_m"),
+          number(d, "noise_pa"),
+          number(d, "temp_c")};
 }
 
 std::vector<double> draws(nb::bytes b, const char* what) {
-  if (b.size() % sizeof(double)) throw std::invalid_argument(std::string(what) + ": not float64 values");
+  if (b.size() % sizeof(double))
+    throw std::invalid_argument(std::string(what) + ": not float64 values");
   std::vector<double> out(b.size() / sizeof(double));
   std::memcpy(out.data(), b.c_str(), b.size());
   return out;
 }
 
-using Field = std::pair<std::size_t, std::string>;              // offset, struct code
+using Field = std::pair<std::size_t, std::string>;                  // offset, struct code
 using Column = std::pair<std::vector<int>, std::optional<double>>;  // fields, scale
 
 void make_kernel(LockstepKernel* self, Plant& plant, std::uintptr_t handle, std::uintptr_t step_io,
-                            std::uintptr_t uart_read, std::uint64_t cycles, double dt,
-                            long telemetry_every, nb::bytes telemetry_request,
-                            std::size_t delay_steps, std::optional<double> cut_t,
-                            double motor_min_us, std::uint8_t hil_id,
-                            std::vector<int> hil_wire_index, nb::handle hil_inv_lsb,
-                            std::uint8_t telemetry_id, std::size_t telemetry_size,
-                            std::vector<Field> telemetry_fields,
-                            std::vector<Column> telemetry_columns, nb::handle state,
-                            std::uint8_t seq, bool resting, std::optional<nb::bytes> telemetry,
-                            bool fresh, std::optional<nb::dict> imu, std::optional<nb::dict> baro,
-                            std::uintptr_t mpu6050_set, std::uintptr_t ms5611_set) {
-  if (!handle || !step_io || !uart_read) throw std::invalid_argument("emulator entry points missing");
+                 std::uintptr_t uart_read, std::uint64_t cycles, double dt, long telemetry_every,
+                 nb::bytes telemetry_request, std::size_t delay_steps, std::optional<double> cut_t,
+                 double motor_min_us, std::uint8_t hil_id, std::vector<int> hil_wire_index,
+                 nb::handle hil_inv_lsb, std::uint8_t telemetry_id, std::size_t telemetry_size,
+                 std::vector<Field> telemetry_fields, std::vector<Column> telemetry_columns,
+                 nb::handle state, std::uint8_t seq, bool resting,
+                 std::optional<nb::bytes> telemetry, bool fresh, std::optional<nb::dict> imu,
+                 std::optional<nb::dict> baro, std::uintptr_t mpu6050_set,
+                 std::uintptr_t ms5611_set) {
+  if (!handle || !step_io || !uart_read)
+    throw std::invalid_argument("emulator entry points missing");
   if ((imu && !mpu6050_set) || (baro && !ms5611_set))
     throw std::invalid_argument("a sensor fed without its emulator entry point");
   if (telemetry_every < 1) throw std::invalid_argument("telemetry_every must be >= 1");
@@ -126,8 +131,11 @@ void make_kernel(LockstepKernel* self, Plant& plant, std::uintptr_t handle, std:
   for (const auto& [offset, code] : telemetry_fields) {
     if (code.size() != 1 || codes.find(code[0]) == std::string::npos)
       throw std::invalid_argument("telemetry field type must be one of " + codes);
-    const std::size_t width = (code[0] == 'B' || code[0] == 'b') ? 1 : (code[0] == 'H' || code[0] == 'h') ? 2 : 4;
-    if (offset + width > telemetry_size) throw std::invalid_argument("telemetry field beyond the payload");
+    const std::size_t width = (code[0] == 'B' || code[0] == 'b')   ? 1
+                              : (code[0] == 'H' || code[0] == 'h') ? 2
+                                                                   : 4;
+    if (offset + width > telemetry_size)
+      throw std::invalid_argument("telemetry field beyond the payload");
     c.telemetry.fields.push_back({offset, code[0]});
   }
   for (const auto& [fields, scale] : telemetry_columns) {
@@ -159,13 +167,13 @@ void bind_kernel(nb::module_& m) {
   nb::class_<LockstepKernel>(m, "LockstepKernel",
                              "The lockstep loop's per-step sequence in native code "
                              "(quadhil/loop/native.py builds and drives it).")
-      .def("__init__", &make_kernel, "plant"_a, "handle"_a, "step_io"_a, "uart_read"_a,
-           "cycles"_a, "dt"_a, "telemetry_every"_a, "telemetry_request"_a, "delay_steps"_a,
-           "cut_t"_a, "motor_min_us"_a, "hil_id"_a, "hil_wire_index"_a, "hil_inv_lsb"_a,
-           "telemetry_id"_a, "telemetry_size"_a, "telemetry_fields"_a, "telemetry_columns"_a,
-           "state"_a, "seq"_a, "resting"_a, "telemetry"_a.none(), "fresh"_a,
-           "imu"_a.none() = nb::none(), "baro"_a.none() = nb::none(), "mpu6050_set"_a = 0,
-           "ms5611_set"_a = 0, nb::keep_alive<1, 2>())
+      .def("__init__", &make_kernel, "plant"_a, "handle"_a, "step_io"_a, "uart_read"_a, "cycles"_a,
+           "dt"_a, "telemetry_every"_a, "telemetry_request"_a, "delay_steps"_a, "cut_t"_a,
+           "motor_min_us"_a, "hil_id"_a, "hil_wire_index"_a, "hil_inv_lsb"_a, "telemetry_id"_a,
+           "telemetry_size"_a, "telemetry_fields"_a, "telemetry_columns"_a, "state"_a, "seq"_a,
+           "resting"_a, "telemetry"_a.none(), "fresh"_a, "imu"_a.none() = nb::none(),
+           "baro"_a.none() = nb::none(), "mpu6050_set"_a = 0, "ms5611_set"_a = 0,
+           nb::keep_alive<1, 2>())
       .def(
           "set_noise",
           [](LockstepKernel& k, nb::bytes imu, nb::bytes baro) {
@@ -183,14 +191,16 @@ void bind_kernel(nb::module_& m) {
           },
           "k0"_a, "k1"_a, "first_bytes"_a, "setpoint_cells"_a,
           "Steps k0..k1-1; returns why it stopped (KernelStop).")
-      .def("take_rows", &LockstepKernel::take_rows, "CSV rows (\\r\\n-terminated) since the last call")
+      .def("take_rows", &LockstepKernel::take_rows,
+           "CSV rows (\\r\\n-terminated) since the last call")
       .def(
           "take_unmatched",
           [](LockstepKernel& k) {
             std::vector<std::tuple<std::string, int, nb::bytes>> out;
             for (const auto& f : k.take_unmatched())
-              out.emplace_back(f.direction == 'b' ? std::string("bad") : std::string(1, f.direction),
-                               f.cmd, to_bytes(f.payload));
+              out.emplace_back(
+                  f.direction == 'b' ? std::string("bad") : std::string(1, f.direction), f.cmd,
+                  to_bytes(f.payload));
             return out;
           },
           "frames other than telemetry since the last call, as the FrameParser reports them")
@@ -205,9 +215,10 @@ void bind_kernel(nb::module_& m) {
       .def_ro("vehicle_s", &LockstepKernel::vehicle_s)
       .def_ro("fresh", &LockstepKernel::fresh)
       .def_ro("emulator_status", &LockstepKernel::emulator_status)
-      .def_prop_ro("telemetry", [](const LockstepKernel& k) {
-        return k.has_telemetry ? nb::object(to_bytes(k.telemetry)) : nb::none();
-      })
+      .def_prop_ro("telemetry",
+                   [](const LockstepKernel& k) {
+                     return k.has_telemetry ? nb::object(to_bytes(k.telemetry)) : nb::none();
+                   })
       .def_prop_ro("bad_payload", [](const LockstepKernel& k) { return to_bytes(k.bad_payload); })
       .def_prop_rw(
           "parser_buffer", [](const LockstepKernel& k) { return to_bytes(k.reader.buffer); },

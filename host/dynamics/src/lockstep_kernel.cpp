@@ -17,8 +17,8 @@ double now_s() {
 
 StateVector state_vector(const State& s) {
   const Ypr a = ypr_from_quat(s.quat);
-  return {s.pos.x, s.pos.y, s.pos.z, s.vel.x, s.vel.y, s.vel.z,
-          a.roll, a.pitch, a.yaw, s.rates.x, s.rates.y, s.rates.z};
+  return {s.pos.x, s.pos.y, s.pos.z, s.vel.x,   s.vel.y,   s.vel.z,
+          a.roll,  a.pitch, a.yaw,   s.rates.x, s.rates.y, s.rates.z};
 }
 
 void append_cells(std::string& out, const double* v, std::size_t n) {
@@ -118,13 +118,14 @@ bool LockstepKernel::feed_sensors(std::size_t i) {
     const ImuReading r = imu_reading(cfg_.imu, s.quat, resting ? zero : s.rates,
                                      resting ? zero : plant_.body().acceleration().linear,
                                      imu_noise_.data() + i * cfg_.imu.draws());
-    emulator_status = cfg_.emulator.mpu6050_set(cfg_.emulator.handle, r.gyro.data(),
-                                                r.acc.data(), cfg_.imu.temp_c);
+    emulator_status = cfg_.emulator.mpu6050_set(cfg_.emulator.handle, r.gyro.data(), r.acc.data(),
+                                                cfg_.imu.temp_c);
     if (emulator_status != 0) return false;
   }
   if (cfg_.has_baro) {
     emulator_status = cfg_.emulator.ms5611_set(
-        cfg_.emulator.handle, baro_pressure(cfg_.baro, s.pos.z, baro_noise_.data() + i * cfg_.baro.draws()),
+        cfg_.emulator.handle,
+        baro_pressure(cfg_.baro, s.pos.z, baro_noise_.data() + i * cfg_.baro.draws()),
         cfg_.baro.temp_c);
     if (emulator_status != 0) return false;
   }

@@ -29,7 +29,7 @@ inline nb::object new_array(const double* data, std::initializer_list<size_t> sh
 
 // Reads exactly n doubles from a 1-D array (any dtype numpy can convert) or a list/tuple.
 inline bool load_doubles(nb::handle src, uint32_t flags, nb::detail::cleanup_list* cleanup,
-                  double* out, size_t n) noexcept {
+                         double* out, size_t n) noexcept {
   if (src.is_none()) return false;
   nb::detail::make_caster<nb::ndarray<const double, nb::ndim<1>, nb::device::cpu>> arr;
   if (arr.from_python(src, flags & ~uint32_t(nb::detail::cast_flags::accepts_none), cleanup)) {
@@ -52,8 +52,10 @@ inline bool load_doubles(nb::handle src, uint32_t flags, nb::detail::cleanup_lis
   return true;
 }
 
-template <typename T> struct Flat;
-template <> struct Flat<Vec3> {
+template <typename T>
+struct Flat;
+template <>
+struct Flat<Vec3> {
   static constexpr size_t n = 3;
   static void put(const Vec3& v, double* d) {
     d[0] = v.x;
@@ -62,7 +64,8 @@ template <> struct Flat<Vec3> {
   }
   static Vec3 get(const double* d) { return {d[0], d[1], d[2]}; }
 };
-template <> struct Flat<Quat> {
+template <>
+struct Flat<Quat> {
   static constexpr size_t n = 4;
   static void put(const Quat& q, double* d) {
     d[0] = q.w;
@@ -72,7 +75,8 @@ template <> struct Flat<Quat> {
   }
   static Quat get(const double* d) { return {d[0], d[1], d[2], d[3]}; }
 };
-template <> struct Flat<Wrench> {
+template <>
+struct Flat<Wrench> {
   static constexpr size_t n = 6;
   static void put(const Wrench& w, double* d) {
     Flat<Vec3>::put(w.force, d);
@@ -80,7 +84,8 @@ template <> struct Flat<Wrench> {
   }
   static Wrench get(const double* d) { return {Flat<Vec3>::get(d), Flat<Vec3>::get(d + 3)}; }
 };
-template <> struct Flat<std::array<double, 4>> {
+template <>
+struct Flat<std::array<double, 4>> {
   static constexpr size_t n = 4;
   static void put(const std::array<double, 4>& a, double* d) { std::memcpy(d, a.data(), sizeof a); }
   static std::array<double, 4> get(const double* d) { return {d[0], d[1], d[2], d[3]}; }
@@ -92,7 +97,8 @@ namespace nanobind::detail {
 
 using quadhil::numpy_cast::Flat;
 
-template <typename T> struct flat_caster {
+template <typename T>
+struct flat_caster {
   NB_TYPE_CASTER(T, io_name("numpy.typing.ArrayLike", "numpy.typing.NDArray[numpy.float64]"))
 
   bool from_python(handle src, uint32_t flags, cleanup_list* cleanup) noexcept {
@@ -113,9 +119,13 @@ template <typename T> struct flat_caster {
   }
 };
 
-template <> struct type_caster<quadhil::Vec3> : flat_caster<quadhil::Vec3> {};
-template <> struct type_caster<quadhil::Quat> : flat_caster<quadhil::Quat> {};
-template <> struct type_caster<quadhil::Wrench> : flat_caster<quadhil::Wrench> {};
-template <> struct type_caster<std::array<double, 4>> : flat_caster<std::array<double, 4>> {};
+template <>
+struct type_caster<quadhil::Vec3> : flat_caster<quadhil::Vec3> {};
+template <>
+struct type_caster<quadhil::Quat> : flat_caster<quadhil::Quat> {};
+template <>
+struct type_caster<quadhil::Wrench> : flat_caster<quadhil::Wrench> {};
+template <>
+struct type_caster<std::array<double, 4>> : flat_caster<std::array<double, 4>> {};
 
 }  // namespace nanobind::detail

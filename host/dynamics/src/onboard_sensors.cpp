@@ -20,7 +20,8 @@ ImuReading imu_reading(const ImuModelParams& p, const Quat& quat, const Vec3& ra
   const std::array<double, 3> d = {acc_n.x - p.gravity_n[0], acc_n.y - p.gravity_n[1],
                                    acc_n.z - p.gravity_n[2]};
   std::array<double, 3> f_b{};  // r_nb.T @ d
-  for (int j = 0; j < 3; ++j) f_b[j] = r_nb.m[0][j] * d[0] + r_nb.m[1][j] * d[1] + r_nb.m[2][j] * d[2];
+  for (int j = 0; j < 3; ++j)
+    f_b[j] = r_nb.m[0][j] * d[0] + r_nb.m[1][j] * d[1] + r_nb.m[2][j] * d[2];
   ImuReading out;
   out.gyro = mat_vec(p.mount, {rates.x, rates.y, rates.z});
   out.acc = mat_vec(p.mount, f_b);

@@ -45,9 +45,9 @@ void BodyParams::validate() const {
               inertia.z + inertia.x >= inertia.y,
           "inertia: principal moments must satisfy the triangle inequality");
   require(is_finite(r_cm_c), "r_cm_c must be finite");
-  require(is_finite(drag_force) && drag_force.x >= 0.0 && drag_force.y >= 0.0 &&
-              drag_force.z >= 0.0,
-          "drag_force coefficients must be finite and >= 0");
+  require(
+      is_finite(drag_force) && drag_force.x >= 0.0 && drag_force.y >= 0.0 && drag_force.z >= 0.0,
+      "drag_force coefficients must be finite and >= 0");
   require(is_finite(drag_moment) && drag_moment.x >= 0.0 && drag_moment.y >= 0.0 &&
               drag_moment.z >= 0.0,
           "drag_moment coefficients must be finite and >= 0");
@@ -61,9 +61,7 @@ RigidBody::RigidBody(const BodyParams& params, int substeps)
 }
 
 RigidBody::Inputs RigidBody::inputs(const Wrench& wrench) const {
-  return {wrench.force,
-          wrench.moment + cross(r_c_cm_, wrench.force),
-          wrench.moment,
+  return {wrench.force, wrench.moment + cross(r_c_cm_, wrench.force), wrench.moment,
           Vec3{0.0, 0.0, params_.mass * params_.gravity} + wind_};
 }
 
@@ -94,12 +92,11 @@ Vec3 RigidBody::pivot_rates_dot(const State& s, const Inputs& in) const {
   // Gravity, wind and drag act at Bcm; the load cell's force passes through C.
   const Vec3 at_cm = unrotate(s.quat, in.external - hadamard(p.drag_force, vel_n));
   const double rr = dot(r, r);
-  const Sym3 inertia_c{
-      Vec3{p.inertia.x, 0.0, 0.0} + p.mass * (rr * Vec3{1.0, 0.0, 0.0} - r.x * r),
-      Vec3{0.0, p.inertia.y, 0.0} + p.mass * (rr * Vec3{0.0, 1.0, 0.0} - r.y * r),
-      Vec3{0.0, 0.0, p.inertia.z} + p.mass * (rr * Vec3{0.0, 0.0, 1.0} - r.z * r)};
-  const Vec3 moment = in.moment_c + cross(r, at_cm) - hadamard(p.drag_moment, w) -
-                      cross(w, inertia_c * w);
+  const Sym3 inertia_c{Vec3{p.inertia.x, 0.0, 0.0} + p.mass * (rr * Vec3{1.0, 0.0, 0.0} - r.x * r),
+                       Vec3{0.0, p.inertia.y, 0.0} + p.mass * (rr * Vec3{0.0, 1.0, 0.0} - r.y * r),
+                       Vec3{0.0, 0.0, p.inertia.z} + p.mass * (rr * Vec3{0.0, 0.0, 1.0} - r.z * r)};
+  const Vec3 moment =
+      in.moment_c + cross(r, at_cm) - hadamard(p.drag_moment, w) - cross(w, inertia_c * w);
   // Held rates stay zero: their rows and columns become the identity, their moments zero.
   const auto keep = [this](double free, const Vec3& col, const Vec3& unit) {
     return free == 1.0 ? hadamard(rot_free_, col) : unit;

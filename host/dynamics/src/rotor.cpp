@@ -11,7 +11,8 @@ void RotorParams::validate() const {
                       std::isfinite(omega_max) && std::isfinite(kt) &&
                       std::isfinite(torque_ratio) && std::isfinite(tau);
   if (!finite) throw std::invalid_argument("rotor parameters must be finite");
-  if (!(pwm_min_us < pwm_max_us)) throw std::invalid_argument("rotor: pwm_min_us must be < pwm_max_us");
+  if (!(pwm_min_us < pwm_max_us))
+    throw std::invalid_argument("rotor: pwm_min_us must be < pwm_max_us");
   if (!(omega_max > 0.0)) throw std::invalid_argument("rotor: omega_max must be > 0");
   if (!(kt >= 0.0)) throw std::invalid_argument("rotor: kt must be >= 0");
   if (!(torque_ratio >= 0.0)) throw std::invalid_argument("rotor: torque_ratio must be >= 0");

@@ -8,14 +8,19 @@ namespace {
 std::int64_t field_value(const TelemetryLayout::Field& f, const std::string& payload) {
   const auto* p = reinterpret_cast<const std::uint8_t*>(payload.data()) + f.offset;
   switch (f.type) {
-    case 'B': return p[0];
-    case 'b': return static_cast<std::int8_t>(p[0]);
-    case 'H': return static_cast<std::uint16_t>(p[0] | p[1] << 8);
-    case 'h': return static_cast<std::int16_t>(p[0] | p[1] << 8);
+    case 'B':
+      return p[0];
+    case 'b':
+      return static_cast<std::int8_t>(p[0]);
+    case 'H':
+      return static_cast<std::uint16_t>(p[0] | p[1] << 8);
+    case 'h':
+      return static_cast<std::int16_t>(p[0] | p[1] << 8);
     case 'I':
     case 'i': {
-      const std::uint32_t u = static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8 |
-                              static_cast<std::uint32_t>(p[2]) << 16 | static_cast<std::uint32_t>(p[3]) << 24;
+      const std::uint32_t u =
+          static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8 |
+          static_cast<std::uint32_t>(p[2]) << 16 | static_cast<std::uint32_t>(p[3]) << 24;
       return f.type == 'I' ? static_cast<std::int64_t>(u) : static_cast<std::int32_t>(u);
     }
   }

@@ -36,14 +36,14 @@ struct EmulatorEntry {
 
 struct KernelConfig {
   EmulatorEntry emulator;
-  std::uint64_t cycles = 0;     // per step
-  double dt = 0.0;              // [s]
-  long telemetry_every = 1;     // a poll on every step k with k % telemetry_every == 0
+  std::uint64_t cycles = 0;  // per step
+  double dt = 0.0;           // [s]
+  long telemetry_every = 1;  // a poll on every step k with k % telemetry_every == 0
   std::string telemetry_request;
   std::size_t delay_steps = 0;  // link latency in whole steps
   bool has_cut = false;         // the HIL stream stops for good at cut_t
   double cut_t = 0.0;
-  double motor_min_us = 0.0;    // all pulses at or below it: the plant rests on the stand
+  double motor_min_us = 0.0;  // all pulses at or below it: the plant rests on the stand
   HilFrameLayout hil;
   TelemetryLayout telemetry;
   bool has_imu = false, has_baro = false;  // the chips fed from the plant before every step
@@ -69,16 +69,16 @@ class LockstepKernel {
   std::string take_rows();
   std::vector<MspFrame> take_unmatched();
 
-  StateVector state;          // the state vector after the last step
+  StateVector state;  // the state vector after the last step
   bool resting = true;
-  std::uint8_t seq;           // the next HIL frame's sequence number
-  long steps = 0;             // steps completed in all
-  long rows = 0;              // rows completed in all
-  double last_t = 0.0;        // the last row's time
+  std::uint8_t seq;                       // the next HIL frame's sequence number
+  long steps = 0;                         // steps completed in all
+  long rows = 0;                          // rows completed in all
+  double last_t = 0.0;                    // the last row's time
   double board_s = 0.0, vehicle_s = 0.0;  // wall time in the emulator and in the plant
   MspReader reader;
-  std::string telemetry;      // the newest telemetry payload
-  bool fresh = false;         // it arrived since the last row
+  std::string telemetry;  // the newest telemetry payload
+  bool fresh = false;     // it arrived since the last row
   bool has_telemetry = false;
   // Why the last run stopped early: the frame's state, the emulator's status, the payload.
   StateVector sent{};

@@ -10,7 +10,7 @@
 namespace quadhil {
 
 struct MspFrame {
-  char direction;       // '<', '>', '!', or 'b' for a frame that failed its checksum
+  char direction;  // '<', '>', '!', or 'b' for a frame that failed its checksum
   std::uint8_t cmd;
   std::string payload;  // empty for a bad frame
 };

@@ -13,7 +13,7 @@
 namespace quadhil {
 
 struct ImuModelParams {
-  Mat3 mount{};                      // sensor = mount body (R_MOUNT)
+  Mat3 mount{};                       // sensor = mount body (R_MOUNT)
   std::array<double, 3> gravity_n{};  // G_N [m/s^2]
   std::array<double, 3> bias_gyro{}, bias_acc{};
   double noise_gyro = 0.0, noise_acc = 0.0;  // standard deviations per axis and sample

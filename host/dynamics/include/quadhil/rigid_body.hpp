@@ -84,7 +84,7 @@ class RigidBody {
   // wind and the DOF mask are kept.
   void reset(const State& state);
 
-  void set_wind(const Vec3& force_n);  // external force on Bcm, on n-hat [N]; finite
+  void set_wind(const Vec3& force_n);      // external force on Bcm, on n-hat [N]; finite
   void set_free_dof(const DofMask& mask);  // zeroes the rates of newly constrained DOFs
 
   const State& state() const { return state_; }
@@ -123,7 +123,7 @@ class RigidBody {
 
   BodyParams params_;
   int substeps_;
-  Vec3 r_c_cm_;        // r_C/Bcm = -r_Bcm/C
+  Vec3 r_c_cm_;                     // r_C/Bcm = -r_Bcm/C
   Vec3 trans_free_{1.0, 1.0, 1.0};  // 1 free, 0 constrained, per n-hat axis
   Vec3 rot_free_{1.0, 1.0, 1.0};    // 1 free, 0 constrained, per b-hat axis
   DofMask free_{true, true, true, true, true, true};

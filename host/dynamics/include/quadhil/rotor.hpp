@@ -10,13 +10,13 @@
 namespace quadhil {
 
 struct RotorParams {
-  double pwm_min_us = 1000.0;             // no thrust at or below [us]
-  double pwm_max_us = 2000.0;             // full command [us]
-  double omega_max = 1100.0;              // rotor speed at full command [rad/s]
-  double kt = 30.0 / (1100.0 * 1100.0);   // [N s^2/rad^2]: 30 N at full command, 4 x 30 = the
-                                          // paper's 120 N maximum total thrust (3S battery)
-  double torque_ratio = 0.016;            // Q / T [m]
-  double tau = 0.05;                      // speed time constant [s]
+  double pwm_min_us = 1000.0;            // no thrust at or below [us]
+  double pwm_max_us = 2000.0;            // full command [us]
+  double omega_max = 1100.0;             // rotor speed at full command [rad/s]
+  double kt = 30.0 / (1100.0 * 1100.0);  // [N s^2/rad^2]: 30 N at full command, 4 x 30 = the
+                                         // paper's 120 N maximum total thrust (3S battery)
+  double torque_ratio = 0.016;           // Q / T [m]
+  double tau = 0.05;                     // speed time constant [s]
 
   // Throws std::invalid_argument unless all finite, pwm_min_us < pwm_max_us, omega_max > 0,
   // kt >= 0, torque_ratio >= 0, tau > 0.
