@@ -115,7 +115,7 @@ int qe_eeprom_init(qe_t *e, const char *path) {
   e->eeprom_saved = malloc(e->eeprom_size);
   memcpy(e->eeprom_saved, live(e), e->eeprom_size);
   avr_irq_register_notify(avr_iomem_getirq(e->avr, QE_EECR, NULL, AVR_IOMEM_IRQ_ALL), eecr_cb, e);
-  return f ? 0 : save(e);
+  return 0; /* a missing file is written by the first save: reading a board creates nothing */
 }
 
 int qe_eeprom_sync(qe_t *e) {

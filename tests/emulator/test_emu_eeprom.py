@@ -14,11 +14,15 @@ def read(emu, addr: int) -> int:
     return exchange(emu, 0, bytes([ord("R"), addr & 0xFF, addr >> 8]), ms=30)[0]
 
 
-def test_new_file_starts_erased_and_is_created(fw, tmp_path):
+def test_a_new_file_starts_erased_and_only_a_write_creates_it(fw, tmp_path):
     path = tmp_path / "ee.bin"
     with Emulator(fw["eeprom"], eeprom_path=path) as emu:
-        assert path.read_bytes() == b"\xff" * 4096
         assert read(emu, 10) == 0xFF
+    assert not path.exists(), "reading a board created its image"
+    with Emulator(fw["eeprom"], eeprom_path=path) as emu:
+        write(emu, 10, 0x5A)
+    data = path.read_bytes()
+    assert len(data) == 4096 and data[10] == 0x5A and data.count(0xFF) == 4095
 
 
 def test_written_bytes_reach_the_file_while_running(fw, tmp_path):
@@ -38,7 +42,7 @@ def test_the_file_waits_for_the_end_of_a_burst_of_writes(fw, tmp_path):
     with Emulator(fw["eeprom"], eeprom_path=path) as emu:
         for addr in range(5):
             assert exchange(emu, 0, bytes([ord("W"), addr, 0, 0x30 + addr]), ms=5) == b"w"
-            assert path.read_bytes()[:5] == b"\xff" * 5    # 5 ms apart: still one burst
+            assert not path.exists()                    # 5 ms apart: still one burst
         run_ms(emu, 25)
         assert path.read_bytes()[:5] == b"01234"
 

@@ -63,6 +63,15 @@ def test_verify_writes_the_tables_layout_from_a_reference_trace(elf, tmp_path):
     md = (tmp_path / "v" / "verify.md").read_text()
     assert "RMSE (m)" in md and "f_med (Hz)" in md and "overlay.png" in md
     assert (tmp_path / "v" / "verify.html").is_file()
+    # The flights fly the board it is told, as every run does, and the run's record says so.
+    gains = tmp_path / "g.json"
+    assert quadhil("pid", "save", gains, "--eeprom", tmp_path / "blank.bin").returncode == 0
+    r = quadhil("verify", ref, "--axis", "x", "--gains", gains, "--out", tmp_path / "w")
+    assert r.returncode == 0, r.stderr
+    assert f"gains:    file {gains}" in r.stdout
+    record = json.loads((tmp_path / "w" / "hil-default.json").read_text())
+    assert record["gains_source"]["kind"] == "file"
+    assert record["gains_source"]["path"] == str(gains)
 
 
 def bad_log(tmp_path, name, rows, header=None):

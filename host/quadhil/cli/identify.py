@@ -85,6 +85,7 @@ def register(sub) -> None:
     v.add_argument("--sweep", metavar="NAME=V1,V2,...", help="a sweep as `quadhil sweep` takes")
     opt.add_step_options(v)
     v.add_argument("--html", action="store_true", help="also write verify.html")
+    opt.add_board_image_options(v)
     opt.add_out_option(v, "output folder (default: runs/verify-AXIS)")
     opt.add_elf_option(v)
     opt.add_json_option(v)
@@ -205,14 +206,16 @@ def cmd_verify(args) -> int:
     if names:
         load_log(args.measured, names, None)
     out = Path(args.out or f"runs/verify-{args.axis}")
+    board = opt.board_image(args)
     res = verification.verify(Path(args.measured), args.axis, out, str(opt.elf_path(args)),
                               ref_column=args.ref_column, identify=names, sweep=spec, size=size,
-                              window=window, html=args.html)
+                              window=window, html=args.html, board=board)
     if args.json:
         print(json.dumps(json.loads(res.files["json"].read_text()), indent=2))
         return 0
     for line in report.aligned(*report.comparison_table([(t, k, c) for t, k, c, _ in res.rows])):
         print(line)
     print(f"best:     {res.best[0]} ({res.best[1]})")
+    print(f"gains:    {board.kind}" + (f" {board.path}" if board.path else ""))
     print(f"report:   {res.files['markdown']}")
     return 0

@@ -36,7 +36,11 @@ class Verification:
 def verify(measured: Path, axis: str, out_dir: Path, elf: str, ref_column: str | None = None,
            identify: list[str] | None = None, sweep: SweepSpec | None = None,
            size: float | None = None, window: float | None = None, html: bool = False,
-           segment_s: float = SEGMENT_S, executor=None) -> Verification:
+           segment_s: float = SEGMENT_S, executor=None, board=None) -> Verification:
+    """board: the emulated board's image the runs fly (board.image.BoardImage; default the
+    project's, as every run's)."""
+    from quadhil.board.image import default_board
+    board = board or default_board()
     measured = Path(measured)
     ref = load_reference(measured, axis, ref_column).trace
     log = flightlog.load(measured) if identify else None
@@ -48,7 +52,7 @@ def verify(measured: Path, axis: str, out_dir: Path, elf: str, ref_column: str |
 
     def fly(label: str, coefficient: str, values: dict) -> None:
         path = out_dir / f"hil-{label}.csv"
-        LockstepRun(elf, scenario, path, plant_params=body_overrides(values)).run()
+        LockstepRun(elf, scenario, path, plant_params=body_overrides(values), board=board).run()
         rows.append((label, coefficient, metrics.compare(axis_trace(path, axis), ref, axis,
                                                          target=goal), path))
 
@@ -62,7 +66,7 @@ def verify(measured: Path, axis: str, out_dir: Path, elf: str, ref_column: str |
     if sweep is not None:
         res = run_sweep(sweep, axis, out_dir / "sweep", reference=measured,
                         ref_column=ref_column, size=size, window=window, elf=elf,
-                        executor=executor, progress=False, plot=False)
+                        executor=executor, progress=False, plot=False, board=board)
         rows += [(f"{sweep.label} {r.trial}", fmt_value(r.value), r.comparison, Path(r.log))
                  for r in res.rows if r.comparison is not None]
     files = _write(measured, axis, out_dir, rows, result, html)
