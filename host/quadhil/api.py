@@ -16,6 +16,7 @@ import numpy as np
 
 from quadhil import axes, pio
 from quadhil.scenario import Scenario
+from quadhil.errors import InputError
 
 __all__ = ["EmulatedBoard", "Flight", "StepMetrics", "compare", "firmware", "run"]
 
@@ -152,7 +153,7 @@ class Flight:
     def _axis(self, axis: str | None) -> axes.Axis:
         name = axis or self.step_axis
         if name is None:
-            raise ValueError(f"{self.log}: not a step run; name the axis")
+            raise InputError(f"{self.log}: not a step run; name the axis")
         return axes.get(name)
 
     def metrics(self, axis: str | None = None, reference=None) -> StepMetrics:

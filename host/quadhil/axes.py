@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from quadhil.errors import InputError
+
 
 @dataclass(frozen=True)
 class Axis:
@@ -53,7 +55,7 @@ class Axis:
         the axis is refused naming the option."""
         kinds = ("deg", "rad") if self.is_angle else ("m",)
         if unit is not None and unit not in kinds:
-            raise ValueError(f"{option} {value:g}{unit}: {self.name} is "
+            raise InputError(f"{option} {value:g}{unit}: {self.name} is "
                              f"{'an angle' if self.is_angle else 'a position'}: give "
                              f"{' or '.join(kinds)}")
         if unit == "rad":
@@ -107,4 +109,4 @@ def get(name: str) -> Axis:
     try:
         return AXES[name]
     except KeyError:
-        raise ValueError(f"unknown axis {name!r}; expected one of {', '.join(NAMES)}") from None
+        raise InputError(f"unknown axis {name!r}; expected one of {', '.join(NAMES)}") from None

@@ -9,6 +9,8 @@ from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 
+from quadhil.errors import InputError
+
 TYPE_CODES = {"u8": "B", "i8": "b", "u16": "H", "i16": "h", "u32": "I", "i32": "i", "f32": "f"}
 C_TYPES = {"u8": "uint8_t", "i8": "int8_t", "u16": "uint16_t", "i16": "int16_t",
            "u32": "uint32_t", "i32": "int32_t", "f32": "float"}
@@ -25,7 +27,7 @@ class Field:
     def parse(cls, spec: list) -> "Field":
         name, typ, *rest = spec
         if typ not in TYPE_CODES:
-            raise ValueError(f"protocol.toml: field {name!r} has unknown type {typ!r}")
+            raise InputError(f"protocol.toml: field {name!r} has unknown type {typ!r}")
         unit = rest[0] if rest else ""
         count = rest[1] if len(rest) > 1 else 1
         return cls(name, typ, unit, count)
@@ -50,18 +52,18 @@ class Layout:
             v = values[f.name]
             if f.count > 1:
                 if len(v) != f.count:
-                    raise ValueError(f"field {f.name!r} needs {f.count} values, got {len(v)}")
+                    raise InputError(f"field {f.name!r} needs {f.count} values, got {len(v)}")
                 flat.extend(v)
             else:
                 flat.append(v)
         try:
             return struct.pack(self.fmt, *flat)
         except struct.error as e:
-            raise ValueError(f"cannot pack {values}: {e}") from None
+            raise InputError(f"cannot pack {values}: {e}") from None
 
     def unpack(self, payload: bytes) -> dict:
         if len(payload) != self.size:
-            raise ValueError(f"payload is {len(payload)} bytes, layout needs {self.size}")
+            raise InputError(f"payload is {len(payload)} bytes, layout needs {self.size}")
         flat = list(struct.unpack(self.fmt, payload))
         out = {}
         for f in self.fields:
@@ -107,7 +109,7 @@ class Protocol:
     def loop_index(self, name: str) -> int:
         names = [lp["name"] for lp in self.loops]
         if name not in names:
-            raise ValueError(f"unknown loop {name!r}; loops are {', '.join(names)}")
+            raise InputError(f"unknown loop {name!r}; loops are {', '.join(names)}")
         return names.index(name)
 
     @property
@@ -149,9 +151,9 @@ def parse(text: str) -> Protocol:
         msg = Message(m["name"], m["id"], m["reply"], _layout(m.get("in")), _layout(m.get("out")),
                       m.get("text"))
         if msg.name in msgs or any(o.id == msg.id for o in msgs.values()):
-            raise ValueError(f"protocol.toml: duplicate message {msg.name} / id {msg.id}")
+            raise InputError(f"protocol.toml: duplicate message {msg.name} / id {msg.id}")
         if msg.inp is not None and msg.inp.size > raw["link"]["msp_payload_max"]:
-            raise ValueError(f"protocol.toml: {msg.name} request exceeds the MSP payload limit")
+            raise InputError(f"protocol.toml: {msg.name} request exceeds the MSP payload limit")
         msgs[msg.name] = msg
     return Protocol(raw, msgs)
 

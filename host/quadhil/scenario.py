@@ -10,6 +10,7 @@ from pathlib import Path
 
 
 from quadhil import axes, protocol
+from quadhil.errors import InputError
 
 MODES = protocol.load().enum("mode")
 # A step run flies this long past its window, so that the paper's window after motion onset
@@ -29,7 +30,7 @@ class Setpoint:
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
-            raise ValueError(f"setpoint mode must be one of {', '.join(MODES)}, not {self.mode!r}")
+            raise InputError(f"setpoint mode must be one of {', '.join(MODES)}, not {self.mode!r}")
 
     def msp(self) -> dict:
         return {"mode": MODES[self.mode], **{name: _raw(getattr(self, name), name)
@@ -51,7 +52,7 @@ def wire_limit(name: str) -> float:
 def _raw(value: float, name: str) -> int:
     q = value / _lsb(name)
     if not (math.isfinite(q) and -32768 <= round(q) <= 32767):
-        raise ValueError(f"setpoint {name} = {value} is outside the wire range "
+        raise InputError(f"setpoint {name} = {value} is outside the wire range "
                          f"+-{wire_limit(name):.4g}")
     return round(q)
 
@@ -89,9 +90,9 @@ class Probe:
 
     def __post_init__(self) -> None:
         if self.axis not in RATE_OF:
-            raise ValueError(f"probe axis must be one of {', '.join(RATE_OF)}, not {self.axis!r}")
+            raise InputError(f"probe axis must be one of {', '.join(RATE_OF)}, not {self.axis!r}")
         if not (0 < self.f0 < self.f1 and self.duration > 0 and self.amplitude > 0):
-            raise ValueError("a probe needs 0 < f0 < f1, duration > 0 and amplitude > 0")
+            raise InputError("a probe needs 0 < f0 < f1, duration > 0 and amplitude > 0")
 
     def value(self, t):
         """(n, dn/dt) at t (s, scalar or array); 0 outside the chirp."""
@@ -145,7 +146,7 @@ def step(axis: str, size: float | None = None, window: float | None = None,
     seconds of hover at the origin, flown for `window` (default the axis's) and TAIL_S seconds
     after the step: the one definition of a step run's length that every command flies."""
     if axis not in axes.AXES:
-        raise ValueError(f"step axis must be one of {', '.join(axes.NAMES)}, not {axis!r}")
+        raise InputError(f"step axis must be one of {', '.join(axes.NAMES)}, not {axis!r}")
     a = axes.AXES[axis]
     size = a.step_size if size is None else size
     window = a.window_s if window is None else window
@@ -180,14 +181,14 @@ def from_csv(path: str, **kw) -> Scenario:
                 if waypoint is None:
                     continue
                 if rows and waypoint[0] <= rows[-1][0]:
-                    raise ValueError(f"{path}: line {n}: time {waypoint[0]} does not increase")
+                    raise InputError(f"{path}: line {n}: time {waypoint[0]} does not increase")
                 rows.append(waypoint)
     except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a text CSV file (not UTF-8)") from None
+        raise InputError(f"{path}: not a text CSV file (not UTF-8)") from None
     except csv.Error as e:
-        raise ValueError(f"{path}: not a CSV file ({e})") from None
+        raise InputError(f"{path}: not a CSV file ({e})") from None
     if not rows:
-        raise ValueError(f"{path}: no waypoints")
+        raise InputError(f"{path}: no waypoints")
     if rows[0][0] != 0.0:
         rows.insert(0, (0.0, Setpoint(mode=rows[0][1].mode)))
     return Scenario(name=Path(path).stem, duration=rows[-1][0] + 5.0, schedule=tuple(rows), **kw)
@@ -202,9 +203,9 @@ def _waypoint(path: str, n: int, row: list[str]) -> tuple[float, Setpoint] | Non
     except ValueError:
         if n == 1 and is_header(row):
             return None
-        raise ValueError(f"{path}: line {n}: time {row[0]!r} is not a number") from None
+        raise InputError(f"{path}: line {n}: time {row[0]!r} is not a number") from None
     if not (math.isfinite(t) and t >= 0):
-        raise ValueError(f"{path}: line {n}: time {row[0]!r} must be a finite number >= 0")
+        raise InputError(f"{path}: line {n}: time {row[0]!r} must be a finite number >= 0")
     try:
         if len(row) < 8:
             raise IndexError
@@ -214,6 +215,6 @@ def _waypoint(path: str, n: int, row: list[str]) -> tuple[float, Setpoint] | Non
         sp.msp()
     except (ValueError, IndexError) as e:
         why = str(e) if isinstance(e, ValueError) else f"too few columns ({len(row)} of 8)"
-        raise ValueError(f"{path}: line {n}: {why} (rows are t_s,mode,x_m,y_m,z_m,"
+        raise InputError(f"{path}: line {n}: {why} (rows are t_s,mode,x_m,y_m,z_m,"
                          "roll_deg,pitch_deg,yaw_deg)") from None
     return t, sp

@@ -16,6 +16,7 @@ from quadhil import axes
 # The trace reader, in traces.py so that pool workers read their logs back without scipy
 from quadhil.analysis.traces import (TIME_NAMES, check_axis, column_index,  # noqa: F401
                                      column_trace, load_trace, parse_cell)
+from quadhil.errors import InputError
 
 # Seconds after motion onset that capture the transient (paper: 5 s yaw and pitch, 14 s z,
 # 10 s x; roll and y follow pitch and x by symmetry).
@@ -49,7 +50,7 @@ def motion_onset(t, y, step: float | None = None, fraction: float = ONSET_FRACTI
     thr = fraction * abs(step) if threshold is None else threshold
     moved = dev > thr
     if not moved.any():
-        raise ValueError(f"trace never moves more than {thr:g} from its initial value {y[0]:g}")
+        raise InputError(f"trace never moves more than {thr:g} from its initial value {y[0]:g}")
     return float(t[moved.argmax()])
 
 
@@ -73,18 +74,18 @@ def resample(t, y, hz: float = RESAMPLE_HZ) -> tuple[np.ndarray, np.ndarray]:
 def rmse(a, b) -> float:
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.shape != b.shape:
-        raise ValueError(f"rmse needs equal shapes, got {a.shape} and {b.shape}")
+        raise InputError(f"rmse needs equal shapes, got {a.shape} and {b.shape}")
     return float(np.sqrt(np.mean((a - b) ** 2)))
 
 
 def pearson_r(a, b) -> float:
     a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if a.shape != b.shape:
-        raise ValueError(f"pearson_r needs equal shapes, got {a.shape} and {b.shape}")
+        raise InputError(f"pearson_r needs equal shapes, got {a.shape} and {b.shape}")
     da, db = a - a.mean(), b - b.mean()
     den = math.sqrt(np.sum(da * da) * np.sum(db * db))
     if den == 0:
-        raise ValueError("pearson_r of a constant trace is undefined")
+        raise InputError("pearson_r of a constant trace is undefined")
     return float(np.sum(da * db) / den)
 
 
@@ -93,7 +94,7 @@ def overshoot(y, start: float, target: float) -> float:
     * 100, 0 if y never passes the target. y is the response after the step was commanded."""
     step = target - start
     if step == 0:
-        raise ValueError("overshoot needs target != start")
+        raise InputError("overshoot needs target != start")
     beyond = np.max((np.asarray(y, dtype=float) - target) * np.sign(step))
     return float(max(beyond, 0.0) / abs(step) * 100.0)
 
@@ -118,9 +119,9 @@ def rise_time(t, y, start: float, target: float, t_step: float, low: float = 0.1
     the step's direction; None if y never covers `high`."""
     step = target - start
     if step == 0:
-        raise ValueError("rise_time needs target != start")
+        raise InputError("rise_time needs target != start")
     if not 0 <= low < high <= 1:
-        raise ValueError(f"rise_time needs 0 <= low < high <= 1, got {low:g}, {high:g}")
+        raise InputError(f"rise_time needs 0 <= low < high <= 1, got {low:g}, {high:g}")
     t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
     after = t >= t_step
     covered = (y - start) / step
@@ -139,7 +140,7 @@ def step_command(t, sp) -> tuple[float, int]:
     sp = np.asarray(sp, dtype=float)
     moved = np.nonzero(sp != sp[0])[0]
     if not len(moved):
-        raise ValueError("the setpoint never steps")
+        raise InputError("the setpoint never steps")
     k = int(moved[0])
     return float(t[k - 1]), k
 
@@ -171,7 +172,7 @@ def end_oscillation(t, y, seconds: float = OSCILLATION_S) -> float:
     t, y = np.asarray(t, dtype=float), np.asarray(y, dtype=float)
     last = t >= t[-1] - seconds
     if last.sum() < 3:
-        raise ValueError(f"the trace holds fewer than 3 samples in its last {seconds:g} s")
+        raise InputError(f"the trace holds fewer than 3 samples in its last {seconds:g} s")
     tl, yl = t[last] - t[-1], y[last]
     slope, offset = np.polyfit(tl, yl, 1)
     r = yl - (slope * tl + offset)
@@ -219,7 +220,7 @@ def step_metrics(log, axis: str) -> dict:
     try:
         return step_response(*traces, axis)
     except ValueError as e:
-        raise ValueError(f"{log}: {axis}: {e}") from None
+        raise InputError(f"{log}: {axis}: {e}") from None
 
 
 def shown(axis: str, key: str, value) -> str:
@@ -290,7 +291,7 @@ def median_power_frequency(y, hz: float) -> float:
     f, p = periodogram(np.asarray(y, dtype=float), fs=hz, detrend="constant")
     area = np.cumsum(p)
     if area[-1] == 0:
-        raise ValueError("a constant trace has no median power frequency")
+        raise InputError("a constant trace has no median power frequency")
     return float(f[np.searchsorted(area, area[-1] / 2)])
 
 
@@ -301,7 +302,7 @@ def prepare(t, y, axis: str, step: float | None = None, hz: float = RESAMPLE_HZ,
     onset = motion_onset(t, y, step, commanded_at=commanded_at)
     tw, yw = window(t, y, onset, WINDOW_S[check_axis(axis)])
     if len(tw) < 2:
-        raise ValueError(f"fewer than 2 samples after motion onset at {onset:g} s")
+        raise InputError(f"fewer than 2 samples after motion onset at {onset:g} s")
     return (onset, *resample(tw, yw, hz))
 
 
@@ -364,6 +365,6 @@ def start_value(t, y, commanded_at: float | None = None) -> float:
         return float(y[0])
     after = np.nonzero(t >= commanded_at)[0]
     if not len(after):
-        raise ValueError(f"the trace ends at {t[-1]:g} s, before the step command at "
+        raise InputError(f"the trace ends at {t[-1]:g} s, before the step command at "
                          f"{commanded_at:g} s")
     return float(y[after[0]])

@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from quadhil import axes
 from quadhil.analysis.metrics import check_axis, load_trace, motion_onset
 from quadhil.loop.runlog import AXIS_COLUMNS
+from quadhil.errors import InputError
 
 
 def display(axis: str, y) -> np.ndarray:
@@ -31,7 +32,7 @@ def onset(source, t, y) -> float:
     try:
         return motion_onset(t, y)
     except ValueError as e:
-        raise ValueError(f"{source}: cannot align traces: {e}") from e
+        raise InputError(f"{source}: cannot align traces: {e}") from e
 
 
 def run_name(log_csv: Path) -> str:
@@ -78,7 +79,7 @@ def overlay_plot(runs, axis: str, out_png, reference=None, title: str | None = N
     state_col, sp_col = AXIS_COLUMNS[check_axis(axis)]
     runs = [(label, Path(csv)) for label, csv in runs]
     if not runs:
-        raise ValueError("overlay_plot needs at least one run")
+        raise InputError("overlay_plot needs at least one run")
     names = dict.fromkeys(run_name(csv) for _, csv in runs)  # distinct, in run order
     fig, ax = new_axes(axis_label(axis), title or f"{axis} step: {', '.join(names)}")
     traces = [(label, csv, *load_trace(csv, value_col=state_col)) for label, csv in runs]
@@ -102,7 +103,7 @@ def plot_log(log_csv, columns, out_png) -> Path:
     """One panel per log column against t_s, in the column's own units (its name's suffix)."""
     columns = list(columns)
     if not columns:
-        raise ValueError("plot_log needs at least one column")
+        raise InputError("plot_log needs at least one column")
     fig = Figure(figsize=(8, 2.2 * len(columns) + 0.8), dpi=100)
     FigureCanvasAgg(fig)
     axes = fig.subplots(len(columns), 1, sharex=True, squeeze=False)[:, 0]

@@ -10,6 +10,8 @@ import subprocess
 
 import numpy as np
 
+from quadhil.errors import InputError
+
 CYCLES, ISR_CYCLES, CALLS, INTERRUPTS = range(4)      # the columns of profile_counts()
 F_CPU = 16e6
 FORMAT = "quadhil-profile"
@@ -83,7 +85,7 @@ class PeriodProfile:
     def report(self, meta: dict | None = None) -> dict:
         """The profile as JSON-ready data, rows by cycles (then address): deterministic."""
         if not self.periods:
-            raise ValueError("the profile has no complete period")
+            raise InputError("the profile has no complete period")
         n, busy = self.periods, np.array(self.busy, dtype=float)
         names = self.names()
         total_busy = float(busy.sum())

@@ -6,6 +6,7 @@ import math
 import numbers
 
 from quadhil.analysis.metrics import ANGLE_AXES
+from quadhil.errors import InputError
 
 
 def sweep_table(rows, markdown: bool = False, reference_label: str = "Experimental") -> str:
@@ -14,10 +15,10 @@ def sweep_table(rows, markdown: bool = False, reference_label: str = "Experiment
     decimals. The row with the lowest RMSE is marked: " *" in text, bold in Markdown."""
     rows = list(rows)
     if not rows:
-        raise ValueError("sweep_table needs at least one row")
+        raise InputError("sweep_table needs at least one row")
     axes = {c.axis for _, _, c in rows}
     if len(axes) != 1:
-        raise ValueError(f"sweep_table rows mix axes: {', '.join(sorted(axes))}")
+        raise InputError(f"sweep_table rows mix axes: {', '.join(sorted(axes))}")
     scale, unit = (180.0 / math.pi, "deg") if rows[0][2].axis in ANGLE_AXES else (1.0, "m")
     best = min(range(len(rows)), key=lambda i: rows[i][2].rmse)
 

@@ -12,13 +12,14 @@ import numpy as np
 
 from quadhil import axes
 from quadhil.loop.runlog import AXIS_COLUMNS
+from quadhil.errors import InputError
 
 TIME_NAMES = ("t_s", "t", "time")
 
 
 def check_axis(axis: str) -> str:
     if axis not in AXIS_COLUMNS:
-        raise ValueError(f"unknown axis {axis!r}; expected one of {', '.join(AXIS_COLUMNS)}")
+        raise InputError(f"unknown axis {axis!r}; expected one of {', '.join(AXIS_COLUMNS)}")
     return axis
 
 
@@ -37,12 +38,12 @@ def load_trace(path, time_col: str | None = None, value_col: str | None = None,
         try:
             header = [h.strip() for h in next(reader, [])]
             if reader.line_num == 0:
-                raise ValueError(f"{path}: line 1: empty file, expected a header row")
+                raise InputError(f"{path}: line 1: empty file, expected a header row")
             if not any(header):
-                raise ValueError(f"{path}: line 1: blank, expected a header row")
+                raise InputError(f"{path}: line 1: blank, expected a header row")
             tcol = time_col or next((h for h in header if h.lower() in TIME_NAMES), None)
             if tcol is None:
-                raise ValueError(f"{path}: line 1: no time column named {'/'.join(TIME_NAMES)}"
+                raise InputError(f"{path}: line 1: no time column named {'/'.join(TIME_NAMES)}"
                                  f" (columns: {', '.join(header)}); choose one with time_col")
             ti = column_index(path, header, tcol)
             if value_col is None and axis is not None:
@@ -51,7 +52,7 @@ def load_trace(path, time_col: str | None = None, value_col: str | None = None,
             if value_col is None:
                 others = [h for h in header if h != tcol]
                 if not others:
-                    raise ValueError(f"{path}: line 1: only the time column '{tcol}', "
+                    raise InputError(f"{path}: line 1: only the time column '{tcol}', "
                                      "no value column")
                 value_col = others[0]
             vi = column_index(path, header, value_col)
@@ -62,7 +63,7 @@ def load_trace(path, time_col: str | None = None, value_col: str | None = None,
                 line = reader.line_num
                 tv = parse_cell(path, line, tcol, row, ti)
                 if tv <= prev:
-                    raise ValueError(f"{path}: line {line}: column '{tcol}': time {tv:g} does "
+                    raise InputError(f"{path}: line {line}: column '{tcol}': time {tv:g} does "
                                      f"not increase (previous {prev:g})")
                 prev = tv
                 if vi < len(row) and not row[vi].strip():
@@ -70,31 +71,31 @@ def load_trace(path, time_col: str | None = None, value_col: str | None = None,
                 ts.append(tv)
                 ys.append(parse_cell(path, line, value_col, row, vi))
         except csv.Error as e:
-            raise ValueError(f"{path}: line {reader.line_num}: {e}") from e
+            raise InputError(f"{path}: line {reader.line_num}: {e}") from e
         except UnicodeDecodeError:
-            raise ValueError(f"{path}: not a text CSV file (not UTF-8)") from None
+            raise InputError(f"{path}: not a text CSV file (not UTF-8)") from None
     if len(ts) < 2:
-        raise ValueError(f"{path}: line {reader.line_num}: column '{value_col}': {len(ts)} rows "
+        raise InputError(f"{path}: line {reader.line_num}: column '{value_col}': {len(ts)} rows "
                          "with a value, need at least 2")
     return np.array(ts), np.array(ys)
 
 
 def column_index(path: Path, header: list[str], name: str) -> int:
     if name not in header:
-        raise ValueError(f"{path}: line 1: no column '{name}' (columns: {', '.join(header)})")
+        raise InputError(f"{path}: line 1: no column '{name}' (columns: {', '.join(header)})")
     return header.index(name)
 
 
 def parse_cell(path: Path, line: int, name: str, row: list[str], i: int) -> float:
     if i >= len(row):
-        raise ValueError(f"{path}: line {line}: column '{name}': missing cell "
+        raise InputError(f"{path}: line {line}: column '{name}': missing cell "
                          f"(row has {len(row)} cells)")
     try:
         v = float(row[i])
     except ValueError:
         v = math.nan
     if not math.isfinite(v):
-        raise ValueError(f"{path}: line {line}: column '{name}': {row[i]!r} is not a finite "
+        raise InputError(f"{path}: line {line}: column '{name}': {row[i]!r} is not a finite "
                          "number")
     return v
 
@@ -126,7 +127,7 @@ class RunTraces:
             return load_trace(self.log, value_col=name)
         got = self.read[name]
         if isinstance(got, str):
-            raise ValueError(got)
+            raise InputError(got)
         return got
 
     def __str__(self) -> str:
@@ -154,5 +155,5 @@ def check_scale(path, y, axis: str, step: float, named_unit: bool = False) -> No
     unit = "rad" if a.is_angle else "m"
     hint = ("is it in degrees? give --reference-unit deg" if a.is_angle and not named_unit
             else f"check the unit of its {a.column} column")
-    raise ValueError(f"{path}: it moves {swing:.4g} {unit}, {swing / abs(step):.0f} times the "
+    raise InputError(f"{path}: it moves {swing:.4g} {unit}, {swing / abs(step):.0f} times the "
                      f"{abs(step):.4g} {unit} step: {hint}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from quadhil import protocol
 from quadhil.board.msp import ErrorFrame
+from quadhil.errors import InputError
 
 ENUM_FIELDS = ("source", "setpoint_source")
 
@@ -20,7 +21,7 @@ def enum_values(field: str) -> dict[str, int]:
 def check_choice(field: str, name: str | None) -> None:
     """A ValueError naming the valid choices if `name` is not one of `field`'s enum names."""
     if name is not None and name not in enum_values(field):
-        raise ValueError(f"{field} must be one of {sorted(enum_values(field))}, got {name!r}")
+        raise InputError(f"{field} must be one of {sorted(enum_values(field))}, got {name!r}")
 
 
 def with_choices(config: dict, **choices: str | None) -> dict:
@@ -41,15 +42,15 @@ def apply_settings(config: dict, items: list[str]) -> dict:
     for item in items:
         key, sep, value = item.partition("=")
         if not sep or key not in names:
-            raise ValueError(f"expected NAME=VALUE with NAME one of {', '.join(names)}, "
+            raise InputError(f"expected NAME=VALUE with NAME one of {', '.join(names)}, "
                              f"got {item!r}")
         if key in ENUM_FIELDS:
             if value not in enum_values(key):
-                raise ValueError(f"{key} must be one of {', '.join(enum_values(key))}, "
+                raise InputError(f"{key} must be one of {', '.join(enum_values(key))}, "
                                  f"not {value!r}")
             out[key] = enum_values(key)[value]
         elif not value.isdigit():
-            raise ValueError(f"{key} needs a whole number, got {value!r}")
+            raise InputError(f"{key} needs a whole number, got {value!r}")
         else:
             out[key] = int(value)
     return out

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from quadhil import files, protocol
 from quadhil.pio import repo_root
+from quadhil.errors import InputError
 
 KEY_ENV = "QUADHIL_LOCK_KEY"    # a key kept out of the process list
 KEY_MAX = 0xFFFFFFFE            # 0 and 0xFFFFFFFF (an erased EEPROM) are no key
@@ -26,13 +27,13 @@ def record_path() -> Path:
 def parse_key(text: str | None) -> int:
     """The user's key: a whole number 1 .. 2^32-2 (decimal or 0x hex); ValueError says why."""
     if text is None or not text.strip():
-        raise ValueError(f"give the lock's key: --key N, or N in ${KEY_ENV} (1 .. {KEY_MAX})")
+        raise InputError(f"give the lock's key: --key N, or N in ${KEY_ENV} (1 .. {KEY_MAX})")
     try:
         key = int(text.strip(), 0)
     except ValueError:
-        raise ValueError(f"the lock's key must be a whole number, got {text!r}") from None
+        raise InputError(f"the lock's key must be a whole number, got {text!r}") from None
     if not 1 <= key <= KEY_MAX:
-        raise ValueError(f"the lock's key must be 1 .. {KEY_MAX}, got {key}")
+        raise InputError(f"the lock's key must be 1 .. {KEY_MAX}, got {key}")
     return key
 
 

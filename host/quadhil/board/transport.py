@@ -14,6 +14,7 @@ from typing import Protocol as TypingProtocol
 from quadhil import protocol
 from quadhil.board.msp import LinkLost, NoSuchPort
 from quadhil.pio import firmware_elf
+from quadhil.errors import InputError
 
 
 class Transport(TypingProtocol):
@@ -84,7 +85,7 @@ class SocketTransport:
             parts = urlsplit(url)
             address = (parts.hostname or "127.0.0.1", parts.port)
             if parts.port is None:
-                raise ValueError("no port")
+                raise InputError("no port")
             self.sock = socket.create_connection(address, timeout=self.CONNECT_S)
         except (ValueError, OSError) as e:
             raise NoSuchPort(f"cannot open {url}: {e}") from None

@@ -4,7 +4,8 @@ trajectory, plot and compare runs, sweep plant parameters, tune gains, report, w
 
 Exit codes: 0 success, 1 the run or check failed, 2 bad usage or input, 3 the target (port,
 board, emulator) could not be reached or misbehaved; 130 stopped by SIGINT (Ctrl-C), 143 by
-SIGTERM, 141 when stdout was closed (`quadhil ... | head`)."""
+SIGTERM, 141 when stdout was closed (`quadhil ... | head`). Any other exception is a bug in
+quadhil: it says so and keeps its traceback (exit 1)."""
 
 # The commands (quadhil.cli.commands) are imported inside main(): they load numpy, scipy and the
 # emulator, about a second, and a Ctrl-C in that second must end quietly like any other.

@@ -15,6 +15,7 @@ import sys
 from quadhil.cli import (analysis, baseline, board, emu, experiments, firmware, freq, hil,
                          identify, profile, run, view)
 from quadhil.cli.errors import EXIT_FAIL, EXIT_TARGET, EXIT_USAGE, CliError
+from quadhil.errors import InputError
 
 GROUPS = (firmware, run, profile, emu, hil, board, analysis, experiments, freq, baseline, identify,
           view)
@@ -27,7 +28,7 @@ EXIT_CODES = (
       ("quadhil.loop.hil_frame", "StateOutOfRange"), ("quadhil.emulator.binding", "EmulatorError"),
       ("quadhil.files", "WriteFailed")),
      EXIT_FAIL),
-    ((("quadhil.experiments.errors", "ExperimentError"), ValueError, FileNotFoundError,
+    ((("quadhil.experiments.errors", "ExperimentError"), InputError, FileNotFoundError,
       IsADirectoryError, NotADirectoryError, PermissionError), EXIT_USAGE),
 )
 
@@ -71,4 +72,9 @@ def run(argv: list[str] | None, description: str | None = None) -> int:
         if isinstance(e, OSError) and e.filename is not None:   # a path the command was given
             print(f"quadhil: error: {e}", file=sys.stderr)
             return EXIT_USAGE
+        if isinstance(e, BrokenPipeError):      # stdout closed: main() ends quietly
+            raise
+        print(f"quadhil: internal error: {type(e).__name__}: {e}\nThis is a bug in quadhil, not in "
+              "what you gave it: please report it with the traceback that follows.",
+              file=sys.stderr)
         raise

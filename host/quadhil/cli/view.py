@@ -17,6 +17,7 @@ from quadhil.cli.errors import CliError
 from quadhil.cli.output import print_gains
 from quadhil.cli.values import Number
 from quadhil.scenario import Setpoint
+from quadhil.errors import InputError
 
 FOREVER_S = 24 * 3600.0     # "until Ctrl-C": a day of emulated flight
 STEP_LEAD_S = 1.0           # scenario.step's hover before the step
@@ -58,7 +59,7 @@ def _assignments(words: list[str]) -> dict[str, str]:
     for w in words:
         key, sep, value = w.partition("=")
         if not sep or not key:
-            raise ValueError(f"expected NAME=VALUE, got {w!r}")
+            raise InputError(f"expected NAME=VALUE, got {w!r}")
         out[key] = value
     return out
 
@@ -91,7 +92,7 @@ def parse_console(line: str, known_gains: dict) -> tuple[str, dict]:
         save = "save" in words
         changes = _assignments([w for w in words if w != "save"])
         if loop not in known_gains:
-            raise ValueError(f"no gains read for loop {loop!r} yet: run `gains` first")
+            raise InputError(f"no gains read for loop {loop!r} yet: run `gains` first")
         return "set_gains", {**known_gains[loop], **changes, "loop": loop, "save": save}
     if cmd == "record" and not rest:
         return "record_start", {}
@@ -99,7 +100,7 @@ def parse_console(line: str, known_gains: dict) -> tuple[str, dict]:
         return "record_stop", {}
     if cmd == "record" and len(rest) == 1:
         return "record_start", {"path": rest[0]}
-    raise ValueError(f"cannot read {line!r}; `help` lists the commands")
+    raise InputError(f"cannot read {line!r}; `help` lists the commands")
 
 
 def console(view, lines) -> None:

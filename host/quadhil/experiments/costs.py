@@ -14,6 +14,7 @@ from quadhil.analysis.metrics import load_trace, si_unit
 from quadhil.analysis.traces import column_trace
 from quadhil.experiments.errors import ExperimentError
 from quadhil.scenario import Disturbances, Scenario, step
+from quadhil.errors import InputError
 
 FAIL_COST = 1000.0          # cost of a run that failed or whose trace is not finite
 OBJECTIVES = ("itae", "rmse")
@@ -70,7 +71,7 @@ def step_cost(log, axis: str, objective: str = "itae", overshoot_weight: float =
     try:
         _, k = metrics.step_command(t, sp)
     except ValueError as e:
-        raise ValueError(f"{log}: {axis}: {e}") from None
+        raise InputError(f"{log}: {axis}: {e}") from None
     size = sp[-1] - sp[0]
     tau = t[k:] - t[k]
     e = (y[k:] - sp[k:]) / size

@@ -18,6 +18,7 @@ from quadhil import state
 from quadhil.loop.runlog import MOTOR_COLUMNS, WRENCH_COLUMNS
 from quadhil.identify import INPUTS
 from quadhil.scenario import DOF_LETTERS
+from quadhil.errors import InputError
 
 MIN_ROWS = 50           # 0.4 s at the HIL rate: less holds too little motion to fit anything
 
@@ -47,12 +48,12 @@ class FlightLog:
         """motors when the log has every pulse (their replay also models the rotors), else
         wrench; `wanted` insists on one and names what is missing."""
         if wanted is not None and wanted not in INPUTS:
-            raise ValueError(f"--input {wanted!r}: expected one of {', '.join(INPUTS)}")
+            raise InputError(f"--input {wanted!r}: expected one of {', '.join(INPUTS)}")
         have = {"motors": self.motors is not None, "wrench": self.wrench is not None}
         if wanted is not None:
             if not have[wanted]:
                 cols = MOTOR_COLUMNS if wanted == "motors" else WRENCH_COLUMNS
-                raise ValueError(f"{self.path}: --input {wanted}: no complete columns "
+                raise InputError(f"{self.path}: --input {wanted}: no complete columns "
                                  f"{', '.join(cols)}")
             return wanted
         return "motors" if have["motors"] else "wrench"
@@ -73,7 +74,7 @@ def _floats(path: Path, header: list[str], rows: list[tuple[int, list[str]]],
             except ValueError:
                 v = math.nan
             if not math.isfinite(v):
-                raise ValueError(f"{path}: line {line}: column '{names[c]}': {cell!r} is not a "
+                raise InputError(f"{path}: line {line}: column '{names[c]}': {cell!r} is not a "
                                  "finite number")
             out[r, c] = v
     return out
@@ -90,29 +91,29 @@ def load(path: str | Path, min_rows: int = MIN_ROWS) -> FlightLog:
             header = [h.strip() for h in next(reader, [])]
             rows = [(reader.line_num, row) for row in reader if any(c.strip() for c in row)]
     except UnicodeDecodeError:
-        raise ValueError(f"{path}: not a text CSV file (not UTF-8)") from None
+        raise InputError(f"{path}: not a text CSV file (not UTF-8)") from None
     except csv.Error as e:
-        raise ValueError(f"{path}: not a CSV file ({e})") from None
+        raise InputError(f"{path}: not a CSV file ({e})") from None
     missing = [c for c in ["t_s", *state.COLUMNS] if c not in header]
     if missing:
-        raise ValueError(f"{path}: missing columns {', '.join(missing)}")
+        raise InputError(f"{path}: missing columns {', '.join(missing)}")
     has = {cols[0]: all(c in header for c in cols) for cols in (MOTOR_COLUMNS, WRENCH_COLUMNS)}
     if not any(has.values()):
-        raise ValueError(f"{path}: no input columns: need the motor pulses "
+        raise InputError(f"{path}: no input columns: need the motor pulses "
                          f"{', '.join(MOTOR_COLUMNS)} or the wrench {', '.join(WRENCH_COLUMNS)}")
     if len(rows) < min_rows:
-        raise ValueError(f"{path}: {len(rows)} rows, need at least {min_rows}")
+        raise InputError(f"{path}: {len(rows)} rows, need at least {min_rows}")
     t = _floats(path, header, rows, ["t_s"], False)[:, 0]
     bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
         k = bad[0] + 1
-        raise ValueError(f"{path}: line {rows[k][0]}: column 't_s': time {t[k]:g} does not "
+        raise InputError(f"{path}: line {rows[k][0]}: column 't_s': time {t[k]:g} does not "
                          f"increase (previous {t[k - 1]:g})")
     states = _floats(path, header, rows, state.COLUMNS, False)
     motors = _floats(path, header, rows, MOTOR_COLUMNS, True) if has["m1_us"] else None
     wrench = _floats(path, header, rows, WRENCH_COLUMNS, True) if has["fx_N"] else None
     if motors is None and wrench is None:
-        raise ValueError(f"{path}: the input columns have blank cells: need every motor pulse "
+        raise InputError(f"{path}: the input columns have blank cells: need every motor pulse "
                          "or every wrench value in each row")
     sidecar = path.with_suffix(".json")
     meta = {}
@@ -120,5 +121,5 @@ def load(path: str | Path, min_rows: int = MIN_ROWS) -> FlightLog:
         try:
             meta = json.loads(sidecar.read_text())
         except (ValueError, UnicodeDecodeError):
-            raise ValueError(f"{sidecar}: not a JSON sidecar") from None
+            raise InputError(f"{sidecar}: not a JSON sidecar") from None
     return FlightLog(path, t, states, motors, wrench, meta if isinstance(meta, dict) else {})

@@ -18,6 +18,7 @@ from quadhil.experiments.params import plant_defaults
 from quadhil.scenario import DOF_LETTERS
 from quadhil.vehicle.params import PARAMS, ROTOR_PARAMS
 from quadhil.vehicle.plant import set_body_params
+from quadhil.errors import InputError
 
 DRAG = tuple(n for n in PARAMS if n[0] in "kc" and n != "kt")
 # A residual of 1 is this much state error: the weights of the first pass (the second pass
@@ -29,7 +30,7 @@ def canonical(name: str) -> str:
     """A parameter name as typed (Ixx, KX) -> its canonical form; ValueError names the known."""
     n = name.strip().lower()
     if n not in PARAMS:
-        raise ValueError(f"unknown parameter {name!r}; known: {', '.join(PARAMS)}")
+        raise InputError(f"unknown parameter {name!r}; known: {', '.join(PARAMS)}")
     return n
 
 

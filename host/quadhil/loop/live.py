@@ -10,6 +10,8 @@ import collections
 import threading
 from dataclasses import dataclass, field
 
+from quadhil.errors import InputError
+
 COMMANDS = ("arm", "disarm", "setpoint", "get_gains", "set_gains", "save_gains",
             "record_start", "record_stop")
 
@@ -22,7 +24,7 @@ class Command:
 
     def __post_init__(self) -> None:
         if self.kind not in COMMANDS:
-            raise ValueError(f"unknown command {self.kind!r}; known: {', '.join(COMMANDS)}")
+            raise InputError(f"unknown command {self.kind!r}; known: {', '.join(COMMANDS)}")
 
 
 class LiveChannel:

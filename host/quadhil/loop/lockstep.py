@@ -33,6 +33,7 @@ from quadhil.pio import firmware_elf
 from quadhil.scenario import Scenario
 from quadhil.vehicle.plant import make_plant, plant_meta
 from quadhil.vehicle.sensors import BaroModel, ImuModel
+from quadhil.errors import InputError
 
 SPOOL_S = 0.5           # after arming the vehicle stays clamped while the rotors spin up
 ARM_MODES = ("host", "none")    # QH_ARM from the runner, or none (the pilot arms by RC)
@@ -90,7 +91,7 @@ class LockstepRun:
         config.check_choice("source", source)
         config.check_choice("setpoint_source", setpoint_source)
         if arm not in ARM_MODES:
-            raise ValueError(f"arm must be one of {ARM_MODES}, got {arm!r}")
+            raise InputError(f"arm must be one of {ARM_MODES}, got {arm!r}")
         if source in ("mocap", "onboard") and imu is None:
             imu = ImuModel()
         self.source, self.setpoint_source, self.arm = source, setpoint_source, arm
@@ -146,7 +147,7 @@ class LockstepRun:
             lp = self.proto.loops[self.proto.loop_index(name)]
             unknown = set(g) - set(board_gains.GAIN_KEYS)
             if unknown:
-                raise ValueError(f"unknown gain(s) {sorted(unknown)} for loop {name}")
+                raise InputError(f"unknown gain(s) {sorted(unknown)} for loop {name}")
             out[name] = {k: float(g.get(k, lp[k])) for k in board_gains.GAIN_KEYS}
         return out
 

@@ -18,6 +18,7 @@ from quadhil.loop import runlog
 from quadhil.loop.hil_frame import HilFrameEncoder
 from quadhil.loop.live import Command, LiveChannel
 from quadhil.scenario import Setpoint
+from quadhil.errors import InputError
 
 
 class ViewerLink:
@@ -96,7 +97,7 @@ class ViewerLink:
             return request_frame("EEPROM_WRITE")
         if cmd.kind == "record_start":
             if self.record is not None:
-                raise ValueError(f"already recording to {self.record.path}")
+                raise InputError(f"already recording to {self.record.path}")
             path = Path(a.get("path") or self.log.path.with_name(
                 f"record-{time.strftime('%Y%m%d-%H%M%S')}.csv"))
             self.record = runlog.RunLog(path, {**self.log.meta, "kind": "recording"})
@@ -104,12 +105,12 @@ class ViewerLink:
             return b""
         if cmd.kind == "record_stop":
             if self.record is None:
-                raise ValueError("not recording")
+                raise InputError("not recording")
             path = self.record.path
             self.close()
             self.ch.reply(cmd, True, path=str(path))
             return b""
-        raise ValueError(f"unhandled command {cmd.kind}")
+        raise InputError(f"unhandled command {cmd.kind}")
 
     def incoming(self, row: list, sent) -> None:
         if self.record is not None:

@@ -34,6 +34,7 @@ import numpy as np
 import numpy.typing as npt
 
 from quadhil.loop.runlog import WRENCH_COLUMNS
+from quadhil.errors import InputError
 
 __all__ = [
     "LoadCellSource",
@@ -64,17 +65,17 @@ class _Channels:
     def __init__(self, units: str, calibration: npt.ArrayLike | None):
         if units == "wrench":
             if calibration is not None:
-                raise ValueError("a calibration matrix applies to units='volts' only")
+                raise InputError("a calibration matrix applies to units='volts' only")
             self._matrix = None
         elif units == "volts":
             if calibration is None:
-                raise ValueError("units='volts' needs a 6x6 calibration matrix (volts -> wrench)")
+                raise InputError("units='volts' needs a 6x6 calibration matrix (volts -> wrench)")
             matrix = np.array(calibration, dtype=float)
             if matrix.shape != (6, 6) or not np.all(np.isfinite(matrix)):
-                raise ValueError(f"calibration must be a finite 6x6 matrix, got shape {matrix.shape}")
+                raise InputError(f"calibration must be a finite 6x6 matrix, got shape {matrix.shape}")
             self._matrix = matrix
         else:
-            raise ValueError(f"units must be 'wrench' or 'volts', not {units!r}")
+            raise InputError(f"units must be 'wrench' or 'volts', not {units!r}")
 
     def __call__(self, raw: np.ndarray) -> np.ndarray:
         """raw: (6,) or (N, 6)."""
@@ -91,7 +92,7 @@ class Tare:
 def tare(source: LoadCellSource, n: int = 500, timeout: float = 10.0) -> Tare:
     """Average n new readings (distinct timestamps) of a source at rest."""
     if n < 2:
-        raise ValueError("tare needs n >= 2 readings")
+        raise InputError("tare needs n >= 2 readings")
     samples = []
     last_t = None
     deadline = time.monotonic() + timeout
@@ -173,7 +174,7 @@ class NidaqSource:
                 max_val=voltage_range,
             )
             if len(self._task.ai_channels.channel_names) != 6:
-                raise ValueError(f"{channels!r} must name 6 analog input channels")
+                raise InputError(f"{channels!r} must name 6 analog input channels")
             self._task.timing.cfg_samp_clk_timing(rate_hz, sample_mode=AcquisitionType.CONTINUOUS)
             self._task.start()
         except BaseException:
@@ -312,35 +313,35 @@ class ReplaySource:
                 lines = [(n, ln) for n, ln in enumerate(f, 1)
                          if ln.strip() and not ln.lstrip().startswith("#")]
         except UnicodeDecodeError:
-            raise ValueError(f"{path}: not a text CSV; expected {REPLAY_LAYOUTS}") from None
+            raise InputError(f"{path}: not a text CSV; expected {REPLAY_LAYOUTS}") from None
         pick, width = list(range(7)), 7
         if lines and not _is_numeric_row(lines[0][1]):
             header = [c.strip() for c in lines.pop(0)[1].split(",")]
             if len(header) != 7 and set(("t_s",) + RUN_LOG_WRENCH) <= set(header):
                 if units != "wrench":
-                    raise ValueError(f"{path}: a run log holds a wrench, not volts: drop "
+                    raise InputError(f"{path}: a run log holds a wrench, not volts: drop "
                                      "--calibration")
                 pick = [header.index(c) for c in ("t_s",) + RUN_LOG_WRENCH]
                 width = len(header)
             elif len(header) != 7:
                 shown = ",".join(header[:8]) + (",..." if len(header) > 8 else "")
-                raise ValueError(f"{path}: {len(header)} columns ({shown}); expected "
+                raise InputError(f"{path}: {len(header)} columns ({shown}); expected "
                                  f"{REPLAY_LAYOUTS}")
         if not lines:
-            raise ValueError(f"{path}: no data rows")
+            raise InputError(f"{path}: no data rows")
         table = np.empty((len(lines), 7))
         for i, (n, line) in enumerate(lines):
             fields = line.split(",")
             if len(fields) != width:
-                raise ValueError(f"{path}: line {n} has {len(fields)} columns; expected "
+                raise InputError(f"{path}: line {n} has {len(fields)} columns; expected "
                                  f"{REPLAY_LAYOUTS}")
             try:
                 table[i] = [float(fields[j]) for j in pick]
             except ValueError:
-                raise ValueError(f"{path}: line {n}: not numbers: {line.strip()[:60]!r}") \
+                raise InputError(f"{path}: line {n}: not numbers: {line.strip()[:60]!r}") \
                     from None
         if not np.all(np.isfinite(table)) or np.any(np.diff(table[:, 0]) < 0):
-            raise ValueError(f"{path}: values must be finite and t non-decreasing")
+            raise InputError(f"{path}: values must be finite and t non-decreasing")
         self.t = table[:, 0]
         self.wrench = convert(table[:, 1:])
         self._clock = clock or _since(time.monotonic())

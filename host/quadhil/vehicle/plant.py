@@ -10,6 +10,7 @@ import numpy as np
 from quadhil import _dynamics, protocol, state
 from quadhil.scenario import DOF_LETTERS, Scenario
 from quadhil.vehicle.params import PARAM_PATHS
+from quadhil.errors import InputError
 
 
 
@@ -63,7 +64,7 @@ def set_body_params(p: _dynamics.PlantParams, overrides: dict[str, float]) -> No
     body = p.body
     for name, value in overrides.items():
         if name not in PARAM_PATHS:
-            raise ValueError(f"unknown plant parameter {name!r}; known: {', '.join(PARAM_PATHS)}")
+            raise InputError(f"unknown plant parameter {name!r}; known: {', '.join(PARAM_PATHS)}")
         attr, i = PARAM_PATHS[name]
         if i is None:
             setattr(body, attr, value)

@@ -16,6 +16,7 @@ from typing import Sequence
 import numpy as np
 
 from quadhil import _dynamics
+from quadhil.errors import InputError
 
 STANDARD_G = 9.80665
 G_N = np.array([0.0, 0.0, STANDARD_G])
@@ -37,7 +38,7 @@ def isa_pressure_pa(altitude_m: float) -> float:
 def _vec3(v, name: str) -> np.ndarray:
     a = np.array(v, dtype=float).reshape(-1)
     if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name} needs 3 finite values, got {v!r}")
+        raise InputError(f"{name} needs 3 finite values, got {v!r}")
     return a
 
 
@@ -51,7 +52,7 @@ class ImuModel:
                  bias_acc: Sequence[float] = (0.0, 0.0, 0.0), seed: int = 0,
                  temp_c: float = 25.0) -> None:
         if not (noise_gyro >= 0 and noise_acc >= 0):
-            raise ValueError("noise standard deviations must be >= 0")
+            raise InputError("noise standard deviations must be >= 0")
         self.noise_gyro, self.noise_acc = float(noise_gyro), float(noise_acc)
         self.bias_gyro = _vec3(bias_gyro, "bias_gyro")
         self.bias_acc = _vec3(bias_acc, "bias_acc")
@@ -95,9 +96,9 @@ class BaroModel:
                  field_elevation_m: float = FIELD_ELEVATION_M, temp_c: float = 25.0,
                  seed: int = 0) -> None:
         if not noise_pa >= 0:
-            raise ValueError("noise_pa must be >= 0")
+            raise InputError("noise_pa must be >= 0")
         if not -400.0 <= field_elevation_m <= 9000.0:
-            raise ValueError(f"field_elevation_m {field_elevation_m!r} is outside -400..9000 m")
+            raise InputError(f"field_elevation_m {field_elevation_m!r} is outside -400..9000 m")
         self.noise_pa, self.field_elevation_m = float(noise_pa), float(field_elevation_m)
         self.temp_c = float(temp_c)
         self.seed = seed

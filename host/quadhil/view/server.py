@@ -29,6 +29,7 @@ from quadhil.loop.live import LiveChannel
 from quadhil.board.gains import GAIN_KEYS
 from quadhil import axes
 from quadhil.view import commands
+from quadhil.errors import InputError
 
 STATIC = Path(__file__).with_name("static")
 VENDOR_FILES = ("three.js", "uPlot.esm.js", "uPlot.min.css")   # made by scripts/setup_web.sh
@@ -236,7 +237,7 @@ class ViewServer:
         try:
             msg = json.loads(text)
             if not isinstance(msg, dict) or not isinstance(msg.get("args", {}), dict):
-                raise ValueError("a command is {ref, kind, args: {...}}")
+                raise InputError("a command is {ref, kind, args: {...}}")
             ref = msg.get("ref")
             page.offer({"type": "ack", "ref": ref,
                         "id": self.submit(msg.get("kind"), msg.get("args"), network=True)})
