@@ -33,7 +33,8 @@ if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   target_compile_options(quadhil_dynamics PRIVATE -Wall -Wextra -Wpedantic)
 endif()
 
-nanobind_add_module(_dynamics NB_STATIC src/bindings.cpp src/kernel_bindings.cpp)
+nanobind_add_module(_dynamics NB_STATIC src/bindings.cpp src/attitude_bindings.cpp
+                    src/kernel_bindings.cpp)
 target_link_libraries(_dynamics PRIVATE quadhil_dynamics)
 install(TARGETS _dynamics LIBRARY DESTINATION ${QUADHIL_PKG_DIR})
 

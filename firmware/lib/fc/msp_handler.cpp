@@ -3,33 +3,19 @@
 #include <string.h>
 
 #include "fastmath.h"
+#include "msp_reply.h"
 
 namespace fc {
 namespace {
 
 using namespace proto;
+using namespace msp_reply;
 
 constexpr uint8_t kMultiWiiVersion = 240;  // MultiWii 2.4
 constexpr uint16_t kSensorAcc = 1;         // STATUS sensors bits: ACC 1, BARO 2, MAG 4
 constexpr uint16_t kSensorBaro = 2;
 static_assert(proto::kRcChannelCount == 8, "RC and SET_RAW_RC carry the [rc] channels");
 constexpr float kRadToDeg = 180.0f / kPi;
-
-template <class T>
-T decode(const uint8_t* p) {
-  T v;
-  memcpy(&v, p, sizeof v);
-  return v;
-}
-
-// Every reply through its generated packer: the fields go where protocol.toml puts them.
-template <class T>
-uint8_t reply(uint8_t* out, uint8_t cmd, const T& r) {
-  return msp_seal(out, '>', cmd, pack(r, out + kMspHeader));
-}
-
-uint8_t ack(uint8_t* out, uint8_t cmd) { return msp_seal(out, '>', cmd, 0); }
-uint8_t refuse(uint8_t* out, uint8_t cmd) { return msp_seal(out, '!', cmd, 0); }
 
 uint8_t to_u8(float v) { return v >= 254.5f ? 255 : static_cast<uint8_t>(v + 0.5f); }
 
@@ -93,44 +79,6 @@ bool writes_config(uint8_t cmd, const uint8_t* payload) {
 }
 
 }  // namespace
-
-// Unlocked, `on` sets the key it brings; locked, both modes need the board's key.
-bool MspHandler::key_fits(const QhLockIn& in) {
-  if (locked_) return in.key == key_;
-  if (in.lock == static_cast<uint8_t>(Lock::on)) key_ = in.key;
-  return true;
-}
-
-uint8_t MspHandler::lock(uint8_t cmd, const QhLockIn& in, uint32_t now_ms, uint8_t* out) {
-  constexpr uint8_t kStatus = static_cast<uint8_t>(Lock::status);
-  static_assert(
-      static_cast<uint8_t>(Lock::off) < kStatus && static_cast<uint8_t>(Lock::on) < kStatus,
-      "the modes that change the lock come before status");
-  if (in.lock > kStatus) return bad_value(cmd, out);
-  // the wait after a wrong key; wrapping-safe, and over once the clock passes it
-  if (waiting_ && static_cast<int32_t>(now_ms - retry_at_ms_) >= 0) waiting_ = false;
-  if (in.lock < kStatus) {
-    if (in.key == 0 || in.key == 0xFFFFFFFFUL) return bad_value(cmd, out);  // no key
-    if (fc_.armed() || waiting_) return refuse(out, cmd);
-    if (!key_fits(in)) {
-      if (bad_keys_ < 0xFFFF) ++bad_keys_;
-      if (bad_streak_ < 16) ++bad_streak_;
-      const uint32_t wait = static_cast<uint32_t>(kLockDelayMs) << (bad_streak_ - 1);
-      retry_at_ms_ = now_ms + (wait < kLockDelayMaxMs ? wait : kLockDelayMaxMs);
-      waiting_ = true;
-      return refuse(out, cmd);
-    }
-    bad_streak_ = 0;
-    locked_ = in.lock == static_cast<uint8_t>(Lock::on);
-    board_.save_lock(locked_, key_);
-  }
-  QhLockOut r;
-  r.locked = locked_;
-  r.refused = fc_.counters.lock_refused;
-  r.bad_keys = bad_keys_;
-  r.wait_ms = waiting_ ? static_cast<uint16_t>(retry_at_ms_ - now_ms) : 0;
-  return reply(out, cmd, r);
-}
 
 uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, uint32_t now_ms,
                            uint8_t* out) {
@@ -425,118 +373,6 @@ uint8_t MspHandler::handle(uint8_t cmd, const uint8_t* payload, uint8_t size, ui
       return baro(cmd, out);
   }
   return refuse(out, cmd);
-}
-
-// MultiWii 2.4's settings and the commands that act on them. Out of line, like baro(): the
-// dispatcher's hot path (the HIL frame's) keeps its code and its registers.
-__attribute__((noinline)) uint8_t MspHandler::settings(uint8_t cmd, const uint8_t* payload,
-                                                       uint32_t now_ms, uint8_t* out) {
-  const Config& cfg = fc_.config();
-  switch (cmd) {
-    case kMspBox: {
-      BoxOut r;
-      memcpy(r.box, cfg.mw.box, sizeof r.box);
-      return reply(out, cmd, r);
-    }
-    case kMspSetBox:
-      memcpy(fc_.multiwii().box, payload, sizeof(SetBoxIn));
-      return ack(out, cmd);
-    case kMspBoxids: {
-      BoxidsOut r;
-      memcpy(r.id, kMwBoxIds, sizeof r.id);
-      return reply(out, cmd, r);
-    }
-    case kMspServo: {
-      ServoOut r;
-      memcpy(r.servo, kMwServoUs, sizeof r.servo);
-      return reply(out, cmd, r);
-    }
-    case kMspServoConf:
-      return msp_encode(out, '>', cmd, cfg.mw.servo_conf, sizeof cfg.mw.servo_conf);
-    case kMspSetServoConf:
-      memcpy(fc_.multiwii().servo_conf, payload, sizeof(SetServoConfIn));
-      return ack(out, cmd);
-    case kMspRcTuning:
-      return reply(out, cmd, cfg.mw.rc_tuning);
-    case kMspSetRcTuning:
-      memcpy(&fc_.multiwii().rc_tuning, payload, sizeof(SetRcTuningIn));
-      return ack(out, cmd);
-    case kMspMisc:
-      return misc(cmd, out);
-    case kMspSetMisc:
-      return set_misc(cmd, decode<SetMiscIn>(payload), out);
-    case kMspMotorPins: {
-      MotorPinsOut r;
-      memset(r.pin, 0, sizeof r.pin);  // the outputs a quad does not drive
-      memcpy(r.pin, kMotorPins, sizeof kMotorPins);
-      return reply(out, cmd, r);
-    }
-    case kMspAccTrim: {
-      AccTrimOut r;
-      r.roll = cfg.mw.acc_trim[0];
-      r.pitch = cfg.mw.acc_trim[1];
-      return reply(out, cmd, r);
-    }
-    case kMspSetAccTrim: {
-      const SetAccTrimIn in = decode<SetAccTrimIn>(payload);
-      fc_.multiwii().acc_trim[0] = in.roll;
-      fc_.multiwii().acc_trim[1] = in.pitch;
-      return ack(out, cmd);
-    }
-    case kMspAccCalibration:  // as EEPROM_WRITE: a disarmed board only
-      if (fc_.armed()) return refuse(out, cmd);
-      fc_.start_acc_calibration();
-      return ack(out, cmd);
-    case kMspResetConf:
-      if (!fc_.reset_config(now_ms)) return refuse(out, cmd);  // armed
-      board_.save_config(cfg);
-      return ack(out, cmd);
-    case kMspSetHead:
-      fc_.set_heading(decode<SetHeadIn>(payload).heading);
-      return ack(out, cmd);
-  }
-  return refuse(out, cmd);
-}
-
-void Board::baro(QhBaroOut& out) { memset(&out, 0, sizeof out); }
-
-// MISC: the throttle limits are the board's own pulses (min_throttle = the armed idle); the
-// fields it has no concept of are kept as SET_MISC sent them; no permanent log (2.4's default).
-uint8_t MspHandler::misc(uint8_t cmd, uint8_t* out) {
-  const Config& c = fc_.config();
-  MiscOut r;
-  r.power_trigger = c.mw.power_trigger;
-  r.min_throttle = c.sys.motor_idle_us;
-  r.max_throttle = c.sys.motor_max_us;
-  r.min_command = c.sys.motor_min_us;
-  r.failsafe_throttle = c.mw.failsafe_throttle;
-  r.arm_count = 0;
-  r.lifetime = 0;
-  r.mag_declination = c.mw.mag_declination;
-  r.vbat_scale = c.mw.vbat_scale;
-  r.vbat_warn1 = c.mw.vbat_warn1;
-  r.vbat_warn2 = c.mw.vbat_warn2;
-  r.vbat_crit = c.mw.vbat_crit;
-  return reply(out, cmd, r);
-}
-
-// SET_MISC: min_throttle sets motor_idle_us (QH_SET_CONFIG's checks; a change refused while
-// armed); max_throttle and min_command are 2.4's compile-time constants, not set here either.
-uint8_t MspHandler::set_misc(uint8_t cmd, const SetMiscIn& in, uint8_t* out) {
-  QhConfigOut sys = fc_.config().sys;
-  if (in.min_throttle != sys.motor_idle_us) {
-    sys.motor_idle_us = in.min_throttle;
-    if (!fc_.set_sys(sys)) return fc_.armed() ? refuse(out, cmd) : bad_value(cmd, out);
-  }
-  MultiWiiSettings& mw = fc_.multiwii();
-  mw.power_trigger = in.power_trigger;
-  mw.failsafe_throttle = in.failsafe_throttle;
-  mw.mag_declination = in.mag_declination;
-  mw.vbat_scale = in.vbat_scale;
-  mw.vbat_warn1 = in.vbat_warn1;
-  mw.vbat_warn2 = in.vbat_warn2;
-  mw.vbat_crit = in.vbat_crit;
-  return ack(out, cmd);
 }
 
 // Out of line: the dispatcher's other paths (the HIL frames') keep their code as it was.

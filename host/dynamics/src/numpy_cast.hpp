@@ -1,6 +1,6 @@
 // numpy <-> the dynamics' fixed-size values (Vec3, Quat, Wrench, four rotor speeds) for the
 // Python module: float64 arrays out; arrays of any numeric dtype, lists or tuples of the right
-// length in. Included by bindings.cpp only.
+// length in. Included by the module's binding files.
 #pragma once
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
@@ -8,6 +8,8 @@
 #include <array>
 #include <cstring>
 #include <initializer_list>
+#include <stdexcept>
+#include <string>
 
 #include "quadhil/rigid_body.hpp"
 
@@ -90,6 +92,19 @@ struct Flat<std::array<double, 4>> {
   static void put(const std::array<double, 4>& a, double* d) { std::memcpy(d, a.data(), sizeof a); }
   static std::array<double, 4> get(const double* d) { return {d[0], d[1], d[2], d[3]}; }
 };
+
+// A float64 C-contiguous copy/view of x with trailing dimension `width` and ndim 1 or 2.
+inline nb::ndarray<const double, nb::c_contig, nb::device::cpu> rows_of(nb::handle x, size_t width,
+                                                                        const char* what) {
+  nb::object arr =
+      nb::module_::import_("numpy").attr("ascontiguousarray")(x, nb::arg("dtype") = "float64");
+  auto a = nb::cast<nb::ndarray<const double, nb::c_contig, nb::device::cpu>>(arr);
+  const bool ok = (a.ndim() == 1 || a.ndim() == 2) && a.shape(a.ndim() - 1) == width;
+  if (!ok)
+    throw std::invalid_argument(std::string(what) + " must have shape (" + std::to_string(width) +
+                                ",) or (N, " + std::to_string(width) + ")");
+  return a;
+}
 
 }  // namespace quadhil::numpy_cast
 
