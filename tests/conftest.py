@@ -35,7 +35,7 @@ FIRMWARE_FIXTURES = {"elf", "emulated_board", "closed_loop", "board", "emulated_
 FIRMWARE_USE = re.compile(r"Emulator\(|EmulatorTransport|LockstepRun|RealtimeRun|api\.run|"
                           r"cli_main|import main\b|quadhil\.cli\b|run_pio|EmulatedBoard|"
                           r"open_target\(|fwbuild|run_sweep|tune_gains|\.check\(|\.make\(|"
-                          r"bench_soak|\"api\.md\"|\"pytest\"|libFuzzer|simavr")
+                          r"benches\.load|\"api\.md\"|\"pytest\"|libFuzzer|simavr")
 
 
 def pytest_addoption(parser):

@@ -1,17 +1,11 @@
 """bench/bench_torn_saves.py in short: saves cut at random instants (mostly mid-save) and
 `pid set --save` killed at random instants; every image is the old one or the new one."""
 
-import importlib.util
-from pathlib import Path
-
-BENCH = Path(__file__).resolve().parents[2] / "bench" / "bench_torn_saves.py"
+import benches
 
 
 def load_bench():
-    spec = importlib.util.spec_from_file_location("bench_torn_saves", BENCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return benches.load("bench_torn_saves")
 
 
 def test_a_cut_or_killed_save_leaves_the_old_image_or_the_new_one(tmp_path):

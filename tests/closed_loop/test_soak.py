@@ -1,17 +1,11 @@
 """The soak's checks (bench/bench_soak.py) on one minute of flight: no resets, no receive errors
 or failsafes from dropped frames, gusts and load-cell noise, the log whole, memory flat."""
 
-import importlib.util
-from pathlib import Path
-
-BENCH = Path(__file__).resolve().parents[2] / "bench" / "bench_soak.py"
+import benches
 
 
 def load_bench():
-    spec = importlib.util.spec_from_file_location("bench_soak", BENCH)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+    return benches.load("bench_soak")
 
 
 def test_a_minute_of_disturbed_flight_drifts_nowhere(tmp_path):
